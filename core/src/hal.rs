@@ -1,0 +1,200 @@
+//! Hardware-abstraction traits, in the embedded-hal shape: small traits sharing an associated
+//! [`ErrorType::Error`] whose [`Error::kind`] is portable, blanket impls for `&mut T`, and
+//! [`core::convert::Infallible`] where a simulator cannot fail.
+//!
+//! Two levels:
+//! - per trial ([`JointServos`], [`ControlClock`], [`ObjectSensor`], [`TrialSetup`]): what the
+//!   arm control loop of [`crate::trajectory::execute`] runs against, on a rover or a simulator;
+//! - per batch ([`Environments`]): "run this action in each of the N environments and fill N
+//!   series (and, where the truth is known, N classes)", what the learner runs against. A
+//!   simulator runs the N environments in parallel; a rover runs them one after the other.
+
+use crate::arm::JointAngles;
+use crate::series::{Sample, Series};
+use crate::trajectory::Action;
+
+/// Portable classification of a HAL error, so the learner can tell a bad trial from a dead arm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// The object sensor lost the object or stopped answering.
+    SensorLost,
+    /// A joint servo reported a fault or did not follow its command.
+    ActuatorFault,
+    /// The control period or a trial overran its deadline.
+    Timeout,
+    /// A value is outside its allowed range (a trial that escaped its workspace, a bad request).
+    OutOfRange,
+    /// A NaN or infinite number came in from outside.
+    NonFinite,
+    /// Anything else.
+    Other,
+}
+
+impl ErrorKind {
+    /// True for kinds that spoil one trial but leave the hardware usable.
+    pub const fn is_trial_local(self) -> bool {
+        matches!(self, Self::OutOfRange | Self::NonFinite)
+    }
+}
+
+impl core::fmt::Display for ErrorKind {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let s = match self {
+            Self::SensorLost => "sensor lost",
+            Self::ActuatorFault => "actuator fault",
+            Self::Timeout => "timeout",
+            Self::OutOfRange => "out of range",
+            Self::NonFinite => "non-finite value",
+            Self::Other => "other error",
+        };
+        f.write_str(s)
+    }
+}
+
+/// A HAL error: anything with a portable kind.
+pub trait Error: core::fmt::Debug {
+    /// The portable kind of this error.
+    fn kind(&self) -> ErrorKind;
+}
+
+impl Error for ErrorKind {
+    fn kind(&self) -> ErrorKind {
+        *self
+    }
+}
+
+impl Error for core::convert::Infallible {
+    fn kind(&self) -> ErrorKind {
+        match *self {}
+    }
+}
+
+/// The error type shared by a device's traits.
+pub trait ErrorType {
+    /// Error of every operation.
+    type Error: Error;
+}
+
+impl<T: ErrorType + ?Sized> ErrorType for &mut T {
+    type Error = T::Error;
+}
+
+/// Joint angles and rates read back from the servos.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointState {
+    /// Angles `[azimuth, shoulder, elbow]` (rad).
+    pub angles: JointAngles,
+    /// Rates (rad/s).
+    pub rates: JointAngles,
+}
+
+/// The arm's position servos.
+pub trait JointServos: ErrorType {
+    /// Reads joint angles and rates.
+    ///
+    /// # Errors
+    /// A device error, e.g. [`ErrorKind::SensorLost`] for a dead encoder.
+    fn joint_state(&mut self) -> Result<JointState, Self::Error>;
+    /// Commands target angles; each servo drives towards its angle with saturated torque.
+    ///
+    /// # Errors
+    /// A device error, e.g. [`ErrorKind::ActuatorFault`].
+    fn command_angles(&mut self, angles: &JointAngles) -> Result<(), Self::Error>;
+}
+
+/// The control-loop clock.
+pub trait ControlClock: ErrorType {
+    /// Advances one control period: steps the physics, or waits for the next control cycle.
+    ///
+    /// # Errors
+    /// [`ErrorKind::Timeout`] when a cycle is missed; a simulator reports a blow-up here.
+    fn wait_tick(&mut self) -> Result<(), Self::Error>;
+}
+
+/// The object's position sensor (true position; the core applies the sensor model).
+pub trait ObjectSensor: ErrorType {
+    /// The object's centre `(x, y, z)` in metres.
+    ///
+    /// # Errors
+    /// [`ErrorKind::SensorLost`] when the object is not seen.
+    fn object_position(&mut self) -> Result<Sample, Self::Error>;
+}
+
+/// Putting arm and object at the start of a trial.
+pub trait TrialSetup: ErrorType {
+    /// Places the arm at rest at `arm_angles` and the object at its start, at rest.
+    ///
+    /// # Errors
+    /// A device error when the start cannot be reached.
+    fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), Self::Error>;
+}
+
+/// Everything [`crate::trajectory::execute`] needs from one rig.
+pub trait TrialRig: JointServos + ControlClock + ObjectSensor + TrialSetup {}
+impl<T: JointServos + ControlClock + ObjectSensor + TrialSetup + ?Sized> TrialRig for T {}
+
+impl<T: JointServos + ?Sized> JointServos for &mut T {
+    fn joint_state(&mut self) -> Result<JointState, Self::Error> {
+        T::joint_state(self)
+    }
+    fn command_angles(&mut self, angles: &JointAngles) -> Result<(), Self::Error> {
+        T::command_angles(self, angles)
+    }
+}
+
+impl<T: ControlClock + ?Sized> ControlClock for &mut T {
+    fn wait_tick(&mut self) -> Result<(), Self::Error> {
+        T::wait_tick(self)
+    }
+}
+
+impl<T: ObjectSensor + ?Sized> ObjectSensor for &mut T {
+    fn object_position(&mut self) -> Result<Sample, Self::Error> {
+        T::object_position(self)
+    }
+}
+
+impl<T: TrialSetup + ?Sized> TrialSetup for &mut T {
+    fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), Self::Error> {
+        T::start_trial(self, arm_angles)
+    }
+}
+
+/// The batch interface the learner runs against.
+pub trait Environments: ErrorType {
+    /// Draws `count` fresh environments (new causal factors); the learner calls it once per
+    /// iteration, and every action of that iteration then runs in the same environments.
+    ///
+    /// # Errors
+    /// [`ErrorKind::OutOfRange`] when `count` is more than the bench can hold.
+    fn draw(&mut self, count: usize) -> Result<(), Self::Error>;
+
+    /// Runs `action` once in each current environment `i`, filling `series[i]` and, where the
+    /// true class is known, `classes[i]` (else `None`). Both slices have the length given to
+    /// the last [`Environments::draw`].
+    ///
+    /// # Errors
+    /// A trial-local kind ([`ErrorKind::is_trial_local`]) for a failed trial; any other kind
+    /// when the hardware cannot go on.
+    fn run<const W: usize, const T: usize>(
+        &mut self,
+        action: &Action<W>,
+        series: &mut [Series<T>],
+        classes: &mut [Option<u8>],
+    ) -> Result<(), Self::Error>;
+}
+
+impl<E: Environments + ?Sized> Environments for &mut E {
+    fn draw(&mut self, count: usize) -> Result<(), Self::Error> {
+        E::draw(self, count)
+    }
+    fn run<const W: usize, const T: usize>(
+        &mut self,
+        action: &Action<W>,
+        series: &mut [Series<T>],
+        classes: &mut [Option<u8>],
+    ) -> Result<(), Self::Error> {
+        E::run(self, action, series, classes)
+    }
+}

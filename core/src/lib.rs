@@ -1,0 +1,68 @@
+//! # causal-probe-core
+//!
+//! The part of causal-probe that flies: a robotic arm learns, by itself, which pokes, pushes
+//! and flips reveal a hidden physical property (mass, friction, gravity) of objects it has
+//! never seen (after McDonnell et al., "Autonomous Robotic Arm Manipulation for Planetary
+//! Missions using Causal Machine Learning", and Sontakke et al., "Causal Curiosity").
+//!
+//! The crate is `#![no_std]` with **no heap**: every buffer has a capacity fixed at compile time
+//! by a const generic, so its RAM, stack and time can be budgeted before flight. It talks to the
+//! arm through the small traits of [`hal`]; a simulator or the rover implements them.
+//!
+//! | module | what it holds |
+//! | --- | --- |
+//! | [`arm`] | arm model: geometry, joint and torque limits, forward kinematics |
+//! | [`ik`] | closed-form inverse kinematics with projection onto the reachable set |
+//! | [`trajectory`] | an action, its straight-line targets and [`trajectory::execute`] |
+//! | [`series`] | fixed-size time series of object positions, and the sensor model |
+//! | [`hal`] | the per-trial and batch interfaces, with portable error kinds |
+//! | [`kmeans`] | time-series k-means (Euclidean, k-means++, restarts, Lloyd) |
+//! | [`score`] | F1 with the best cluster-to-class mapping, silhouette, reward |
+//! | [`cem`] | the cross-entropy method with smoothing |
+//! | [`learner`] | the loop: plan, roll out, cluster, score, update |
+//! | [`classify`] | use a learned action and its centroids on a new object |
+//! | [`rng`] | uniform and normal samplers on any `rand_core` generator |
+#![no_std]
+#![forbid(unsafe_code)]
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
+)]
+
+pub mod arm;
+pub mod cem;
+pub mod classify;
+pub mod hal;
+pub mod ik;
+pub mod kmeans;
+pub mod learner;
+pub mod rng;
+pub mod score;
+pub mod series;
+pub mod trajectory;
+
+pub use nalgebra::Vector3;
+
+/// A point or displacement in the arm's frame (metres, z up).
+pub type Vec3 = Vector3<f32>;
+
+/// Capacities of the reference scenario (SCENARIO.md), for users who want the defaults.
+pub mod reference {
+    /// Displacement vectors per action (W).
+    pub const WAYPOINTS: usize = 3;
+    /// Samples per time series (20 Hz over 2.5 s).
+    pub const SAMPLES: usize = 50;
+    /// Environments per action (N).
+    pub const ENVIRONMENTS: usize = 16;
+    /// Most actions per iteration (the paper's largest setting).
+    pub const ACTIONS: usize = 60;
+    /// Most CEM iterations.
+    pub const ITERATIONS: usize = 20;
+    /// Clusters (k).
+    pub const CLUSTERS: usize = 2;
+}
