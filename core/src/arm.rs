@@ -251,8 +251,7 @@ mod tests {
 
     #[test]
     fn bad_models_are_rejected_with_their_field() {
-        let mut arm = ArmModel::default();
-        arm.forearm = f32::NAN;
+        let arm = ArmModel { forearm: f32::NAN, ..ArmModel::default() };
         assert!(matches!(arm.validate(), Err(ArmError::NonFinite { field: "forearm", .. })));
         let mut arm = ArmModel::default();
         arm.joints[2].upper = 0.5;

@@ -1,1 +1,245 @@
-//! cem
+//! The cross-entropy method with smoothing (SCENARIO.md, "Learning"; the paper's eq. 3).
+//!
+//! Iteration 1 draws actions uniformly in the box; later ones from a diagonal Gaussian,
+//! clipped to the box. After each iteration the best `max(min_elites, elite_fraction * M)`
+//! actions give `mu_e` and `sigma_e` (population standard deviation), and
+//! `mu <- (1 - beta) mu + beta mu_e`, `sigma <- max((1 - beta) sigma + beta sigma_e, floor)`.
+
+use crate::rng;
+use crate::trajectory::Action;
+use libm::sqrtf;
+use rand_core::Rng;
+
+/// Options of the cross-entropy method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CemOptions {
+    /// Lower bound of every action entry (m).
+    pub low: f32,
+    /// Upper bound of every action entry (m).
+    pub high: f32,
+    /// Share of an iteration's actions kept as elites.
+    pub elite_fraction: f32,
+    /// Fewest elites.
+    pub min_elites: usize,
+    /// Smoothing `beta`: weight of the elites' statistics in the update.
+    pub smoothing: f32,
+    /// Smallest standard deviation of any entry.
+    pub sigma_floor: f32,
+}
+
+impl Default for CemOptions {
+    /// SCENARIO.md: box [-0.5, 0.5] m, 20% elites (at least 2), beta 0.7, floor 1e-3.
+    fn default() -> Self {
+        Self { low: -0.5, high: 0.5, elite_fraction: 0.2, min_elites: 2, smoothing: 0.7, sigma_floor: 1e-3 }
+    }
+}
+
+/// What is wrong with the CEM options or an update.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CemError {
+    /// An option is out of range.
+    Option {
+        /// The option's name.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// Rewards and actions differ in number, or there are fewer actions than elites.
+    Count {
+        /// Actions given.
+        actions: usize,
+        /// Rewards given.
+        rewards: usize,
+        /// Elites needed.
+        elites: usize,
+    },
+    /// A reward is NaN.
+    NanReward {
+        /// Index of the action.
+        index: usize,
+    },
+}
+
+impl core::fmt::Display for CemError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Option { field, value } => write!(f, "CEM option `{field}` is out of range ({value})"),
+            Self::Count { actions, rewards, elites } => {
+                write!(f, "CEM update with {actions} actions and {rewards} rewards ({elites} elites needed)")
+            }
+            Self::NanReward { index } => write!(f, "reward of action {index} is NaN"),
+        }
+    }
+}
+
+impl CemOptions {
+    /// Checks every option.
+    ///
+    /// # Errors
+    /// [`CemError::Option`] naming the bad option.
+    pub fn validate(&self) -> Result<(), CemError> {
+        let bad = |field, value| Err(CemError::Option { field, value });
+        if !(self.low.is_finite() && self.high.is_finite() && self.low < self.high) {
+            return bad("low/high", self.high - self.low);
+        }
+        if !(self.elite_fraction > 0.0 && self.elite_fraction <= 1.0) {
+            return bad("elite_fraction", self.elite_fraction);
+        }
+        if self.min_elites == 0 {
+            return bad("min_elites", 0.0);
+        }
+        if !(self.smoothing > 0.0 && self.smoothing <= 1.0) {
+            return bad("smoothing", self.smoothing);
+        }
+        if !(self.sigma_floor >= 0.0 && self.sigma_floor.is_finite()) {
+            return bad("sigma_floor", self.sigma_floor);
+        }
+        Ok(())
+    }
+
+    /// Elites among `m` actions.
+    pub fn elites(&self, m: usize) -> usize {
+        ((self.elite_fraction * m as f32) as usize).max(self.min_elites).min(m)
+    }
+}
+
+/// Rank of action `i` by reward, 0 = best; ties rank the earlier action first.
+pub fn rank(rewards: &[f32], i: usize) -> usize {
+    let ri = rewards.get(i).copied().unwrap_or(f32::NEG_INFINITY);
+    rewards.iter().enumerate().filter(|&(j, &rj)| rj > ri || (rj == ri && j < i)).count()
+}
+
+/// The sampling distribution of the cross-entropy method over actions of `W` vectors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cem<const W: usize> {
+    options: CemOptions,
+    /// Mean of each entry.
+    pub mean: Action<W>,
+    /// Standard deviation of each entry.
+    pub sigma: Action<W>,
+    /// Updates done so far (0 = the uniform first iteration comes next).
+    pub updates: u32,
+}
+
+impl<const W: usize> Cem<W> {
+    /// A fresh distribution: mean at the box centre, sigma of the uniform box (`width / sqrt 12`).
+    ///
+    /// # Errors
+    /// [`CemError::Option`] for bad options.
+    pub fn new(options: CemOptions) -> Result<Self, CemError> {
+        options.validate()?;
+        let centre = 0.5 * (options.low + options.high);
+        let sigma = (options.high - options.low) / sqrtf(12.0);
+        Ok(Self {
+            options,
+            mean: Action { steps: [[centre; 3]; W] },
+            sigma: Action { steps: [[sigma; 3]; W] },
+            updates: 0,
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &CemOptions {
+        &self.options
+    }
+
+    /// Mean standard deviation over all entries (a convergence indicator).
+    pub fn mean_sigma(&self) -> f32 {
+        let s = self.sigma.flat();
+        s.iter().sum::<f32>() / s.len().max(1) as f32
+    }
+
+    /// Fills `out` with new actions: uniform in the box before the first update, Gaussian after.
+    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [Action<W>]) {
+        let o = &self.options;
+        for a in out.iter_mut() {
+            for ((v, &m), &s) in a.flat_mut().iter_mut().zip(self.mean.flat()).zip(self.sigma.flat()) {
+                *v = if self.updates == 0 { rng::uniform(rng, o.low, o.high) } else { rng::normal(rng, m, s).clamp(o.low, o.high) };
+            }
+        }
+    }
+
+    /// Refits the distribution to the elites of `actions` scored by `rewards` (higher is better;
+    /// ties keep the earlier action).
+    ///
+    /// # Errors
+    /// [`CemError::Count`] when the counts disagree; [`CemError::NanReward`] for a NaN reward.
+    pub fn update(&mut self, actions: &[Action<W>], rewards: &[f32]) -> Result<(), CemError> {
+        let n = actions.len();
+        let e = self.options.elites(n);
+        if n != rewards.len() || n == 0 {
+            return Err(CemError::Count { actions: n, rewards: rewards.len(), elites: e });
+        }
+        if let Some(index) = rewards.iter().position(|r| r.is_nan()) {
+            return Err(CemError::NanReward { index });
+        }
+        let is_elite = |i: usize| rank(rewards, i) < e;
+        let beta = self.options.smoothing;
+        let inv = 1.0 / e as f32;
+        for (d, (m, s)) in self.mean.flat_mut().iter_mut().zip(self.sigma.flat_mut().iter_mut()).enumerate() {
+            let value = |i: &usize| actions.get(*i).and_then(|a| a.flat().get(d)).copied().unwrap_or(0.0);
+            let elites = || (0..n).filter(|&i| is_elite(i));
+            let mu_e = elites().map(|i| value(&i)).sum::<f32>() * inv;
+            let var_e = elites().map(|i| (value(&i) - mu_e) * (value(&i) - mu_e)).sum::<f32>() * inv;
+            *m = (1.0 - beta) * *m + beta * mu_e;
+            *s = ((1.0 - beta) * *s + beta * sqrtf(var_e)).max(self.options.sigma_floor);
+        }
+        self.updates += 1;
+        Ok(())
+    }
+
+    /// Index of the best reward (the first on ties), if any.
+    pub fn best_index(rewards: &[f32]) -> Option<usize> {
+        let mut best: Option<(usize, f32)> = None;
+        for (i, &r) in rewards.iter().enumerate() {
+            if best.is_none_or(|(_, b)| r > b) {
+                best = Some((i, r));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn converges_on_a_9d_quadratic() {
+        let goal: [f32; 9] = [0.3, -0.2, 0.1, 0.0, 0.35, -0.3, 0.25, -0.1, 0.05];
+        for seed in 0..5 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut cem = Cem::<3>::new(CemOptions::default()).unwrap();
+            let mut actions = [Action::<3>::default(); 60];
+            let mut rewards = [0.0f32; 60];
+            for _ in 0..20 {
+                cem.sample(&mut rng, &mut actions);
+                for (r, a) in rewards.iter_mut().zip(actions.iter()) {
+                    *r = -a.flat().iter().zip(goal.iter()).map(|(x, g)| (x - g) * (x - g)).sum::<f32>();
+                    assert!(a.flat().iter().all(|v| (-0.5..=0.5).contains(v)));
+                }
+                cem.update(&actions, &rewards).unwrap();
+            }
+            let err: f32 = cem.mean.flat().iter().zip(goal.iter()).map(|(x, g)| (x - g).abs()).fold(0.0, f32::max);
+            assert!(err < 0.05, "seed {seed}: mean {:?} err {err}", cem.mean);
+            assert!(cem.mean_sigma() < 0.05, "sigma {}", cem.mean_sigma());
+        }
+    }
+
+    #[test]
+    fn elites_and_errors() {
+        let o = CemOptions::default();
+        assert_eq!([10, 20, 40, 60].map(|m| o.elites(m)), [2, 4, 8, 12]);
+        assert_eq!(o.elites(3), 2);
+        assert!(Cem::<3>::new(CemOptions { smoothing: 0.0, ..o }).is_err());
+        let mut cem = Cem::<3>::new(o).unwrap();
+        let a = [Action::<3>::default(); 4];
+        assert!(matches!(cem.update(&a, &[0.0; 3]), Err(CemError::Count { .. })));
+        assert!(matches!(cem.update(&a, &[0.0, f32::NAN, 0.0, 0.0]), Err(CemError::NanReward { index: 1 })));
+        let first = Cem::<3>::new(o).unwrap();
+        assert!((first.sigma.steps[0][0] - 1.0 / 12f32.sqrt()).abs() < 1e-6);
+        assert_eq!(Cem::<3>::best_index(&[0.1, 0.5, 0.5, 0.2]), Some(1));
+    }
+}

@@ -1,1 +1,84 @@
-//! classify
+//! Using a learned action on a new object: run the action once, then say which of the two
+//! learned centroids the object's series is nearer to, and how far it is from each.
+
+use crate::learner::Learned;
+use crate::score;
+use crate::series::Series;
+
+/// The verdict on one new series.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Classification {
+    /// Nearest cluster (0 or 1).
+    pub cluster: usize,
+    /// The class that cluster stands for, when the classes were known while learning.
+    pub class: Option<u8>,
+    /// Euclidean distance to each centroid.
+    pub distances: [f32; 2],
+}
+
+/// Why a series cannot be classified.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ClassifyError {
+    /// The series has a different number of samples than the centroids.
+    Length {
+        /// Its samples.
+        len: usize,
+        /// The centroids' samples.
+        expected: usize,
+    },
+    /// The series holds NaN or infinity.
+    NonFinite,
+}
+
+impl core::fmt::Display for ClassifyError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Length { len, expected } => write!(f, "series has {len} samples, the learned centroids {expected}"),
+            Self::NonFinite => write!(f, "series holds a non-finite value"),
+        }
+    }
+}
+
+/// Classifies `series` with a learned action's centroids.
+///
+/// # Errors
+/// [`ClassifyError`] for a length mismatch or non-finite values.
+pub fn classify<const W: usize, const T: usize>(learned: &Learned<W, T>, series: &Series<T>) -> Result<Classification, ClassifyError> {
+    let expected = learned.centroids[0].len();
+    if series.len() != expected {
+        return Err(ClassifyError::Length { len: series.len(), expected });
+    }
+    if !series.is_finite() {
+        return Err(ClassifyError::NonFinite);
+    }
+    let distances = learned.centroids.map(|c| score::distance(series, &c));
+    let cluster = usize::from(distances[1] < distances[0]);
+    Ok(Classification { cluster, class: learned.class_of_cluster(cluster), distances })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hal::Environments;
+    use crate::learner::{Learner, LearnerOptions};
+    use crate::synthetic::SyntheticBatch;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn learned_centroids_classify_new_objects() {
+        let mut batch = SyntheticBatch::<16>::new(3);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut l = Learner::<3, 50, 16, 20, 20>::new::<()>(LearnerOptions::default()).unwrap();
+        l.run(&mut batch, &mut rng).unwrap();
+        let learned = *l.last_best().unwrap();
+        batch.draw(16).unwrap();
+        let mut series = [Series::<50>::new(); 16];
+        let mut classes = [None; 16];
+        batch.run(&learned.action, &mut series, &mut classes).unwrap();
+        let correct = series.iter().zip(classes.iter()).filter(|(s, c)| classify(&learned, s).unwrap().class == **c).count();
+        assert!(correct >= 15, "{correct} of 16");
+        let short = Series::<50>::new();
+        assert_eq!(classify(&learned, &short), Err(ClassifyError::Length { len: 0, expected: 50 }));
+    }
+}

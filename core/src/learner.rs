@@ -1,1 +1,502 @@
-//! learner
+//! The learning loop (the paper's Figure 4): each iteration draws fresh environments, plans
+//! actions with the CEM, rolls each out in every environment through the batch interface,
+//! clusters the series (k = 2), scores the clustering and refits the CEM.
+//!
+//! Everything lives in the [`Learner`] value, sized by const generics: `W` vectors per action,
+//! `T` samples per series, `N` environments, `M` actions per iteration, `I` iterations of
+//! history. [`Learner::step`] runs one iteration, so flight software can interleave it with
+//! other work; [`Learner::run`] runs them all.
+
+use crate::cem::{Cem, CemError, CemOptions};
+use crate::hal::{self, Environments, ErrorKind};
+use crate::kmeans::{self, Clustering, KMeansError, KMeansOptions};
+use crate::score::{self, Score};
+use crate::series::Series;
+use crate::trajectory::Action;
+use heapless::Vec;
+use rand_core::Rng;
+
+/// Reward given to an action whose trials failed (below any real reward, which is >= -alpha).
+pub const FAILED_REWARD: f32 = -1.0;
+
+/// Options of the learning loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LearnerOptions {
+    /// CEM iterations to run (at most the capacity `I`).
+    pub iterations: usize,
+    /// Actions per iteration (at most `M`).
+    pub actions: usize,
+    /// Environments per action (at most `N`, at least 2).
+    pub environments: usize,
+    /// Weight `alpha` of the silhouette in the reward.
+    pub alpha: f32,
+    /// Stop early once an iteration's best reward reaches this.
+    pub target_reward: Option<f32>,
+    /// Clustering options.
+    pub kmeans: KMeansOptions,
+    /// CEM options.
+    pub cem: CemOptions,
+}
+
+impl Default for LearnerOptions {
+    /// SCENARIO.md: 20 iterations, 20 actions, 16 environments, alpha 0.3, no target.
+    fn default() -> Self {
+        Self {
+            iterations: 20,
+            actions: 20,
+            environments: 16,
+            alpha: 0.3,
+            target_reward: None,
+            kmeans: KMeansOptions::default(),
+            cem: CemOptions::default(),
+        }
+    }
+}
+
+/// One iteration's summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IterationRecord {
+    /// Iteration number, from 1.
+    pub iteration: u32,
+    /// Score of the iteration's best action.
+    pub best: Score,
+    /// Mean reward over the iteration's actions (failed ones count as [`FAILED_REWARD`]).
+    pub mean_reward: f32,
+    /// Mean F1 over the scored actions, when the classes are known.
+    pub mean_f1: Option<f32>,
+    /// Mean silhouette over the scored actions.
+    pub mean_silhouette: f32,
+    /// Mean CEM standard deviation after the update.
+    pub mean_sigma: f32,
+    /// Actions whose trials failed.
+    pub failed: u32,
+}
+
+/// A learned action with what is needed to classify new objects with it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Learned<const W: usize, const T: usize> {
+    /// The action.
+    pub action: Action<W>,
+    /// Its score in the iteration that found it.
+    pub score: Score,
+    /// The two cluster centroids of its series.
+    pub centroids: [Series<T>; 2],
+    /// Iteration that found it, from 1.
+    pub iteration: u32,
+}
+
+impl<const W: usize, const T: usize> Learned<W, T> {
+    /// The class cluster `k` stands for, when the classes were known while learning.
+    pub fn class_of_cluster(&self, k: usize) -> Option<u8> {
+        self.score.f1?;
+        let k = u8::from(k != 0);
+        Some(if self.score.swapped { 1 - k } else { k })
+    }
+}
+
+/// Why the learner stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// All iterations ran.
+    Iterations,
+    /// An iteration's best reward reached the target.
+    TargetReached,
+}
+
+/// What [`Learner::step`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Progress {
+    /// More iterations follow.
+    Continue,
+    /// Learning is over.
+    Done(StopReason),
+}
+
+/// Why learning failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LearnerError<E> {
+    /// An option is out of range or exceeds a capacity.
+    Option {
+        /// The option's name.
+        field: &'static str,
+        /// Its value.
+        value: usize,
+        /// The largest value allowed (the capacity), or the smallest for a lower bound.
+        limit: usize,
+    },
+    /// A non-finite or out-of-range real option.
+    RealOption {
+        /// The option's name.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// The CEM rejected its options or an update.
+    Cem(CemError),
+    /// The batch returned series that cannot be clustered.
+    KMeans(KMeansError),
+    /// The batch failed in a way that is not local to one trial.
+    Batch(E),
+    /// [`Learner::step`] was called after learning finished.
+    Finished,
+}
+
+impl<E: hal::Error> hal::Error for LearnerError<E> {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            Self::Batch(e) => e.kind(),
+            Self::KMeans(KMeansError::NonFinite { .. }) => ErrorKind::NonFinite,
+            _ => ErrorKind::OutOfRange,
+        }
+    }
+}
+
+impl<E: core::fmt::Debug> core::fmt::Display for LearnerError<E> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Option { field, value, limit } => write!(f, "learner option `{field}` = {value} is out of range (limit {limit})"),
+            Self::RealOption { field, value } => write!(f, "learner option `{field}` = {value} is out of range"),
+            Self::Cem(e) => write!(f, "{e}"),
+            Self::KMeans(e) => write!(f, "{e}"),
+            Self::Batch(e) => write!(f, "batch failed: {e:?}"),
+            Self::Finished => write!(f, "learning already finished"),
+        }
+    }
+}
+
+/// Buffers to roll out and score one action in up to `N` environments (also used for the
+/// held-out evaluation, with its own `N`).
+#[derive(Clone, Copy, Debug)]
+pub struct Evaluator<const T: usize, const N: usize> {
+    /// The last action's series.
+    pub series: [Series<T>; N],
+    /// The last action's true classes, where known.
+    pub classes: [Option<u8>; N],
+    /// The last action's clustering.
+    pub clustering: Clustering<N, 2, T>,
+}
+
+impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
+    fn default() -> Self {
+        Self { series: [Series::new(); N], classes: [None; N], clustering: Clustering::default() }
+    }
+}
+
+/// Outcome of scoring one action.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scored {
+    /// The action was scored.
+    Ok(Score),
+    /// A trial failed with this trial-local kind; the action gets [`FAILED_REWARD`].
+    Failed(ErrorKind),
+}
+
+impl<const T: usize, const N: usize> Evaluator<T, N> {
+    /// Runs `action` in the batch's current `n` environments, clusters and scores it.
+    ///
+    /// # Errors
+    /// [`LearnerError::Batch`] for a batch error that is not trial-local,
+    /// [`LearnerError::KMeans`] for series that cannot be clustered, `Option` for `n > N`.
+    pub fn score<B, R, const W: usize>(
+        &mut self,
+        batch: &mut B,
+        action: &Action<W>,
+        n: usize,
+        options: &LearnerOptions,
+        rng: &mut R,
+    ) -> Result<Scored, LearnerError<B::Error>>
+    where
+        B: Environments + ?Sized,
+        R: Rng + ?Sized,
+    {
+        let (Some(series), Some(classes)) = (self.series.get_mut(..n), self.classes.get_mut(..n)) else {
+            return Err(LearnerError::Option { field: "environments", value: n, limit: N });
+        };
+        if let Err(e) = batch.run(action, series, classes) {
+            let kind = hal::Error::kind(&e);
+            return if kind.is_trial_local() { Ok(Scored::Failed(kind)) } else { Err(LearnerError::Batch(e)) };
+        }
+        kmeans::fit(series, &options.kmeans, rng, &mut self.clustering).map_err(LearnerError::KMeans)?;
+        Ok(Scored::Ok(score::score(series, self.clustering.labels(), classes, options.alpha)))
+    }
+
+    /// Draws `n` fresh environments, then scores `action` in them (the held-out evaluation).
+    ///
+    /// # Errors
+    /// As [`Evaluator::score`], and the batch's error from drawing.
+    pub fn evaluate<B, R, const W: usize>(
+        &mut self,
+        batch: &mut B,
+        action: &Action<W>,
+        n: usize,
+        options: &LearnerOptions,
+        rng: &mut R,
+    ) -> Result<Scored, LearnerError<B::Error>>
+    where
+        B: Environments + ?Sized,
+        R: Rng + ?Sized,
+    {
+        if !(2..=N).contains(&n) {
+            return Err(LearnerError::Option { field: "environments", value: n, limit: N });
+        }
+        batch.draw(n).map_err(LearnerError::Batch)?;
+        self.score(batch, action, n, options, rng)
+    }
+
+    /// The last scored action's result as a [`Learned`].
+    pub fn learned<const W: usize>(&self, action: &Action<W>, score: Score, iteration: u32) -> Learned<W, T> {
+        Learned { action: *action, score, centroids: self.clustering.centroids, iteration }
+    }
+}
+
+/// The learner: CEM state, buffers and history, all of fixed size.
+#[derive(Clone, Debug)]
+pub struct Learner<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> {
+    options: LearnerOptions,
+    cem: Cem<W>,
+    actions: [Action<W>; M],
+    rewards: [f32; M],
+    eval: Evaluator<T, N>,
+    history: Vec<IterationRecord, I>,
+    last_best: Option<Learned<W, T>>,
+    best_ever: Option<Learned<W, T>>,
+    stopped: Option<StopReason>,
+}
+
+impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
+    /// A learner with validated options.
+    ///
+    /// # Errors
+    /// [`LearnerError::Option`] when a count exceeds its capacity or is too small,
+    /// [`LearnerError::RealOption`] for a bad alpha or target, [`LearnerError::Cem`].
+    pub fn new<E>(options: LearnerOptions) -> Result<Self, LearnerError<E>> {
+        let o = &options;
+        for (field, value, lo, hi) in [
+            ("iterations", o.iterations, 1, I),
+            ("actions", o.actions, 1, M),
+            ("environments", o.environments, 2, N),
+        ] {
+            if value > hi {
+                return Err(LearnerError::Option { field, value, limit: hi });
+            }
+            if value < lo {
+                return Err(LearnerError::Option { field, value, limit: lo });
+            }
+        }
+        if !(0.0..=1.0).contains(&o.alpha) {
+            return Err(LearnerError::RealOption { field: "alpha", value: o.alpha });
+        }
+        if let Some(t) = o.target_reward {
+            if !t.is_finite() {
+                return Err(LearnerError::RealOption { field: "target_reward", value: t });
+            }
+        }
+        if o.cem.elites(o.actions) < 1 {
+            return Err(LearnerError::Option { field: "actions", value: o.actions, limit: 1 });
+        }
+        let cem = Cem::new(o.cem).map_err(LearnerError::Cem)?;
+        Ok(Self {
+            options,
+            cem,
+            actions: [Action::default(); M],
+            rewards: [0.0; M],
+            eval: Evaluator::default(),
+            history: Vec::new(),
+            last_best: None,
+            best_ever: None,
+            stopped: None,
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &LearnerOptions {
+        &self.options
+    }
+
+    /// Per-iteration history so far.
+    pub fn history(&self) -> &[IterationRecord] {
+        &self.history
+    }
+
+    /// Best action of the latest iteration (the paper's reported result).
+    pub fn last_best(&self) -> Option<&Learned<W, T>> {
+        self.last_best.as_ref()
+    }
+
+    /// Best action of any iteration.
+    pub fn best_ever(&self) -> Option<&Learned<W, T>> {
+        self.best_ever.as_ref()
+    }
+
+    /// The CEM distribution.
+    pub fn cem(&self) -> &Cem<W> {
+        &self.cem
+    }
+
+    /// The latest iteration's actions and rewards.
+    pub fn last_iteration(&self) -> (&[Action<W>], &[f32]) {
+        let m = self.options.actions;
+        (self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[]))
+    }
+
+    /// Why learning stopped, once it has.
+    pub fn stopped(&self) -> Option<StopReason> {
+        self.stopped
+    }
+
+    /// Runs one iteration.
+    ///
+    /// # Errors
+    /// [`LearnerError::Finished`] after the last iteration; a non-trial-local batch error;
+    /// unclusterable series; a CEM error.
+    pub fn step<B, R>(&mut self, batch: &mut B, rng: &mut R) -> Result<Progress, LearnerError<B::Error>>
+    where
+        B: Environments + ?Sized,
+        R: Rng + ?Sized,
+    {
+        if self.stopped.is_some() {
+            return Err(LearnerError::Finished);
+        }
+        let (m, n) = (self.options.actions, self.options.environments);
+        batch.draw(n).map_err(LearnerError::Batch)?;
+        let actions = self.actions.get_mut(..m).unwrap_or(&mut []);
+        self.cem.sample(rng, actions);
+        let iteration = self.history.len() as u32 + 1;
+        let mut best: Option<Learned<W, T>> = None;
+        let (mut sum_r, mut sum_f, mut sum_s, mut scored, mut failed) = (0.0f32, 0.0f32, 0.0f32, 0u32, 0u32);
+        let mut f1_known = true;
+        for (action, reward) in self.actions.iter().zip(self.rewards.iter_mut()).take(m) {
+            match self.eval.score(batch, action, n, &self.options, rng)? {
+                Scored::Ok(s) => {
+                    *reward = s.reward;
+                    sum_s += s.silhouette;
+                    match s.f1 {
+                        Some(f) => sum_f += f,
+                        None => f1_known = false,
+                    }
+                    scored += 1;
+                    if best.as_ref().is_none_or(|b| s.reward > b.score.reward) {
+                        best = Some(self.eval.learned(action, s, iteration));
+                    }
+                }
+                Scored::Failed(_) => {
+                    *reward = FAILED_REWARD;
+                    failed += 1;
+                }
+            }
+            sum_r += *reward;
+        }
+        self.cem.update(self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[])).map_err(LearnerError::Cem)?;
+        let per = 1.0 / scored.max(1) as f32;
+        let record = IterationRecord {
+            iteration,
+            best: best.map(|b| b.score).unwrap_or(Score { reward: FAILED_REWARD, ..Score::default() }),
+            mean_reward: sum_r / m as f32,
+            mean_f1: (f1_known && scored > 0).then_some(sum_f * per),
+            mean_silhouette: sum_s * per,
+            mean_sigma: self.cem.mean_sigma(),
+            failed,
+        };
+        self.history.push(record).map_err(|_| LearnerError::Option { field: "iterations", value: iteration as usize, limit: I })?;
+        self.last_best = best;
+        if let Some(b) = best {
+            if self.best_ever.is_none_or(|e| b.score.reward > e.score.reward) {
+                self.best_ever = Some(b);
+            }
+        }
+        let reached = self.options.target_reward.is_some_and(|t| record.best.reward >= t);
+        self.stopped = if reached {
+            Some(StopReason::TargetReached)
+        } else if self.history.len() >= self.options.iterations {
+            Some(StopReason::Iterations)
+        } else {
+            None
+        };
+        Ok(self.stopped.map_or(Progress::Continue, Progress::Done))
+    }
+
+    /// Runs iterations until learning stops; returns why.
+    ///
+    /// # Errors
+    /// As [`Learner::step`].
+    pub fn run<B, R>(&mut self, batch: &mut B, rng: &mut R) -> Result<StopReason, LearnerError<B::Error>>
+    where
+        B: Environments + ?Sized,
+        R: Rng + ?Sized,
+    {
+        for _ in 0..I {
+            if let Progress::Done(reason) = self.step(batch, rng)? {
+                return Ok(reason);
+            }
+        }
+        Ok(self.stopped.unwrap_or(StopReason::Iterations))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::SyntheticBatch;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    type L = Learner<3, 50, 16, 20, 20>;
+
+    #[test]
+    fn reward_rises_to_095_on_the_synthetic_batch() {
+        for seed in 0..6 {
+            let mut batch = SyntheticBatch::<16>::new(seed + 100);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut l = L::new::<core::convert::Infallible>(LearnerOptions::default()).unwrap();
+            assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::Iterations);
+            let h = l.history();
+            assert_eq!(h.len(), 20);
+            let first = h[0].mean_reward;
+            let last = h[19];
+            assert!(first < 0.8, "seed {seed}: random-action mean reward {first}");
+            assert!(last.best.reward >= 0.95, "seed {seed}: final best {:?}", last.best);
+            assert!(last.mean_reward > first + 0.1, "seed {seed}: mean {first} -> {}", last.mean_reward);
+            let best = l.last_best().unwrap();
+            assert!(best.class_of_cluster(0).is_some());
+        }
+    }
+
+    #[test]
+    fn target_reward_stops_early_and_step_after_end_is_an_error() {
+        let mut batch = SyntheticBatch::<16>::new(1);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let opts = LearnerOptions { target_reward: Some(0.9), ..Default::default() };
+        let mut l = L::new::<core::convert::Infallible>(opts).unwrap();
+        assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::TargetReached);
+        assert!(l.history().len() < 20);
+        assert!(matches!(l.step(&mut batch, &mut rng), Err(LearnerError::Finished)));
+    }
+
+    #[test]
+    fn capacities_are_checked() {
+        let too_many = LearnerOptions { actions: 21, ..Default::default() };
+        assert!(matches!(L::new::<()>(too_many), Err(LearnerError::Option { field: "actions", value: 21, limit: 20 })));
+        let one_env = LearnerOptions { environments: 1, ..Default::default() };
+        assert!(matches!(L::new::<()>(one_env), Err(LearnerError::Option { field: "environments", .. })));
+        let alpha = LearnerOptions { alpha: f32::NAN, ..Default::default() };
+        assert!(matches!(L::new::<()>(alpha), Err(LearnerError::RealOption { field: "alpha", .. })));
+    }
+
+    #[test]
+    fn same_seed_same_bits() {
+        let run = || {
+            let mut batch = SyntheticBatch::<16>::new(5);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+            let mut l = Learner::<3, 50, 16, 10, 5>::new::<core::convert::Infallible>(LearnerOptions { iterations: 5, actions: 10, ..Default::default() }).unwrap();
+            l.run(&mut batch, &mut rng).unwrap();
+            (l.history().iter().copied().collect::<heapless::Vec<_, 5>>(), *l.last_best().unwrap())
+        };
+        let (a, b) = (run(), run());
+        assert_eq!(a.0.len(), b.0.len());
+        for (x, y) in a.0.iter().zip(b.0.iter()) {
+            assert_eq!(x.best.reward.to_bits(), y.best.reward.to_bits());
+            assert_eq!(x.mean_reward.to_bits(), y.mean_reward.to_bits());
+        }
+        assert_eq!(a.1, b.1);
+    }
+}

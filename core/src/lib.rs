@@ -22,6 +22,7 @@
 //! | [`learner`] | the loop: plan, roll out, cluster, score, update |
 //! | [`classify`] | use a learned action and its centroids on a new object |
 //! | [`rng`] | uniform and normal samplers on any `rand_core` generator |
+//! | [`synthetic`] | an analytic stand-in for physics, to test the learner without a simulator |
 #![no_std]
 #![forbid(unsafe_code)]
 #![cfg_attr(
@@ -44,6 +45,7 @@ pub mod learner;
 pub mod rng;
 pub mod score;
 pub mod series;
+pub mod synthetic;
 pub mod trajectory;
 
 pub use nalgebra::Vector3;

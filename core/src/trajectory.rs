@@ -295,7 +295,13 @@ pub struct ExecOptions {
 
 /// Joint command at most `max_step` (m) of end-effector travel from `from` towards `to`.
 fn limit_step(arm: &ArmModel, from: &JointAngles, from_p: &Vec3, to: &JointAngles, max_step: f32) -> JointAngles {
-    let lerp = |s: f32| -> JointAngles { core::array::from_fn(|j| from[j] + s * (to[j] - from[j])) };
+    let lerp = |s: f32| -> JointAngles {
+        let mut q = *from;
+        for (qj, &tj) in q.iter_mut().zip(to.iter()) {
+            *qj += s * (tj - *qj);
+        }
+        q
+    };
     let (mut lo, mut hi) = (0.0f32, 1.0f32);
     for _ in 0..LIMITER_STEPS {
         let mid = 0.5 * (lo + hi);
