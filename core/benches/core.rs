@@ -50,7 +50,7 @@ fn bench_score(c: &mut Criterion) {
     c.bench_function("score/kmeans4_f1_silhouette_16x50x3", |b| {
         b.iter(|| {
             kmeans::fit(black_box(&series), &KMeansOptions::default(), &mut rng, &mut cl).unwrap();
-            score::score(&series, cl.labels(), &classes, 0.3)
+            score::score::<16, 50>(&series, cl.labels(), &classes, 0.3)
         })
     });
 }

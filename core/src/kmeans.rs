@@ -218,14 +218,20 @@ fn assign<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], 
 
 /// Moves each non-empty cluster's centroid to the mean of its members.
 fn update<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], len: usize, c: &mut Clustering<N, K, T>) {
-    for (k, (centre, &size)) in c.centroids.iter_mut().zip(c.sizes.iter()).enumerate() {
-        if size == 0 {
-            continue; // keep the previous centroid
+    let mut sums = [Series::<T>::new(); K];
+    for sum in sums.iter_mut() {
+        sum.fill_from_flat(core::iter::repeat(0.0), len);
+    }
+    for (s, &l) in series.iter().zip(c.labels.iter()) {
+        if let Some(sum) = sums.get_mut(usize::from(l)) {
+            sum.add_assign(s);
         }
-        let inv = 1.0 / size as f32;
-        let members = || series.iter().zip(c.labels.iter()).filter(|(_, l)| usize::from(**l) == k).map(|(s, _)| s);
-        let sums = (0..3 * len).map(|i| members().map(|s| s.flat().get(i).copied().unwrap_or(0.0)).sum::<f32>() * inv);
-        centre.fill_from_flat(sums, len);
+    }
+    for ((centre, sum), &size) in c.centroids.iter_mut().zip(sums.iter()).zip(c.sizes.iter()) {
+        if size > 0 {
+            let inv = 1.0 / size as f32;
+            centre.fill_from_flat(sum.flat().iter().map(|v| v * inv), len);
+        } // an empty cluster keeps its previous centroid
     }
 }
 

@@ -217,7 +217,7 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
             return if kind.is_trial_local() { Ok(Scored::Failed(kind)) } else { Err(LearnerError::Batch(e)) };
         }
         kmeans::fit(series, &options.kmeans, rng, &mut self.clustering).map_err(LearnerError::KMeans)?;
-        Ok(Scored::Ok(score::score(series, self.clustering.labels(), classes, options.alpha)))
+        Ok(Scored::Ok(score::score::<N, T>(series, self.clustering.labels(), classes, options.alpha)))
     }
 
     /// Draws `n` fresh environments, then scores `action` in them (the held-out evaluation).

@@ -54,12 +54,12 @@ pub fn distance<const T: usize>(a: &Series<T>, b: &Series<T>) -> f32 {
     sqrtf(a.distance_sq(b))
 }
 
-/// Mean silhouette of `labels` (clusters `0..K`) over `series`.
+/// Mean silhouette of `labels` (clusters `0..K`) over at most `N` series.
 ///
 /// A sample alone in its cluster scores 0; a single cluster (or fewer than two series)
-/// scores 0; a sample with `max(a, b) = 0` scores 0.
-pub fn silhouette<const K: usize, const T: usize>(series: &[Series<T>], labels: &[u8]) -> f32 {
-    let n = series.len().min(labels.len());
+/// scores 0; a sample with `max(a, b) = 0` scores 0. Series beyond `N` are ignored.
+pub fn silhouette<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], labels: &[u8]) -> f32 {
+    let n = series.len().min(labels.len()).min(N);
     let mut sizes = [0usize; K];
     for &l in labels.iter().take(n) {
         if let Some(s) = sizes.get_mut(usize::from(l)) {
@@ -69,23 +69,28 @@ pub fn silhouette<const K: usize, const T: usize>(series: &[Series<T>], labels: 
     if sizes.iter().filter(|&&s| s > 0).count() < 2 {
         return 0.0;
     }
-    let mut total = 0.0f32;
+    // Sum of distances from each sample to each cluster (each pair computed once).
+    let mut sums = [[0.0f32; K]; N];
     for (i, (si, &li)) in series.iter().zip(labels).enumerate().take(n) {
+        for (j, (sj, &lj)) in series.iter().zip(labels).enumerate().take(n).skip(i + 1) {
+            let d = distance(si, sj);
+            if let Some(s) = sums.get_mut(i).and_then(|r| r.get_mut(usize::from(lj))) {
+                *s += d;
+            }
+            if let Some(s) = sums.get_mut(j).and_then(|r| r.get_mut(usize::from(li))) {
+                *s += d;
+            }
+        }
+    }
+    let mut total = 0.0f32;
+    for (row, &li) in sums.iter().zip(labels).take(n) {
         let own = sizes.get(usize::from(li)).copied().unwrap_or(0);
         if own <= 1 {
             continue; // a singleton scores 0
         }
-        let mut sums = [0.0f32; K];
-        for (j, (sj, &lj)) in series.iter().zip(labels).enumerate().take(n) {
-            if i != j {
-                if let Some(s) = sums.get_mut(usize::from(lj)) {
-                    *s += distance(si, sj);
-                }
-            }
-        }
         let mut a = 0.0;
         let mut b = f32::INFINITY;
-        for (k, (&sum, &size)) in sums.iter().zip(sizes.iter()).enumerate() {
+        for (k, (&sum, &size)) in row.iter().zip(sizes.iter()).enumerate() {
             if k == usize::from(li) {
                 a = sum / (size - 1) as f32;
             } else if size > 0 {
@@ -105,9 +110,10 @@ pub fn reward(f1: f32, silhouette: f32, alpha: f32) -> f32 {
     (1.0 - alpha) * f1 + alpha * silhouette
 }
 
-/// Scores a 2-clustering: F1 against `classes` when every class is known, silhouette, reward.
-pub fn score<const T: usize>(series: &[Series<T>], labels: &[u8], classes: &[Option<u8>], alpha: f32) -> Score {
-    let s = silhouette::<2, T>(series, labels);
+/// Scores a 2-clustering of at most `N` series: F1 against `classes` when every class is
+/// known, silhouette, reward.
+pub fn score<const N: usize, const T: usize>(series: &[Series<T>], labels: &[u8], classes: &[Option<u8>], alpha: f32) -> Score {
+    let s = silhouette::<N, 2, T>(series, labels);
     if !labels.is_empty() && classes.len() == labels.len() && classes.iter().all(Option::is_some) {
         let (f, swapped) = best_of_mappings(labels, || classes.iter().map(|c| c.unwrap_or(0)));
         Score { reward: reward(f, s, alpha), f1: Some(f), silhouette: s, swapped }
@@ -147,10 +153,10 @@ mod tests {
     #[test]
     fn matches_scikit_learn() {
         let s = data();
-        assert!((silhouette::<2, 2>(&s, &LABELS) - 0.664_043_2).abs() < 1e-5);
+        assert!((silhouette::<8, 2, 2>(&s, &LABELS) - 0.664_043_2).abs() < 1e-5);
         assert_eq!(f1_best_mapping(&LABELS, &CLASSES), (0.75, true));
         let single = [0, 0, 0, 0, 0, 0, 0, 1];
-        assert!((silhouette::<2, 2>(&s, &single) - -0.207_689_5).abs() < 1e-5);
+        assert!((silhouette::<8, 2, 2>(&s, &single) - -0.207_689_5).abs() < 1e-5);
         let (f, swapped) = f1_best_mapping(&single, &CLASSES);
         assert!((f - 0.545_454_5).abs() < 1e-6 && swapped);
     }
@@ -159,19 +165,19 @@ mod tests {
     fn edge_cases() {
         let s = data();
         // One cluster: silhouette 0, F1 2/3 with 4 + 4.
-        assert_eq!(silhouette::<2, 2>(&s, &[0; 8]), 0.0);
+        assert_eq!(silhouette::<8, 2, 2>(&s, &[0; 8]), 0.0);
         let classes = [0, 0, 0, 0, 1, 1, 1, 1];
         let (f, _) = f1_best_mapping(&[0; 8], &classes);
         assert!((f - 2.0 / 3.0).abs() < 1e-6);
         // Identical series in two clusters: every distance is 0, silhouette 0, no NaN.
         let same = [s[0]; 8];
-        assert_eq!(silhouette::<2, 2>(&same, &[0, 1, 0, 1, 0, 1, 0, 1]), 0.0);
+        assert_eq!(silhouette::<8, 2, 2>(&same, &[0, 1, 0, 1, 0, 1, 0, 1]), 0.0);
         // Perfect separation.
         let (f, _) = f1_best_mapping(&[1, 1, 1, 1, 0, 0, 0, 0], &classes);
         assert_eq!(f, 1.0);
-        let sc = score(&s, &LABELS, &CLASSES.map(Some), 0.3);
+        let sc = score::<8, 2>(&s, &LABELS, &CLASSES.map(Some), 0.3);
         assert!((sc.reward - (0.7 * 0.75 + 0.3 * 0.664_043_2)).abs() < 1e-5);
-        let unknown = score(&s, &LABELS, &[None; 8], 0.3);
+        let unknown = score::<8, 2>(&s, &LABELS, &[None; 8], 0.3);
         assert_eq!(unknown.f1, None);
         assert_eq!(unknown.reward, unknown.silhouette);
     }

@@ -83,6 +83,16 @@ impl<const T: usize> Series<T> {
         }
     }
 
+    /// Adds `other` value by value (over the common length).
+    pub fn add_assign(&mut self, other: &Self) {
+        let n = self.len.min(other.len);
+        for (a, b) in self.samples.iter_mut().zip(other.samples.iter()).take(n) {
+            for (x, y) in a.iter_mut().zip(b.iter()) {
+                *x += y;
+            }
+        }
+    }
+
     /// Squared Euclidean distance between two series over their common length.
     pub fn distance_sq(&self, other: &Self) -> f32 {
         self.flat().iter().zip(other.flat()).map(|(a, b)| (a - b) * (a - b)).sum()

@@ -1,1 +1,426 @@
-fn main() {}
+//! `causal-probe`: run the heap-free learner on the simulated planetary bench, reproduce the
+//! paper's Tables 2-4, classify new objects with a learned action, and report the core's
+//! resource budget and the bench's speed.
+
+use causal_probe_core::classify::classify;
+use causal_probe_core::hal::Environments;
+use causal_probe_core::kmeans::{self, Clustering, KMeansOptions};
+use causal_probe_core::rng;
+use causal_probe_core::score;
+use causal_probe_sim::bench::SimBench;
+use causal_probe_sim::report::{self, TableRow};
+use causal_probe_sim::runner::{self, SeedResult};
+use causal_probe_sim::scenario::{Factor, Scenario, case_file};
+use causal_probe_sim::world::World;
+use causal_probe_sim::{ENVIRONMENTS, SAMPLES, SimAction, SimSeries, budget, plot};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "causal-probe", version, about = "Interaction-based causal learning for a planetary rover arm, on a simulated bench")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Case {
+    Mass,
+    Friction,
+    Gravity,
+}
+
+impl From<Case> for Factor {
+    fn from(c: Case) -> Self {
+        match c {
+            Case::Mass => Factor::Mass,
+            Case::Friction => Factor::Friction,
+            Case::Gravity => Factor::Gravity,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Profile {
+    /// 1 mm sensor (SCENARIO.md's default).
+    Default,
+    /// Exact positions, the paper's method as SCENARIO.md fixes it.
+    Paper,
+}
+
+#[derive(clap::Args, Clone)]
+struct ScenarioArgs {
+    /// Test case (its scenario file in assets/scenarios).
+    #[arg(long, value_enum, default_value = "mass")]
+    case: Case,
+    /// A scenario file to use instead of the case's shipped one.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Actions per iteration.
+    #[arg(long)]
+    actions: Option<usize>,
+    /// CEM iterations.
+    #[arg(long)]
+    iterations: Option<usize>,
+    /// Environments per action (even).
+    #[arg(long)]
+    envs: Option<usize>,
+    /// Sensor profile.
+    #[arg(long, value_enum, default_value = "default")]
+    profile: Profile,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run S seeds of the learner and report final, last-iteration mean and held-out scores.
+    Run {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Seeds 0..S.
+        #[arg(long, default_value_t = 4)]
+        seeds: u64,
+        /// Output folder.
+        #[arg(long, default_value = "out/run")]
+        out: PathBuf,
+    },
+    /// The paper's Tables 2-4: 3 cases x 10/20/40/60 actions, beside the paper's numbers.
+    Reproduce {
+        /// Seeds per row.
+        #[arg(long, default_value_t = 16)]
+        seeds: u64,
+        /// Output folder.
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+        /// Cases to run.
+        #[arg(long, value_enum, value_delimiter = ',', default_values = ["mass", "friction", "gravity"])]
+        cases: Vec<Case>,
+        /// Actions per iteration, one row each.
+        #[arg(long, value_delimiter = ',', default_values_t = [10usize, 20, 40, 60])]
+        actions: Vec<usize>,
+        /// Profiles to run.
+        #[arg(long, value_enum, value_delimiter = ',', default_values = ["default", "paper"])]
+        profiles: Vec<Profile>,
+        /// CEM iterations.
+        #[arg(long)]
+        iterations: Option<usize>,
+    },
+    /// Classify K new random objects with a learned action and its centroids.
+    Classify {
+        /// A results.json written by `run`.
+        #[arg(long)]
+        results: PathBuf,
+        /// Objects to classify.
+        #[arg(long, default_value_t = 32)]
+        objects: usize,
+        /// Which run (seed) of the file to use; default: the best held-out one.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Seed of the new objects.
+        #[arg(long, default_value_t = 1000)]
+        draw_seed: u64,
+    },
+    /// The core's RAM per structure and the measured stack use of a learner run.
+    Budget {
+        /// Also write the report to this markdown file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Rollouts/s, physics steps/s, share of time in the physics step, time to score an action.
+    Bench {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Rollouts to time.
+        #[arg(long, default_value_t = 64)]
+        rollouts: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { scenario, seeds, out } => cmd_run(&scenario, seeds, &out),
+        Command::Reproduce { seeds, out, cases, actions, profiles, iterations } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations),
+        Command::Classify { results, objects, seed, draw_seed } => cmd_classify(&results, objects, seed, draw_seed),
+        Command::Budget { out } => cmd_budget(out.as_deref()),
+        Command::Bench { scenario, rollouts } => cmd_bench(&scenario, rollouts),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
+    let path = a.scenario.clone().unwrap_or_else(|| case_file(a.case.into()));
+    let mut s = Scenario::load(&path).map_err(|e| e.to_string())?;
+    if let Some(m) = a.actions {
+        s.learning.actions = m;
+    }
+    if let Some(i) = a.iterations {
+        s.learning.iterations = i;
+    }
+    if let Some(n) = a.envs {
+        s.learning.environments = n;
+    }
+    if a.profile == Profile::Paper {
+        s.sensor.resolution = 0.0;
+        s.sensor.noise_sigma = 0.0;
+    }
+    // Flags override the file: validate again, naming the flag's field.
+    s.validate().map_err(|e| format!("{e} (after command-line flags)"))?;
+    Ok(s)
+}
+
+fn progress(total: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(total);
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} rollouts, eta {eta}") {
+        pb.set_style(style);
+    }
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn mkdir(dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))
+}
+
+/// Runs `seeds` seeds of a scenario with a progress bar.
+fn run_seeds(s: &Scenario, seeds: u64, label: &str) -> Result<Vec<SeedResult>, String> {
+    let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
+    let l = &s.learning;
+    let per_seed = (l.iterations * l.actions * l.environments + l.heldout_environments) as u64;
+    let pb = progress(per_seed * seeds, label);
+    let per_iteration = (l.actions * l.environments) as u64;
+    let mut results = Vec::new();
+    for seed in 0..seeds {
+        let r = runner::run_seed(s, &asset, seed, |_| pb.inc(per_iteration)).map_err(|e| format!("seed {seed}: {e}"))?;
+        pb.inc(l.heldout_environments as u64);
+        results.push(r);
+    }
+    pb.finish_and_clear();
+    Ok(results)
+}
+
+fn dt_sample(s: &Scenario) -> f64 {
+    1.0 / s.trial.sample_hz
+}
+
+fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &str) -> Result<(), String> {
+    mkdir(out)?;
+    let json = serde_json::to_string_pretty(&report::results_json(s, results)).map_err(|e| format!("results.json: {e}"))?;
+    report::write(&out.join("results.json"), &json)?;
+    report::write(&out.join("history.csv"), &report::history_csv(results).map_err(|e| format!("history.csv: {e}"))?)?;
+    let curve = runner::mean_curve(results, s.learning.iterations);
+    plot::reward_curves(&out.join("reward_curve"), title, &[(format!("{} actions", s.learning.actions), curve)])?;
+    if let Some(best) = results.iter().filter(|r| r.heldout.score.is_some()).max_by(|a, b| {
+        let ra = a.heldout.score.map_or(f32::MIN, |x| x.reward);
+        let rb = b.heldout.score.map_or(f32::MIN, |x| x.reward);
+        ra.total_cmp(&rb)
+    }) {
+        let classes: Vec<u8> = best.heldout.environments.iter().map(|e| e.class).collect();
+        let series = report::series_for_plot(&best.heldout.series, &best.heldout.labels, &classes);
+        let t = format!("{title}: seed {} best action on {} held-out objects", best.seed, series.len());
+        plot::clustered_series(&out.join("clustered_series"), &t, &series, dt_sample(s))?;
+    }
+    Ok(())
+}
+
+fn cmd_run(a: &ScenarioArgs, seeds: u64, out: &Path) -> Result<(), String> {
+    if seeds == 0 {
+        return Err("--seeds must be at least 1".into());
+    }
+    let s = load_scenario(a)?;
+    let started = Instant::now();
+    println!(
+        "causal-probe run: case {} ({}), {} actions x {} iterations x {} environments, sensor resolution {} m, {} seeds",
+        s.case.name,
+        s.source.as_ref().map_or("built-in".into(), |p| p.display().to_string()),
+        s.learning.actions,
+        s.learning.iterations,
+        s.learning.environments,
+        s.sensor.resolution,
+        seeds
+    );
+    let results = run_seeds(&s, seeds, &format!("{} {}", s.case.name, s.learning.actions))?;
+    print!("{}", report::seeds_table(&results));
+    let title = format!("{}: {} actions per iteration, {} seeds", s.case.name, s.learning.actions, seeds);
+    write_run_outputs(&s, &results, out, &title)?;
+    let rollouts: u64 = results.iter().map(|r| r.rollouts).sum();
+    let secs = started.elapsed().as_secs_f64();
+    println!("{rollouts} rollouts in {secs:.1} s ({:.0} rollouts/s); wrote {}/{{results.json, history.csv, reward_curve.png/svg, clustered_series.png/svg}}", rollouts as f64 / secs, out.display());
+    Ok(())
+}
+
+fn cmd_reproduce(seeds: u64, out: &Path, cases: &[Case], actions: &[usize], profiles: &[Profile], iterations: Option<usize>) -> Result<(), String> {
+    if seeds == 0 {
+        return Err("--seeds must be at least 1".into());
+    }
+    mkdir(out)?;
+    let started = Instant::now();
+    let mut md = String::from("# causal-probe reproduction of Tables 2-4\n\n");
+    md.push_str(&format!("Command: `causal-probe reproduce --seeds {seeds}`; R/F/S = mean over seeds of the best action of the last iteration; held-out = that action on fresh environments.\n\n"));
+    for &case in cases {
+        for &profile in profiles {
+            let profile_name = match profile {
+                Profile::Default => "default (1 mm sensor)",
+                Profile::Paper => "paper-faithful (exact)",
+            };
+            let mut rows = Vec::new();
+            let mut curves = Vec::new();
+            for &m in actions {
+                let args = ScenarioArgs { case, scenario: None, actions: Some(m), iterations, envs: None, profile };
+                let s = load_scenario(&args)?;
+                let label = format!("{} {} {m}", s.case.name, if profile == Profile::Paper { "paper" } else { "default" });
+                let results = run_seeds(&s, seeds, &label)?;
+                let sub = out.join(format!("{}-{}-{m}", s.case.name, if profile == Profile::Paper { "paper" } else { "default" }));
+                write_run_outputs(&s, &results, &sub, &label)?;
+                let row = TableRow { actions: m, final_rfs: runner::mean_final(&results), heldout_rfs: runner::mean_heldout(&results), seeds: results.len() };
+                println!("{label}: final R {:.3} F {:.3} S {:.3} | held-out R {:.3} F {:.3} S {:.3}", row.final_rfs[0], row.final_rfs[1], row.final_rfs[2], row.heldout_rfs[0], row.heldout_rfs[1], row.heldout_rfs[2]);
+                curves.push((format!("{m} actions"), runner::mean_curve(&results, s.learning.iterations)));
+                rows.push(row);
+            }
+            let factor: Factor = case.into();
+            md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
+            md.push_str(&report::markdown_table(factor, "causal-probe", &rows));
+            md.push('\n');
+            let stem = out.join(format!("curves-{}-{}", factor.name(), if profile == Profile::Paper { "paper" } else { "default" }));
+            plot::reward_curves(&stem, &format!("{} ({profile_name})", factor.name()), &curves)?;
+            md.push_str(&format!("![{}]({}.png)\n\n", factor.name(), stem.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())));
+        }
+    }
+    let secs = started.elapsed().as_secs_f64();
+    md.push_str(&format!("Wall time: {secs:.0} s on {} threads.\n", rayon::current_num_threads()));
+    report::write(&out.join("results.md"), &md)?;
+    print!("{md}");
+    Ok(())
+}
+
+fn cmd_classify(path: &Path, objects: usize, seed: Option<u64>, draw_seed: u64) -> Result<(), String> {
+    if objects == 0 {
+        return Err("--objects must be at least 1".into());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let results: report::ResultsJson = serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", path.display()))?;
+    let mut s = results.scenario.clone();
+    s.source = Some(case_file(s.case.factor));
+    s.validate().map_err(|e| format!("{}: scenario inside: {e}", path.display()))?;
+    let run = match seed {
+        Some(k) => results.runs.iter().find(|r| r.seed == k).ok_or_else(|| format!("{}: no run with seed {k}", path.display()))?,
+        None => results
+            .runs
+            .iter()
+            .filter(|r| r.final_best.is_some())
+            .max_by(|a, b| a.heldout.map_or(f32::MIN, |h| h.reward).total_cmp(&b.heldout.map_or(f32::MIN, |h| h.reward)))
+            .ok_or_else(|| format!("{}: no run has a learned action", path.display()))?,
+    };
+    let learned_json = run.final_best.as_ref().ok_or_else(|| format!("{}: seed {} has no learned action", path.display(), run.seed))?;
+    let learned = report::learned_from_json(learned_json).map_err(|e| format!("{}: seed {}: {e}", path.display(), run.seed))?;
+    if learned.class_of_cluster(0).is_none() {
+        return Err(format!("{}: seed {} learned without true classes; its clusters name no class", path.display(), run.seed));
+    }
+    let mut bench = SimBench::new(&s, draw_seed).map_err(|e| e.to_string())?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(draw_seed);
+    let envs: Vec<_> = (0..objects).map(|_| {
+        let class = rng::index(&mut rng, 2) as u8;
+        bench.draw_environment(class)
+    }).collect();
+    let mut correct = 0;
+    println!("classifying {objects} new {} objects with seed {}'s learned action {:?}", s.case.name, run.seed, learned.action.steps);
+    for (i, env) in envs.iter().enumerate() {
+        let mut series = SimSeries::new();
+        bench.rollout(env, &learned.action, i as u64 + 1, &mut series).map_err(|e| format!("object {i}: {e}"))?;
+        let c = classify(&learned, &series).map_err(|e| format!("object {i}: {e}"))?;
+        let ok = c.class == Some(env.class);
+        correct += usize::from(ok);
+        println!(
+            "object {i:3}: {} = {:8.3}, true class {}, predicted {} (distances {:.3} / {:.3}) {}",
+            s.case.name,
+            env.factor,
+            env.class,
+            c.class.map_or("-".into(), |k| k.to_string()),
+            c.distances[0],
+            c.distances[1],
+            if ok { "ok" } else { "WRONG" }
+        );
+    }
+    println!("accuracy: {correct}/{objects} = {:.3}", correct as f64 / objects as f64);
+    Ok(())
+}
+
+fn cmd_budget(out: Option<&Path>) -> Result<(), String> {
+    let md = budget::markdown();
+    print!("{md}");
+    if let Some(p) = out {
+        report::write(p, &md)?;
+    }
+    Ok(())
+}
+
+fn cmd_bench(a: &ScenarioArgs, rollouts: usize) -> Result<(), String> {
+    let s = load_scenario(a)?;
+    let mut bench = SimBench::new(&s, 7).map_err(|e| e.to_string())?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let actions: Vec<SimAction> = (0..rollouts)
+        .map(|_| {
+            let mut act = SimAction::default();
+            for v in act.flat_mut() {
+                *v = rng::uniform(&mut rng, -0.5, 0.5);
+            }
+            act
+        })
+        .collect();
+    bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
+    let envs = bench.environments().to_vec();
+    // Single thread: per-core rollouts/s and the physics share.
+    let (arm, plan, exec) = (bench.arm(), bench.plan(), bench.exec());
+    let mut physics = std::time::Duration::ZERO;
+    let mut steps = 0u64;
+    let started = Instant::now();
+    for (i, act) in actions.iter().enumerate() {
+        let env = &envs[i % envs.len()];
+        let mut world = World::new(bench.spec().clone(), env.params);
+        let mut noise = Xoshiro256PlusPlus::seed_from_u64(i as u64);
+        let mut series = SimSeries::new();
+        let r = causal_probe_core::trajectory::execute(&mut world, &arm, &plan, &exec, act, &mut noise, &mut series);
+        physics += world.physics_time;
+        steps += u64::from(world.tick());
+        if let Err(e) = r {
+            println!("rollout {i} failed: {e}");
+        }
+    }
+    let single = started.elapsed().as_secs_f64();
+    // All threads: the bench's own parallel batch.
+    let batches = rollouts.div_ceil(ENVIRONMENTS).max(1);
+    let mut series = vec![SimSeries::new(); ENVIRONMENTS];
+    let mut classes = vec![None; ENVIRONMENTS];
+    let started = Instant::now();
+    for act in actions.iter().take(batches) {
+        bench.run(act, &mut series, &mut classes).map_err(|e| e.to_string())?;
+    }
+    let parallel = started.elapsed().as_secs_f64();
+    // Scoring one action: k-means (4 restarts) + F1 + silhouette on 16 series.
+    let opts = KMeansOptions::default();
+    let mut cl = Clustering::<ENVIRONMENTS, 2, SAMPLES>::default();
+    let reps = 2000;
+    let started = Instant::now();
+    for _ in 0..reps {
+        kmeans::fit(&series, &opts, &mut rng, &mut cl).map_err(|e| e.to_string())?;
+        std::hint::black_box(score::score::<ENVIRONMENTS, SAMPLES>(&series, cl.labels(), &classes, 0.3));
+    }
+    let scoring = started.elapsed().as_secs_f64() / f64::from(reps);
+    println!("bench: case {}, {} single-thread rollouts of random actions, then {} parallel batches of {}", s.case.name, rollouts, batches, ENVIRONMENTS);
+    println!("  single thread:   {:.1} rollouts/s per core ({:.2} ms per rollout)", rollouts as f64 / single, 1e3 * single / rollouts as f64);
+    println!("  physics steps:   {:.0} steps/s per core ({} steps)", steps as f64 / single, steps);
+    println!("  physics share:   {:.1}% of rollout time inside the physics step", 100.0 * physics.as_secs_f64() / single);
+    println!("  all {} threads:  {:.1} rollouts/s", rayon::current_num_threads(), (batches * ENVIRONMENTS) as f64 / parallel);
+    println!("  score an action: {:.1} us (k-means x4 restarts + F1 + silhouette, 16 x 50 x 3)", scoring * 1e6);
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! The core's resource budget: bytes of every core structure at the reference capacities, and
+//! the measured stack high-water mark of a learner run (by painting the stack).
+
+use causal_probe_core::arm::ArmModel;
+use causal_probe_core::cem::Cem;
+use causal_probe_core::kmeans::Clustering;
+use causal_probe_core::learner::{Evaluator, IterationRecord, Learned, Learner, LearnerOptions};
+use causal_probe_core::reference::{ACTIONS, CLUSTERS, ENVIRONMENTS, ITERATIONS, SAMPLES, WAYPOINTS};
+use causal_probe_core::series::Series;
+use causal_probe_core::synthetic::SyntheticBatch;
+use causal_probe_core::trajectory::{self, Action, ExecOptions, KinematicRig, TrialPlan};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::hint::black_box;
+use std::mem::size_of;
+
+/// The learner at the reference capacities (W 3, T 50, N 16, M 60, I 20).
+pub type ReferenceLearner = Learner<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, ITERATIONS>;
+
+/// `(structure, bytes)` of every core structure at the reference capacities.
+pub fn sizes() -> Vec<(&'static str, usize)> {
+    vec![
+        ("Learner<W3,T50,N16,M60,I20> (the whole learning state)", size_of::<ReferenceLearner>()),
+        ("  Evaluator<T50,N16> (series, classes, clustering of one action)", size_of::<Evaluator<SAMPLES, ENVIRONMENTS>>()),
+        ("  Clustering<N16,K2,T50>", size_of::<Clustering<ENVIRONMENTS, CLUSTERS, SAMPLES>>()),
+        ("  Learned<W3,T50> (action + 2 centroids)", size_of::<Learned<WAYPOINTS, SAMPLES>>()),
+        ("  Cem<W3>", size_of::<Cem<WAYPOINTS>>()),
+        ("  IterationRecord", size_of::<IterationRecord>()),
+        ("Series<T50>", size_of::<Series<SAMPLES>>()),
+        ("Action<W3>", size_of::<Action<WAYPOINTS>>()),
+        ("ArmModel", size_of::<ArmModel>()),
+        ("TrialPlan", size_of::<TrialPlan>()),
+        ("ExecOptions", size_of::<ExecOptions>()),
+        ("LearnerOptions", size_of::<LearnerOptions>()),
+        ("Xoshiro256PlusPlus (the PRNG)", size_of::<Xoshiro256PlusPlus>()),
+    ]
+}
+
+const PAINT: usize = 256 * 1024;
+const COLOUR: u8 = 0xA5;
+
+/// Paints `PAINT` bytes of stack below the caller; returns the lowest painted address.
+#[inline(never)]
+fn paint() -> usize {
+    let mut buf = [0u8; PAINT];
+    buf.fill(COLOUR);
+    black_box(&mut buf);
+    buf.as_ptr() as usize
+}
+
+/// Painted bytes still intact, counted upwards from `low`.
+#[inline(never)]
+#[allow(unsafe_code)]
+fn untouched(low: usize) -> usize {
+    let base = low as *const u8;
+    let mut n = 0;
+    // SAFETY: `low..low + PAINT` lies inside this thread's stack mapping (it was `paint`'s
+    // buffer, below the current frame, in a thread with a 4 x PAINT stack), so every byte is
+    // mapped and readable; volatile reads of plain bytes. Measurement code in the std harness
+    // only, never in the core.
+    while n < PAINT && unsafe { std::ptr::read_volatile(base.add(n)) } == COLOUR {
+        n += 1;
+    }
+    n
+}
+
+/// Stack bytes `work` used, measured by painting (run in a fresh thread with a large stack).
+pub fn measure_stack<F: FnOnce() + Send + 'static>(work: F) -> usize {
+    let handle = std::thread::Builder::new().stack_size(4 * PAINT).spawn(move || {
+        let low = paint();
+        let top = black_box(&low) as *const usize as usize;
+        work();
+        let intact = untouched(low);
+        // Used = from the caller's frame down to the highest overwritten painted byte.
+        top.saturating_sub(low + intact)
+    });
+    handle.ok().and_then(|h| h.join().ok()).unwrap_or(0)
+}
+
+/// Stack high-water of one whole learner run (20 iterations x 20 actions on the synthetic
+/// batch) with the learner itself held outside the stack, as flight software would hold it
+/// in a static.
+pub fn learner_run_stack() -> usize {
+    measure_stack(|| {
+        let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new::<()>(LearnerOptions::default()) {
+            Ok(l) => l,
+            Err(_) => return,
+        });
+        let mut batch: Box<SyntheticBatch<ENVIRONMENTS>> = Box::new(SyntheticBatch::new(1));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let _ = black_box(learner.run(&mut *batch, &mut rng));
+    })
+}
+
+/// Stack high-water of one trial's `execute` against the kinematic rig.
+pub fn trial_stack() -> usize {
+    measure_stack(|| {
+        let arm = ArmModel::default();
+        let plan = TrialPlan::default();
+        let action = Action { steps: [[0.3, 0.1, -0.4], [0.2, -0.4, 0.1], [-0.5, 0.2, 0.4]] };
+        let mut rig = KinematicRig::default();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        let mut series = Series::<SAMPLES>::new();
+        let _ = black_box(trajectory::execute(&mut rig, &arm, &plan, &ExecOptions::default(), &action, &mut rng, &mut series));
+    })
+}
+
+/// The budget as a markdown report.
+pub fn markdown() -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(s, "| structure | bytes |\n| --- | --- |");
+    for (name, bytes) in sizes() {
+        let _ = writeln!(s, "| {name} | {bytes} |");
+    }
+    let _ = writeln!(s, "\n| measured stack high-water | bytes |\n| --- | --- |");
+    let _ = writeln!(s, "| one learner run (learner state outside the stack) | {} |", learner_run_stack());
+    let _ = writeln!(s, "| one trial `execute` (kinematic rig) | {} |", trial_stack());
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[inline(never)]
+    fn use_stack(n: usize) -> u8 {
+        let mut buf = [0u8; 20_000];
+        for (i, b) in buf.iter_mut().enumerate().take(n) {
+            *b = i as u8;
+        }
+        black_box(&mut buf);
+        buf[n / 2]
+    }
+
+    #[test]
+    fn painting_sees_a_known_frame() {
+        let used = measure_stack(|| {
+            black_box(use_stack(20_000));
+        });
+        assert!((20_000..40_000).contains(&used), "measured {used} bytes for a 20,000-byte frame");
+        let idle = measure_stack(|| {});
+        assert!(idle < 4_096, "measured {idle} bytes for no work");
+    }
+}

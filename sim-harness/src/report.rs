@@ -1,0 +1,312 @@
+//! Results as files: `results.json` (every iteration of every seed, the best actions, their
+//! centroids, the held-out scores and the scenario itself), `history.csv`, and the markdown
+//! tables of `reproduce` beside the paper's numbers.
+
+use crate::runner::{SeedResult, mean_final, mean_heldout, mean_last_iteration};
+use crate::scenario::{Factor, Scenario};
+use crate::{SimAction, SimLearned, SimSeries};
+use causal_probe_core::learner::{IterationRecord, Learned};
+use causal_probe_core::score::Score;
+use causal_probe_core::series::Series;
+use causal_probe_core::trajectory::Action;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A score as stored.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScoreJson {
+    /// Reward R.
+    pub reward: f32,
+    /// F1 (null when the classes were unknown).
+    pub f1: Option<f32>,
+    /// Silhouette S.
+    pub silhouette: f32,
+    /// Cluster 0 stands for class 1.
+    pub swapped: bool,
+}
+
+impl From<Score> for ScoreJson {
+    fn from(s: Score) -> Self {
+        Self { reward: s.reward, f1: s.f1, silhouette: s.silhouette, swapped: s.swapped }
+    }
+}
+
+impl From<ScoreJson> for Score {
+    fn from(s: ScoreJson) -> Self {
+        Self { reward: s.reward, f1: s.f1, silhouette: s.silhouette, swapped: s.swapped }
+    }
+}
+
+/// An iteration as stored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IterationJson {
+    /// From 1.
+    pub iteration: u32,
+    /// Best action's score.
+    pub best: ScoreJson,
+    /// Mean reward of the iteration's actions.
+    pub mean_reward: f32,
+    /// Mean F1.
+    pub mean_f1: Option<f32>,
+    /// Mean silhouette.
+    pub mean_silhouette: f32,
+    /// Mean CEM sigma after the update.
+    pub mean_sigma: f32,
+    /// Failed actions.
+    pub failed: u32,
+}
+
+impl From<&IterationRecord> for IterationJson {
+    fn from(r: &IterationRecord) -> Self {
+        Self {
+            iteration: r.iteration,
+            best: r.best.into(),
+            mean_reward: r.mean_reward,
+            mean_f1: r.mean_f1,
+            mean_silhouette: r.mean_silhouette,
+            mean_sigma: r.mean_sigma,
+            failed: r.failed,
+        }
+    }
+}
+
+/// A learned action as stored: the action, its score, its two centroids (50 x 3 each).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LearnedJson {
+    /// Displacements (m).
+    pub action: Vec<[f32; 3]>,
+    /// Score when found.
+    pub score: ScoreJson,
+    /// Centroid series of cluster 0 and 1.
+    pub centroids: [Vec<[f32; 3]>; 2],
+    /// Iteration that found it.
+    pub iteration: u32,
+}
+
+impl From<&SimLearned> for LearnedJson {
+    fn from(l: &SimLearned) -> Self {
+        Self {
+            action: l.action.steps.to_vec(),
+            score: l.score.into(),
+            centroids: [l.centroids[0].samples().to_vec(), l.centroids[1].samples().to_vec()],
+            iteration: l.iteration,
+        }
+    }
+}
+
+/// What is wrong with a stored learned action.
+pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, String> {
+    let steps: [[f32; 3]; crate::WAYPOINTS] =
+        j.action.clone().try_into().map_err(|v: Vec<[f32; 3]>| format!("action has {} displacement vectors, this build needs {}", v.len(), crate::WAYPOINTS))?;
+    let action: SimAction = Action { steps };
+    action.validate().map_err(|e| format!("action step {} axis {} is not finite ({})", e.step, e.axis, e.value))?;
+    let mut centroids = [Series::new(); 2];
+    for (k, c) in j.centroids.iter().enumerate() {
+        if c.len() > crate::SAMPLES {
+            return Err(format!("centroid {k} has {} samples, this build holds {}", c.len(), crate::SAMPLES));
+        }
+        for s in c {
+            if !s.iter().all(|v| v.is_finite()) {
+                return Err(format!("centroid {k} holds a non-finite value"));
+            }
+            centroids[k].push(*s).map_err(|_| format!("centroid {k} is too long"))?;
+        }
+    }
+    Ok(Learned { action, score: j.score.into(), centroids, iteration: j.iteration })
+}
+
+/// One seed as stored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeedJson {
+    /// The seed.
+    pub seed: u64,
+    /// Every iteration.
+    pub history: Vec<IterationJson>,
+    /// Best action of the last iteration.
+    pub final_best: Option<LearnedJson>,
+    /// Best action of any iteration.
+    pub best_ever: Option<LearnedJson>,
+    /// Held-out score of `final_best` (null if a held-out trial failed).
+    pub heldout: Option<ScoreJson>,
+    /// Held-out environments.
+    pub heldout_environments: usize,
+    /// Why learning stopped.
+    pub stop: String,
+    /// Rollouts.
+    pub rollouts: u64,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// Means over seeds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SummaryJson {
+    /// Seeds.
+    pub seeds: usize,
+    /// Mean final R, F, S (best action of the last iteration).
+    pub final_rfs: [f64; 3],
+    /// Mean of the last iteration's mean R, F, S.
+    pub last_iteration_mean_rfs: [f64; 3],
+    /// Mean held-out R, F, S.
+    pub heldout_rfs: [f64; 3],
+    /// Total rollouts.
+    pub rollouts: u64,
+    /// Total wall time (s).
+    pub seconds: f64,
+}
+
+/// The whole `results.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResultsJson {
+    /// Program version.
+    pub version: String,
+    /// The scenario the runs used (every number).
+    pub scenario: Scenario,
+    /// Means.
+    pub summary: SummaryJson,
+    /// Per seed.
+    pub runs: Vec<SeedJson>,
+}
+
+/// Builds the stored form of a set of seed results.
+pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson {
+    let runs = results
+        .iter()
+        .map(|r| SeedJson {
+            seed: r.seed,
+            history: r.history.iter().map(IterationJson::from).collect(),
+            final_best: r.final_best.as_ref().map(LearnedJson::from),
+            best_ever: r.best_ever.as_ref().map(LearnedJson::from),
+            heldout: r.heldout.score.map(ScoreJson::from),
+            heldout_environments: r.heldout.environments.len(),
+            stop: format!("{:?}", r.stop),
+            rollouts: r.rollouts,
+            seconds: r.seconds,
+        })
+        .collect();
+    ResultsJson {
+        version: env!("CARGO_PKG_VERSION").into(),
+        scenario: scenario.clone(),
+        summary: SummaryJson {
+            seeds: results.len(),
+            final_rfs: mean_final(results),
+            last_iteration_mean_rfs: mean_last_iteration(results),
+            heldout_rfs: mean_heldout(results),
+            rollouts: results.iter().map(|r| r.rollouts).sum(),
+            seconds: results.iter().map(|r| r.seconds).sum(),
+        },
+        runs,
+    }
+}
+
+/// `history.csv`: one row per seed and iteration.
+pub fn history_csv(results: &[SeedResult]) -> Result<String, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["seed", "iteration", "best_r", "best_f", "best_s", "mean_r", "mean_f", "mean_s", "mean_sigma", "failed"])?;
+    for r in results {
+        for h in &r.history {
+            let f = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
+            w.write_record([
+                r.seed.to_string(),
+                h.iteration.to_string(),
+                h.best.reward.to_string(),
+                f(h.best.f1),
+                h.best.silhouette.to_string(),
+                h.mean_reward.to_string(),
+                f(h.mean_f1),
+                h.mean_silhouette.to_string(),
+                h.mean_sigma.to_string(),
+                h.failed.to_string(),
+            ])?;
+        }
+    }
+    let bytes = w.into_inner().map_err(|e| e.into_error())?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Writes a text file, naming it in the error.
+pub fn write(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// The paper's Tables 2-4: (actions, R, F, S).
+pub fn paper_table(factor: Factor) -> [(usize, f64, f64, f64); 4] {
+    match factor {
+        Factor::Mass => [(10, 0.656, 0.775, 0.379), (20, 0.783, 0.867, 0.587), (40, 0.890, 0.938, 0.779), (60, 0.941, 0.973, 0.868)],
+        Factor::Friction => [(10, 0.695, 0.811, 0.423), (20, 0.748, 0.842, 0.530), (40, 0.885, 0.937, 0.765), (60, 0.929, 0.968, 0.839)],
+        Factor::Gravity => [(10, 0.571, 0.705, 0.261), (20, 0.735, 0.805, 0.572), (40, 0.951, 0.969, 0.910), (60, 0.946, 0.961, 0.912)],
+    }
+}
+
+/// One row of a reproduction table.
+#[derive(Clone, Debug)]
+pub struct TableRow {
+    /// Actions per iteration.
+    pub actions: usize,
+    /// Mean final R, F, S.
+    pub final_rfs: [f64; 3],
+    /// Mean held-out R, F, S.
+    pub heldout_rfs: [f64; 3],
+    /// Seeds.
+    pub seeds: usize,
+}
+
+/// A markdown table of a case: the paper beside causal-probe (in-sample and held-out).
+pub fn markdown_table(factor: Factor, profile: &str, rows: &[TableRow]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "| actions | paper R | paper F | paper S | {profile} R | F | S | held-out R | F | S | seeds |");
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for row in rows {
+        let paper = paper_table(factor).into_iter().find(|p| p.0 == row.actions);
+        let p = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+        let [r, f, si] = row.final_rfs;
+        let [hr, hf, hs] = row.heldout_rfs;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {r:.3} | {f:.3} | {si:.3} | {hr:.3} | {hf:.3} | {hs:.3} | {} |",
+            row.actions,
+            p(paper.map(|x| x.1)),
+            p(paper.map(|x| x.2)),
+            p(paper.map(|x| x.3)),
+            row.seeds
+        );
+    }
+    s
+}
+
+/// A per-seed text table for `run`.
+pub fn seeds_table(results: &[SeedResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "seed | final R     F     S   | last-iter mean R | held-out R     F     S   | rollouts | s");
+    for r in results {
+        let b = r.last().map(|l| l.best).unwrap_or_default();
+        let m = r.last().map_or(f32::NAN, |l| l.mean_reward);
+        let h = r.heldout.score;
+        let hv = |f: fn(&Score) -> f32| h.as_ref().map_or("  fail".to_string(), |h| format!("{:.3}", f(h)));
+        let _ = writeln!(
+            s,
+            "{:4} | {:.3} {:.3} {:.3} | {:16.3} | {:>6} {:>5} {:>5} | {:8} | {:.0}",
+            r.seed,
+            b.reward,
+            b.f1.unwrap_or(f32::NAN),
+            b.silhouette,
+            m,
+            hv(|h| h.reward),
+            hv(|h| h.f1.unwrap_or(f32::NAN)),
+            hv(|h| h.silhouette),
+            r.rollouts,
+            r.seconds
+        );
+    }
+    let [fr, ff, fs] = mean_final(results);
+    let [mr, _, _] = mean_last_iteration(results);
+    let [hr, hf, hs] = mean_heldout(results);
+    let _ = writeln!(s, "mean | {fr:.3} {ff:.3} {fs:.3} | {mr:16.3} | {hr:>6.3} {hf:>5.3} {hs:>5.3} |");
+    s
+}
+
+/// Series of the held-out run grouped for plotting: (x-positions over time, cluster label, class).
+pub fn series_for_plot(series: &[SimSeries], labels: &[u8], classes: &[u8]) -> Vec<(Vec<[f32; 3]>, u8, u8)> {
+    series.iter().zip(labels).zip(classes).map(|((s, l), c)| (s.samples().to_vec(), *l, *c)).collect()
+}

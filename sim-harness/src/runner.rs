@@ -1,0 +1,193 @@
+//! Runs of the learner on the simulated bench: one run = one seed = the whole CEM loop, then
+//! the final best action scored on fresh held-out environments it never saw.
+
+use crate::bench::{BenchError, Environment, SimBench};
+use crate::scenario::Scenario;
+use crate::world::{ArmAsset, SimError};
+use crate::{HELDOUT, SAMPLES, SimLearned, SimLearner, SimSeries};
+use causal_probe_core::learner::{Evaluator, IterationRecord, LearnerError, Progress, Scored, StopReason};
+use causal_probe_core::score::Score;
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::fmt;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Why a run failed.
+#[derive(Debug)]
+pub enum RunError {
+    /// The arm asset could not be loaded.
+    Sim(SimError),
+    /// The learner failed (bad options or a fatal bench error).
+    Learner(LearnerError<BenchError>),
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Sim(e) => write!(f, "{e}"),
+            Self::Learner(LearnerError::Batch(e)) => write!(f, "bench failed: {e}"),
+            Self::Learner(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<LearnerError<BenchError>> for RunError {
+    fn from(e: LearnerError<BenchError>) -> Self {
+        Self::Learner(e)
+    }
+}
+
+/// The held-out evaluation of an action.
+#[derive(Clone, Debug)]
+pub struct HeldOut {
+    /// Its score, or `None` when a trial failed.
+    pub score: Option<Score>,
+    /// The environments it ran in.
+    pub environments: Vec<Environment>,
+    /// Their series.
+    pub series: Vec<SimSeries>,
+    /// Their cluster labels.
+    pub labels: Vec<u8>,
+}
+
+/// Everything one seed produced.
+#[derive(Clone, Debug)]
+pub struct SeedResult {
+    /// The seed.
+    pub seed: u64,
+    /// Per-iteration history.
+    pub history: Vec<IterationRecord>,
+    /// Best action of the last iteration (the paper's reported result).
+    pub final_best: Option<SimLearned>,
+    /// Best action of any iteration.
+    pub best_ever: Option<SimLearned>,
+    /// Why learning stopped.
+    pub stop: StopReason,
+    /// Held-out evaluation of `final_best`.
+    pub heldout: HeldOut,
+    /// Rollouts run (learning and held-out).
+    pub rollouts: u64,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+impl SeedResult {
+    /// The last iteration's record.
+    pub fn last(&self) -> Option<&IterationRecord> {
+        self.history.last()
+    }
+}
+
+/// Loads the asset of a scenario once, to share between seeds.
+///
+/// # Errors
+/// [`RunError::Sim`] for an unusable asset.
+pub fn load_asset(scenario: &Scenario) -> Result<Arc<ArmAsset>, RunError> {
+    ArmAsset::load(&scenario.urdf_path(), scenario.world.arm_friction as f32).map(Arc::new).map_err(RunError::Sim)
+}
+
+/// Runs the learner for one seed, calling `on_iteration` after each iteration.
+///
+/// # Errors
+/// [`RunError`] when the learner cannot run or the bench fails fatally.
+pub fn run_seed(
+    scenario: &Scenario,
+    asset: &Arc<ArmAsset>,
+    seed: u64,
+    mut on_iteration: impl FnMut(&IterationRecord),
+) -> Result<SeedResult, RunError> {
+    let started = Instant::now();
+    let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed);
+    let counter = bench.rollout_counter();
+    let options = scenario.learner_options();
+    let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options)?);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let stop = loop {
+        let progress = learner.step(&mut bench, &mut rng)?;
+        if let Some(r) = learner.history().last() {
+            on_iteration(r);
+        }
+        if let Progress::Done(reason) = progress {
+            break reason;
+        }
+    };
+    let final_best = learner.last_best().copied();
+    let heldout = match &final_best {
+        Some(b) => evaluate_heldout(&mut bench, b, scenario, &mut rng)?,
+        None => HeldOut { score: None, environments: Vec::new(), series: Vec::new(), labels: Vec::new() },
+    };
+    Ok(SeedResult {
+        seed,
+        history: learner.history().to_vec(),
+        final_best,
+        best_ever: learner.best_ever().copied(),
+        stop,
+        heldout,
+        rollouts: counter.load(std::sync::atomic::Ordering::Relaxed),
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Scores `learned.action` on the scenario's number of fresh held-out environments.
+///
+/// # Errors
+/// [`RunError::Learner`] for a fatal bench error.
+pub fn evaluate_heldout(bench: &mut SimBench, learned: &SimLearned, scenario: &Scenario, rng: &mut Xoshiro256PlusPlus) -> Result<HeldOut, RunError> {
+    let n = scenario.learning.heldout_environments;
+    let mut eval: Box<Evaluator<SAMPLES, HELDOUT>> = Box::default();
+    let scored = eval.evaluate(bench, &learned.action, n, &scenario.learner_options(), rng)?;
+    Ok(HeldOut {
+        score: match scored {
+            Scored::Ok(s) => Some(s),
+            Scored::Failed(_) => None,
+        },
+        environments: bench.environments().to_vec(),
+        series: eval.series[..n].to_vec(),
+        labels: eval.clustering.labels().to_vec(),
+    })
+}
+
+/// Mean of an iterator of numbers (NaN when empty).
+pub fn mean(values: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    if n == 0 { f64::NAN } else { s / n as f64 }
+}
+
+/// The mean final (best of last iteration) R, F, S over seeds.
+pub fn mean_final(results: &[SeedResult]) -> [f64; 3] {
+    let score = |r: &SeedResult| r.last().map(|l| l.best).unwrap_or_default();
+    [
+        mean(results.iter().map(|r| f64::from(score(r).reward))),
+        mean(results.iter().map(|r| f64::from(score(r).f1.unwrap_or(0.0)))),
+        mean(results.iter().map(|r| f64::from(score(r).silhouette))),
+    ]
+}
+
+/// The mean held-out R, F, S over seeds (a failed held-out run counts as R = F = S = 0).
+pub fn mean_heldout(results: &[SeedResult]) -> [f64; 3] {
+    let score = |r: &SeedResult| r.heldout.score.unwrap_or(Score { reward: 0.0, f1: Some(0.0), silhouette: 0.0, swapped: false });
+    [
+        mean(results.iter().map(|r| f64::from(score(r).reward))),
+        mean(results.iter().map(|r| f64::from(score(r).f1.unwrap_or(0.0)))),
+        mean(results.iter().map(|r| f64::from(score(r).silhouette))),
+    ]
+}
+
+/// The mean over seeds of the last iteration's mean R, F, S.
+pub fn mean_last_iteration(results: &[SeedResult]) -> [f64; 3] {
+    [
+        mean(results.iter().filter_map(|r| r.last()).map(|l| f64::from(l.mean_reward))),
+        mean(results.iter().filter_map(|r| r.last()).map(|l| f64::from(l.mean_f1.unwrap_or(0.0)))),
+        mean(results.iter().filter_map(|r| r.last()).map(|l| f64::from(l.mean_silhouette))),
+    ]
+}
+
+/// Mean best reward per iteration over seeds (a seed that stopped early holds its last value).
+pub fn mean_curve(results: &[SeedResult], iterations: usize) -> Vec<f64> {
+    (0..iterations)
+        .map(|i| mean(results.iter().filter_map(|r| r.history.get(i).or(r.history.last())).map(|h| f64::from(h.best.reward))))
+        .collect()
+}
