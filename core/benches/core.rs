@@ -22,26 +22,47 @@ fn bench_ik(c: &mut Criterion) {
     let below_ground = Vec3::new(1.2, 0.1, -0.4);
     let behind = Vec3::new(-0.4, 0.3, 1.9);
     c.bench_function("ik/reachable", |b| b.iter(|| ik::solve(&arm, black_box(&reachable), &o)));
-    c.bench_function("ik/projected_below_ground", |b| b.iter(|| ik::solve(&arm, black_box(&below_ground), &o)));
-    c.bench_function("ik/projected_behind_and_high", |b| b.iter(|| ik::solve(&arm, black_box(&behind), &o)));
+    c.bench_function("ik/projected_below_ground", |b| {
+        b.iter(|| ik::solve(&arm, black_box(&below_ground), &o))
+    });
+    c.bench_function("ik/projected_behind_and_high", |b| {
+        b.iter(|| ik::solve(&arm, black_box(&behind), &o))
+    });
 }
 
 fn bench_trial(c: &mut Criterion) {
     let arm = ArmModel::default();
     let plan = TrialPlan::default();
-    let action = Action { steps: [[0.3, 0.1, -0.2], [0.2, -0.1, 0.1], [-0.2, 0.2, -0.3]] };
-    let mut rig = KinematicRig { object: [1.4, 0.0, 0.125], ..Default::default() };
+    let action = Action {
+        steps: [[0.3, 0.1, -0.2], [0.2, -0.1, 0.1], [-0.2, 0.2, -0.3]],
+    };
+    let mut rig = KinematicRig {
+        object: [1.4, 0.0, 0.125],
+        ..Default::default()
+    };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let mut series = Series::<50>::new();
     c.bench_function("trial/600_ticks_kinematic", |b| {
-        b.iter(|| trajectory::execute(&mut rig, &arm, &plan, &ExecOptions::default(), black_box(&action), &mut rng, &mut series))
+        b.iter(|| {
+            trajectory::execute(
+                &mut rig,
+                &arm,
+                &plan,
+                &ExecOptions::default(),
+                black_box(&action),
+                &mut rng,
+                &mut series,
+            )
+        })
     });
 }
 
 fn bench_score(c: &mut Criterion) {
     let mut batch = SyntheticBatch::<16>::new(1);
     batch.draw(16).unwrap();
-    let action = Action { steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]] };
+    let action = Action {
+        steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
+    };
     let mut series = [Series::<50>::new(); 16];
     let mut classes = [None; 16];
     batch.run(&action, &mut series, &mut classes).unwrap();

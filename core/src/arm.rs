@@ -78,9 +78,21 @@ impl Default for ArmModel {
             effector_radius: 0.05,
             ground_height: 0.0,
             joints: [
-                JointLimit { lower: -90.0 * DEG, upper: 90.0 * DEG, max_torque: 460.0 },
-                JointLimit { lower: 0.0, upper: 150.0 * DEG, max_torque: 460.0 },
-                JointLimit { lower: -180.0 * DEG, upper: 0.0, max_torque: 240.0 },
+                JointLimit {
+                    lower: -90.0 * DEG,
+                    upper: 90.0 * DEG,
+                    max_torque: 460.0,
+                },
+                JointLimit {
+                    lower: 0.0,
+                    upper: 150.0 * DEG,
+                    max_torque: 460.0,
+                },
+                JointLimit {
+                    lower: -180.0 * DEG,
+                    upper: 0.0,
+                    max_torque: 240.0,
+                },
             ],
             max_effector_speed: 2.0,
         }
@@ -124,7 +136,12 @@ impl core::fmt::Display for ArmError {
         match self {
             Self::NonFinite { field, value } => write!(f, "arm field `{field}` is not finite ({value})"),
             Self::NotPositive { field, value } => write!(f, "arm field `{field}` must be > 0, got {value}"),
-            Self::BadRange { joint, lower, upper, reason } => write!(
+            Self::BadRange {
+                joint,
+                lower,
+                upper,
+                reason,
+            } => write!(
                 f,
                 "{} joint range [{lower}, {upper}] rad: {reason}",
                 JOINT_NAMES.get(*joint).copied().unwrap_or("?")
@@ -164,7 +181,10 @@ impl ArmModel {
             }
         }
         if self.effector_radius < 0.0 {
-            return Err(ArmError::NotPositive { field: "effector_radius", value: self.effector_radius });
+            return Err(ArmError::NotPositive {
+                field: "effector_radius",
+                value: self.effector_radius,
+            });
         }
         if (self.upper_arm - self.forearm).abs() < 1e-4 {
             return Err(ArmError::EqualLinks);
@@ -176,9 +196,17 @@ impl ArmModel {
                 }
             }
             if lim.max_torque <= 0.0 {
-                return Err(ArmError::NotPositive { field: "max_torque", value: lim.max_torque });
+                return Err(ArmError::NotPositive {
+                    field: "max_torque",
+                    value: lim.max_torque,
+                });
             }
-            let bad = |reason| ArmError::BadRange { joint, lower: lim.lower, upper: lim.upper, reason };
+            let bad = |reason| ArmError::BadRange {
+                joint,
+                lower: lim.lower,
+                upper: lim.upper,
+                reason,
+            };
             if lim.lower >= lim.upper {
                 return Err(bad("lower limit must be below upper limit"));
             }
@@ -251,7 +279,10 @@ mod tests {
 
     #[test]
     fn bad_models_are_rejected_with_their_field() {
-        let arm = ArmModel { forearm: f32::NAN, ..ArmModel::default() };
+        let arm = ArmModel {
+            forearm: f32::NAN,
+            ..ArmModel::default()
+        };
         assert!(matches!(arm.validate(), Err(ArmError::NonFinite { field: "forearm", .. })));
         let mut arm = ArmModel::default();
         arm.joints[2].upper = 0.5;

@@ -30,7 +30,14 @@ pub struct CemOptions {
 impl Default for CemOptions {
     /// SCENARIO.md: box [-0.5, 0.5] m, 20% elites (at least 2), beta 0.7, floor 1e-3.
     fn default() -> Self {
-        Self { low: -0.5, high: 0.5, elite_fraction: 0.2, min_elites: 2, smoothing: 0.7, sigma_floor: 1e-3 }
+        Self {
+            low: -0.5,
+            high: 0.5,
+            elite_fraction: 0.2,
+            min_elites: 2,
+            smoothing: 0.7,
+            sigma_floor: 1e-3,
+        }
     }
 }
 
@@ -65,7 +72,10 @@ impl core::fmt::Display for CemError {
         match self {
             Self::Option { field, value } => write!(f, "CEM option `{field}` is out of range ({value})"),
             Self::Count { actions, rewards, elites } => {
-                write!(f, "CEM update with {actions} actions and {rewards} rewards ({elites} elites needed)")
+                write!(
+                    f,
+                    "CEM update with {actions} actions and {rewards} rewards ({elites} elites needed)"
+                )
             }
             Self::NanReward { index } => write!(f, "reward of action {index} is NaN"),
         }
@@ -106,7 +116,11 @@ impl CemOptions {
 /// Rank of action `i` by reward, 0 = best; ties rank the earlier action first.
 pub fn rank(rewards: &[f32], i: usize) -> usize {
     let ri = rewards.get(i).copied().unwrap_or(f32::NEG_INFINITY);
-    rewards.iter().enumerate().filter(|&(j, &rj)| rj > ri || (rj == ri && j < i)).count()
+    rewards
+        .iter()
+        .enumerate()
+        .filter(|&(j, &rj)| rj > ri || (rj == ri && j < i))
+        .count()
 }
 
 /// The sampling distribution of the cross-entropy method over actions of `W` vectors.
@@ -154,7 +168,11 @@ impl<const W: usize> Cem<W> {
         let o = &self.options;
         for a in out.iter_mut() {
             for ((v, &m), &s) in a.flat_mut().iter_mut().zip(self.mean.flat()).zip(self.sigma.flat()) {
-                *v = if self.updates == 0 { rng::uniform(rng, o.low, o.high) } else { rng::normal(rng, m, s).clamp(o.low, o.high) };
+                *v = if self.updates == 0 {
+                    rng::uniform(rng, o.low, o.high)
+                } else {
+                    rng::normal(rng, m, s).clamp(o.low, o.high)
+                };
             }
         }
     }
@@ -168,7 +186,11 @@ impl<const W: usize> Cem<W> {
         let n = actions.len();
         let e = self.options.elites(n);
         if n != rewards.len() || n == 0 {
-            return Err(CemError::Count { actions: n, rewards: rewards.len(), elites: e });
+            return Err(CemError::Count {
+                actions: n,
+                rewards: rewards.len(),
+                elites: e,
+            });
         }
         if let Some(index) = rewards.iter().position(|r| r.is_nan()) {
             return Err(CemError::NanReward { index });
@@ -222,7 +244,13 @@ mod tests {
                 }
                 cem.update(&actions, &rewards).unwrap();
             }
-            let err: f32 = cem.mean.flat().iter().zip(goal.iter()).map(|(x, g)| (x - g).abs()).fold(0.0, f32::max);
+            let err: f32 = cem
+                .mean
+                .flat()
+                .iter()
+                .zip(goal.iter())
+                .map(|(x, g)| (x - g).abs())
+                .fold(0.0, f32::max);
             assert!(err < 0.05, "seed {seed}: mean {:?} err {err}", cem.mean);
             assert!(cem.mean_sigma() < 0.05, "sigma {}", cem.mean_sigma());
         }
@@ -237,7 +265,10 @@ mod tests {
         let mut cem = Cem::<3>::new(o).unwrap();
         let a = [Action::<3>::default(); 4];
         assert!(matches!(cem.update(&a, &[0.0; 3]), Err(CemError::Count { .. })));
-        assert!(matches!(cem.update(&a, &[0.0, f32::NAN, 0.0, 0.0]), Err(CemError::NanReward { index: 1 })));
+        assert!(matches!(
+            cem.update(&a, &[0.0, f32::NAN, 0.0, 0.0]),
+            Err(CemError::NanReward { index: 1 })
+        ));
         let first = Cem::<3>::new(o).unwrap();
         assert!((first.sigma.steps[0][0] - 1.0 / 12f32.sqrt()).abs() < 1e-6);
         assert_eq!(Cem::<3>::best_index(&[0.1, 0.5, 0.5, 0.2]), Some(1));

@@ -46,14 +46,21 @@ impl core::fmt::Display for ClassifyError {
 pub fn classify<const W: usize, const T: usize>(learned: &Learned<W, T>, series: &Series<T>) -> Result<Classification, ClassifyError> {
     let expected = learned.centroids[0].len();
     if series.len() != expected {
-        return Err(ClassifyError::Length { len: series.len(), expected });
+        return Err(ClassifyError::Length {
+            len: series.len(),
+            expected,
+        });
     }
     if !series.is_finite() {
         return Err(ClassifyError::NonFinite);
     }
     let distances = learned.centroids.map(|c| score::distance(series, &c));
     let cluster = usize::from(distances[1] < distances[0]);
-    Ok(Classification { cluster, class: learned.class_of_cluster(cluster), distances })
+    Ok(Classification {
+        cluster,
+        class: learned.class_of_cluster(cluster),
+        distances,
+    })
 }
 
 #[cfg(test)]
@@ -76,7 +83,11 @@ mod tests {
         let mut series = [Series::<50>::new(); 16];
         let mut classes = [None; 16];
         batch.run(&learned.action, &mut series, &mut classes).unwrap();
-        let correct = series.iter().zip(classes.iter()).filter(|(s, c)| classify(&learned, s).unwrap().class == **c).count();
+        let correct = series
+            .iter()
+            .zip(classes.iter())
+            .filter(|(s, c)| classify(&learned, s).unwrap().class == **c)
+            .count();
         assert!(correct >= 15, "{correct} of 16");
         let short = Series::<50>::new();
         assert_eq!(classify(&learned, &short), Err(ClassifyError::Length { len: 0, expected: 50 }));

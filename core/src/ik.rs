@@ -57,7 +57,11 @@ impl core::fmt::Display for IkError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             Self::NonFinite { axis, value } => {
-                write!(f, "IK target coordinate {} is not finite ({value})", ["x", "y", "z"].get(*axis).unwrap_or(&"?"))
+                write!(
+                    f,
+                    "IK target coordinate {} is not finite ({value})",
+                    ["x", "y", "z"].get(*axis).unwrap_or(&"?")
+                )
             }
         }
     }
@@ -113,7 +117,11 @@ fn planar_reachable(arm: &ArmModel, r: f32, z: f32, tol: f32) -> Option<(f32, f3
     let (a, b) = planar_raw(arm, r, z)?;
     let (sh, el) = (&arm.joints[SHOULDER], &arm.joints[ELBOW]);
     // An elbow at -π may come back as +π from atan2.
-    let b = if b > el.upper + tol && b - TAU >= el.lower - tol { b - TAU } else { b };
+    let b = if b > el.upper + tol && b - TAU >= el.lower - tol {
+        b - TAU
+    } else {
+        b
+    };
     (sh.contains(a, tol) && el.contains(b, tol)).then_some((sh.clamp(a), el.clamp(b)))
 }
 
@@ -176,7 +184,12 @@ fn arcs(arm: &ArmModel) -> [Arc; 4] {
             held_angle: b,
         }
     };
-    [shoulder_arc(sh.lower), shoulder_arc(sh.upper), elbow_arc(el.lower), elbow_arc(el.upper)]
+    [
+        shoulder_arc(sh.lower),
+        shoulder_arc(sh.upper),
+        elbow_arc(el.lower),
+        elbow_arc(el.upper),
+    ]
 }
 
 /// Nearest reachable in-plane point to `(r, z)`: `(squared distance, a, b)`.
@@ -282,7 +295,12 @@ pub fn solve(arm: &ArmModel, target: &Vec3, options: &IkOptions) -> Result<IkSol
     };
     let reached = arm.forward(&angles);
     let distance = (reached - target).norm();
-    Ok(IkSolution { angles, reached, projected: distance > options.tolerance.max(1e-5), distance })
+    Ok(IkSolution {
+        angles,
+        reached,
+        projected: distance > options.tolerance.max(1e-5),
+        distance,
+    })
 }
 
 #[cfg(test)]
@@ -378,7 +396,11 @@ mod tests {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
         let mut projected = 0;
         for _ in 0..1000 {
-            let p = Vec3::new(uniform(&mut rng, -1.0, 2.8), uniform(&mut rng, -2.0, 2.0), uniform(&mut rng, -1.5, 2.5));
+            let p = Vec3::new(
+                uniform(&mut rng, -1.0, 2.8),
+                uniform(&mut rng, -2.0, 2.0),
+                uniform(&mut rng, -1.5, 2.5),
+            );
             let sol = solve(&arm, &p, &IkOptions::default()).unwrap();
             assert!(arm.within_limits(&sol.angles, 0.0));
             assert!(sol.reached.z >= arm.min_effector_height() - 1e-5);
@@ -390,7 +412,11 @@ mod tests {
                 }
             }
             let grid_best = grid_best.sqrt();
-            assert!(sol.distance <= grid_best + 1e-5, "target {p:?}: ik {} grid {grid_best} {sol:?}", sol.distance);
+            assert!(
+                sol.distance <= grid_best + 1e-5,
+                "target {p:?}: ik {} grid {grid_best} {sol:?}",
+                sol.distance
+            );
             if sol.projected {
                 projected += 1;
             }

@@ -24,7 +24,11 @@ pub struct KMeansOptions {
 impl Default for KMeansOptions {
     /// SCENARIO.md: 4 restarts, at most 50 iterations, tolerance 1e-6.
     fn default() -> Self {
-        Self { restarts: 4, max_iterations: 50, tolerance: 1e-6 }
+        Self {
+            restarts: 4,
+            max_iterations: 50,
+            tolerance: 1e-6,
+        }
     }
 }
 
@@ -99,7 +103,14 @@ pub struct Clustering<const N: usize, const K: usize, const T: usize> {
 
 impl<const N: usize, const K: usize, const T: usize> Default for Clustering<N, K, T> {
     fn default() -> Self {
-        Self { labels: [0; N], len: 0, centroids: [Series::new(); K], sizes: [0; K], inertia: f32::INFINITY, iterations: 0 }
+        Self {
+            labels: [0; N],
+            len: 0,
+            centroids: [Series::new(); K],
+            sizes: [0; K],
+            inertia: f32::INFINITY,
+            iterations: 0,
+        }
     }
 }
 
@@ -126,10 +137,16 @@ impl<const N: usize, const K: usize, const T: usize> Clustering<N, K, T> {
 /// Checks the input and returns the common series length.
 fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o: &KMeansOptions) -> Result<usize, KMeansError> {
     if series.len() < K || K == 0 || K > u8::MAX as usize {
-        return Err(KMeansError::TooFewSeries { series: series.len(), clusters: K });
+        return Err(KMeansError::TooFewSeries {
+            series: series.len(),
+            clusters: K,
+        });
     }
     if series.len() > N {
-        return Err(KMeansError::Capacity { series: series.len(), capacity: N });
+        return Err(KMeansError::Capacity {
+            series: series.len(),
+            capacity: N,
+        });
     }
     if o.restarts == 0 {
         return Err(KMeansError::Option { field: "restarts" });
@@ -143,7 +160,11 @@ fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o
     let expected = series.first().map_or(0, Series::len);
     for (index, s) in series.iter().enumerate() {
         if s.len() != expected || expected == 0 {
-            return Err(KMeansError::Length { index, len: s.len(), expected });
+            return Err(KMeansError::Length {
+                index,
+                len: s.len(),
+                expected,
+            });
         }
         if !s.is_finite() {
             return Err(KMeansError::NonFinite { index });
@@ -153,11 +174,7 @@ fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o
 }
 
 /// k-means++ seeding into `c.centroids`.
-fn seed<R: Rng + ?Sized, const N: usize, const K: usize, const T: usize>(
-    series: &[Series<T>],
-    rng: &mut R,
-    c: &mut Clustering<N, K, T>,
-) {
+fn seed<R: Rng + ?Sized, const N: usize, const K: usize, const T: usize>(series: &[Series<T>], rng: &mut R, c: &mut Clustering<N, K, T>) {
     let n = series.len();
     let mut d2 = [f32::INFINITY; N];
     let first = rng::index(rng, n);
@@ -337,13 +354,25 @@ mod tests {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
         let mut c = Clustering::<2, 2, 4>::default();
         let s = [Series::<4>::new(); 3];
-        assert!(matches!(fit(&s[..1], &KMeansOptions::default(), &mut rng, &mut c), Err(KMeansError::TooFewSeries { .. })));
-        assert!(matches!(fit(&s, &KMeansOptions::default(), &mut rng, &mut c), Err(KMeansError::Capacity { .. })));
-        assert!(matches!(fit(&s[..2], &KMeansOptions::default(), &mut rng, &mut c), Err(KMeansError::Length { .. })));
+        assert!(matches!(
+            fit(&s[..1], &KMeansOptions::default(), &mut rng, &mut c),
+            Err(KMeansError::TooFewSeries { .. })
+        ));
+        assert!(matches!(
+            fit(&s, &KMeansOptions::default(), &mut rng, &mut c),
+            Err(KMeansError::Capacity { .. })
+        ));
+        assert!(matches!(
+            fit(&s[..2], &KMeansOptions::default(), &mut rng, &mut c),
+            Err(KMeansError::Length { .. })
+        ));
         let mut t = [Series::<4>::new(); 2];
         t[0].push([0.0; 3]).unwrap();
         t[1].push([f32::NAN, 0.0, 0.0]).unwrap();
-        assert!(matches!(fit(&t, &KMeansOptions::default(), &mut rng, &mut c), Err(KMeansError::NonFinite { index: 1 })));
+        assert!(matches!(
+            fit(&t, &KMeansOptions::default(), &mut rng, &mut c),
+            Err(KMeansError::NonFinite { index: 1 })
+        ));
     }
 
     /// Count of sets (of `trials`, 4..=12 series each) where `fit` ends above the exhaustive
@@ -357,13 +386,26 @@ mod tests {
             for x in s.iter_mut().take(n) {
                 let centre = if rng::index(&mut rng, 2) == 0 { 0.0 } else { sep };
                 for _ in 0..3 {
-                    let p = [rng::normal(&mut rng, centre, 0.2), rng::normal(&mut rng, 0.0, 0.2), rng::normal(&mut rng, 0.0, 0.2)];
+                    let p = [
+                        rng::normal(&mut rng, centre, 0.2),
+                        rng::normal(&mut rng, 0.0, 0.2),
+                        rng::normal(&mut rng, 0.0, 0.2),
+                    ];
                     x.push(p).unwrap();
                 }
             }
             let s = &s[..n];
             let mut c = Clustering::<12, 2, 3>::default();
-            fit(s, &KMeansOptions { restarts, ..Default::default() }, &mut rng, &mut c).unwrap();
+            fit(
+                s,
+                &KMeansOptions {
+                    restarts,
+                    ..Default::default()
+                },
+                &mut rng,
+                &mut c,
+            )
+            .unwrap();
             // Exhaustive: every labelling with series 0 in cluster 0.
             let mut best = f64::INFINITY;
             for mask in 0u32..(1 << (n - 1)) {
@@ -382,7 +424,10 @@ mod tests {
                 best = best.min(cost / n as f64);
             }
             let got = f64::from(c.inertia);
-            assert!(got >= best * (1.0 - 1e-4) - 1e-9, "k-means {got} below the exhaustive optimum {best}");
+            assert!(
+                got >= best * (1.0 - 1e-4) - 1e-9,
+                "k-means {got} below the exhaustive optimum {best}"
+            );
             if got > best * (1.0 + 1e-4) + 1e-9 {
                 worse += 1;
             }
@@ -399,6 +444,9 @@ mod tests {
         let clustered = worse_than_exhaustive(9, 1.0, 4, 400);
         let few = worse_than_exhaustive(9, 0.3, 4, 400);
         let many = worse_than_exhaustive(9, 0.3, 64, 400);
-        assert!(clustered <= 4 && few <= 160 && many <= 12 && many < few, "worse: clustered {clustered}; {few} with 4 restarts, {many} with 64");
+        assert!(
+            clustered <= 4 && few <= 160 && many <= 12 && many < few,
+            "worse: clustered {clustered}; {few} with 4 restarts, {many} with 64"
+        );
     }
 }

@@ -178,7 +178,11 @@ pub struct Evaluator<const T: usize, const N: usize> {
 
 impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
     fn default() -> Self {
-        Self { series: [Series::new(); N], classes: [None; N], clustering: Clustering::default() }
+        Self {
+            series: [Series::new(); N],
+            classes: [None; N],
+            clustering: Clustering::default(),
+        }
     }
 }
 
@@ -210,14 +214,27 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         R: Rng + ?Sized,
     {
         let (Some(series), Some(classes)) = (self.series.get_mut(..n), self.classes.get_mut(..n)) else {
-            return Err(LearnerError::Option { field: "environments", value: n, limit: N });
+            return Err(LearnerError::Option {
+                field: "environments",
+                value: n,
+                limit: N,
+            });
         };
         if let Err(e) = batch.run(action, series, classes) {
             let kind = hal::Error::kind(&e);
-            return if kind.is_trial_local() { Ok(Scored::Failed(kind)) } else { Err(LearnerError::Batch(e)) };
+            return if kind.is_trial_local() {
+                Ok(Scored::Failed(kind))
+            } else {
+                Err(LearnerError::Batch(e))
+            };
         }
         kmeans::fit(series, &options.kmeans, rng, &mut self.clustering).map_err(LearnerError::KMeans)?;
-        Ok(Scored::Ok(score::score::<N, T>(series, self.clustering.labels(), classes, options.alpha)))
+        Ok(Scored::Ok(score::score::<N, T>(
+            series,
+            self.clustering.labels(),
+            classes,
+            options.alpha,
+        )))
     }
 
     /// Draws `n` fresh environments, then scores `action` in them (the held-out evaluation).
@@ -237,7 +254,11 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         R: Rng + ?Sized,
     {
         if !(2..=N).contains(&n) {
-            return Err(LearnerError::Option { field: "environments", value: n, limit: N });
+            return Err(LearnerError::Option {
+                field: "environments",
+                value: n,
+                limit: N,
+            });
         }
         batch.draw(n).map_err(LearnerError::Batch)?;
         self.score(batch, action, n, options, rng)
@@ -245,7 +266,12 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
 
     /// The last scored action's result as a [`Learned`].
     pub fn learned<const W: usize>(&self, action: &Action<W>, score: Score, iteration: u32) -> Learned<W, T> {
-        Learned { action: *action, score, centroids: self.clustering.centroids, iteration }
+        Learned {
+            action: *action,
+            score,
+            centroids: self.clustering.centroids,
+            iteration,
+        }
     }
 }
 
@@ -284,15 +310,25 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             }
         }
         if !(0.0..=1.0).contains(&o.alpha) {
-            return Err(LearnerError::RealOption { field: "alpha", value: o.alpha });
+            return Err(LearnerError::RealOption {
+                field: "alpha",
+                value: o.alpha,
+            });
         }
         if let Some(t) = o.target_reward {
             if !t.is_finite() {
-                return Err(LearnerError::RealOption { field: "target_reward", value: t });
+                return Err(LearnerError::RealOption {
+                    field: "target_reward",
+                    value: t,
+                });
             }
         }
         if o.cem.elites(o.actions) < 1 {
-            return Err(LearnerError::Option { field: "actions", value: o.actions, limit: 1 });
+            return Err(LearnerError::Option {
+                field: "actions",
+                value: o.actions,
+                limit: 1,
+            });
         }
         let cem = Cem::new(o.cem).map_err(LearnerError::Cem)?;
         Ok(Self {
@@ -386,18 +422,27 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             }
             sum_r += *reward;
         }
-        self.cem.update(self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[])).map_err(LearnerError::Cem)?;
+        self.cem
+            .update(self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[]))
+            .map_err(LearnerError::Cem)?;
         let per = 1.0 / scored.max(1) as f32;
         let record = IterationRecord {
             iteration,
-            best: best.map(|b| b.score).unwrap_or(Score { reward: FAILED_REWARD, ..Score::default() }),
+            best: best.map(|b| b.score).unwrap_or(Score {
+                reward: FAILED_REWARD,
+                ..Score::default()
+            }),
             mean_reward: sum_r / m as f32,
             mean_f1: (f1_known && scored > 0).then_some(sum_f * per),
             mean_silhouette: sum_s * per,
             mean_sigma: self.cem.mean_sigma(),
             failed,
         };
-        self.history.push(record).map_err(|_| LearnerError::Option { field: "iterations", value: iteration as usize, limit: I })?;
+        self.history.push(record).map_err(|_| LearnerError::Option {
+            field: "iterations",
+            value: iteration as usize,
+            limit: I,
+        })?;
         self.last_best = best;
         if let Some(b) = best {
             if self.best_ever.is_none_or(|e| b.score.reward > e.score.reward) {
@@ -465,7 +510,10 @@ mod tests {
     fn target_reward_stops_early_and_step_after_end_is_an_error() {
         let mut batch = SyntheticBatch::<16>::new(1);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-        let opts = LearnerOptions { target_reward: Some(0.9), ..Default::default() };
+        let opts = LearnerOptions {
+            target_reward: Some(0.9),
+            ..Default::default()
+        };
         let mut l = L::new::<core::convert::Infallible>(opts).unwrap();
         assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::TargetReached);
         assert!(l.history().len() < 20);
@@ -474,11 +522,30 @@ mod tests {
 
     #[test]
     fn capacities_are_checked() {
-        let too_many = LearnerOptions { actions: 21, ..Default::default() };
-        assert!(matches!(L::new::<()>(too_many), Err(LearnerError::Option { field: "actions", value: 21, limit: 20 })));
-        let one_env = LearnerOptions { environments: 1, ..Default::default() };
-        assert!(matches!(L::new::<()>(one_env), Err(LearnerError::Option { field: "environments", .. })));
-        let alpha = LearnerOptions { alpha: f32::NAN, ..Default::default() };
+        let too_many = LearnerOptions {
+            actions: 21,
+            ..Default::default()
+        };
+        assert!(matches!(
+            L::new::<()>(too_many),
+            Err(LearnerError::Option {
+                field: "actions",
+                value: 21,
+                limit: 20
+            })
+        ));
+        let one_env = LearnerOptions {
+            environments: 1,
+            ..Default::default()
+        };
+        assert!(matches!(
+            L::new::<()>(one_env),
+            Err(LearnerError::Option { field: "environments", .. })
+        ));
+        let alpha = LearnerOptions {
+            alpha: f32::NAN,
+            ..Default::default()
+        };
         assert!(matches!(L::new::<()>(alpha), Err(LearnerError::RealOption { field: "alpha", .. })));
     }
 
@@ -487,9 +554,17 @@ mod tests {
         let run = || {
             let mut batch = SyntheticBatch::<16>::new(5);
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-            let mut l = Learner::<3, 50, 16, 10, 5>::new::<core::convert::Infallible>(LearnerOptions { iterations: 5, actions: 10, ..Default::default() }).unwrap();
+            let mut l = Learner::<3, 50, 16, 10, 5>::new::<core::convert::Infallible>(LearnerOptions {
+                iterations: 5,
+                actions: 10,
+                ..Default::default()
+            })
+            .unwrap();
             l.run(&mut batch, &mut rng).unwrap();
-            (l.history().iter().copied().collect::<heapless::Vec<_, 5>>(), *l.last_best().unwrap())
+            (
+                l.history().iter().copied().collect::<heapless::Vec<_, 5>>(),
+                *l.last_best().unwrap(),
+            )
         };
         let (a, b) = (run(), run());
         assert_eq!(a.0.len(), b.0.len());

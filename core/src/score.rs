@@ -116,9 +116,19 @@ pub fn score<const N: usize, const T: usize>(series: &[Series<T>], labels: &[u8]
     let s = silhouette::<N, 2, T>(series, labels);
     if !labels.is_empty() && classes.len() == labels.len() && classes.iter().all(Option::is_some) {
         let (f, swapped) = best_of_mappings(labels, || classes.iter().map(|c| c.unwrap_or(0)));
-        Score { reward: reward(f, s, alpha), f1: Some(f), silhouette: s, swapped }
+        Score {
+            reward: reward(f, s, alpha),
+            f1: Some(f),
+            silhouette: s,
+            swapped,
+        }
     } else {
-        Score { reward: s, f1: None, silhouette: s, swapped: false }
+        Score {
+            reward: s,
+            f1: None,
+            silhouette: s,
+            swapped: false,
+        }
     }
 }
 

@@ -30,7 +30,10 @@ impl<const T: usize> Default for Series<T> {
 impl<const T: usize> Series<T> {
     /// An empty series.
     pub const fn new() -> Self {
-        Self { samples: [[0.0; 3]; T], len: 0 }
+        Self {
+            samples: [[0.0; 3]; T],
+            len: 0,
+        }
     }
 
     /// The capacity `T`.
@@ -116,7 +119,10 @@ pub struct SensorModel {
 impl Default for SensorModel {
     /// SCENARIO.md's sensor: 1 mm resolution, no noise.
     fn default() -> Self {
-        Self { resolution: 1e-3, noise_sigma: 0.0 }
+        Self {
+            resolution: 1e-3,
+            noise_sigma: 0.0,
+        }
     }
 }
 
@@ -137,7 +143,10 @@ impl core::fmt::Display for SensorError {
 
 impl SensorModel {
     /// The paper-faithful sensor: exact positions.
-    pub const EXACT: Self = Self { resolution: 0.0, noise_sigma: 0.0 };
+    pub const EXACT: Self = Self {
+        resolution: 0.0,
+        noise_sigma: 0.0,
+    };
 
     /// Checks that both fields are finite and non-negative.
     ///
@@ -164,7 +173,11 @@ impl SensorModel {
                 // f32 nearest to 1.4, not 1400 * 0.001.
                 let per_metre = 1.0 / self.resolution;
                 let whole = roundf(per_metre);
-                let per_metre = if (per_metre - whole).abs() < 1e-3 * whole.max(1.0) { whole } else { per_metre };
+                let per_metre = if (per_metre - whole).abs() < 1e-3 * whole.max(1.0) {
+                    whole
+                } else {
+                    per_metre
+                };
                 *v = roundf(*v * per_metre) / per_metre;
             }
         }
@@ -195,9 +208,19 @@ mod tests {
     fn sensor_rounds_to_millimetres() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
         let m = SensorModel::default().measure([1.40049, -0.0004, 0.1251], &mut rng);
-        assert!((m[0] - 1.400).abs() < 1e-6 && m[1].abs() < 1e-6 && (m[2] - 0.125).abs() < 1e-6, "{m:?}");
+        assert!(
+            (m[0] - 1.400).abs() < 1e-6 && m[1].abs() < 1e-6 && (m[2] - 0.125).abs() < 1e-6,
+            "{m:?}"
+        );
         let exact = SensorModel::EXACT.measure([1.40049, -0.0004, 0.1251], &mut rng);
         assert_eq!(exact, [1.40049, -0.0004, 0.1251]);
-        assert!(SensorModel { resolution: -1.0, noise_sigma: 0.0 }.validate().is_err());
+        assert!(
+            SensorModel {
+                resolution: -1.0,
+                noise_sigma: 0.0
+            }
+            .validate()
+            .is_err()
+        );
     }
 }

@@ -54,7 +54,14 @@ impl<const N: usize> Environments for SyntheticBatch<N> {
         }
         self.count = count;
         let half = count / 2;
-        for (i, ((f, u), c)) in self.factor.iter_mut().zip(self.nuisance.iter_mut()).zip(self.class.iter_mut()).enumerate().take(count) {
+        for (i, ((f, u), c)) in self
+            .factor
+            .iter_mut()
+            .zip(self.nuisance.iter_mut())
+            .zip(self.class.iter_mut())
+            .enumerate()
+            .take(count)
+        {
             *c = u8::from(i >= half);
             let peak = if *c == 0 { 1.0 } else { 2.0 };
             *f = rng::normal(&mut self.rng, peak, 1.0 / 12.0).max(0.1);

@@ -89,7 +89,14 @@ pub struct TrialPlan {
 impl Default for TrialPlan {
     /// 240 Hz, 0.5 s per segment, 1.0 s hold, 20 Hz sampling: 50 samples.
     fn default() -> Self {
-        Self { start: [1.0, 0.0, 0.3], dt: 1.0 / 240.0, segment_ticks: 120, hold_ticks: 240, sample_every: 12, samples: 50 }
+        Self {
+            start: [1.0, 0.0, 0.3],
+            dt: 1.0 / 240.0,
+            segment_ticks: 120,
+            hold_ticks: 240,
+            sample_every: 12,
+            samples: 50,
+        }
     }
 }
 
@@ -130,8 +137,15 @@ impl core::fmt::Display for PlanError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             Self::Field { field, value } => write!(f, "trial field `{field}` must be finite and > 0, got {value}"),
-            Self::SamplesExceedTrial { samples, sample_every, ticks } => {
-                write!(f, "{samples} samples every {sample_every} ticks do not fit in a trial of {ticks} ticks")
+            Self::SamplesExceedTrial {
+                samples,
+                sample_every,
+                ticks,
+            } => {
+                write!(
+                    f,
+                    "{samples} samples every {sample_every} ticks do not fit in a trial of {ticks} ticks"
+                )
             }
             Self::TooLong { ticks } => write!(f, "trial of {ticks} ticks exceeds the limit of {MAX_TICKS}"),
             Self::Capacity { samples, capacity } => {
@@ -179,7 +193,10 @@ impl TrialPlan {
             });
         }
         if self.samples > T {
-            return Err(PlanError::Capacity { samples: self.samples, capacity: T });
+            return Err(PlanError::Capacity {
+                samples: self.samples,
+                capacity: T,
+            });
         }
         Ok(())
     }
@@ -367,19 +384,36 @@ where
         let state = rig.joint_state().map_err(TrialError::Hal)?;
         for (j, (&a, &r)) in state.angles.iter().zip(state.rates.iter()).enumerate() {
             if !a.is_finite() {
-                return Err(TrialError::NonFiniteTelemetry { what: Telemetry::JointAngle(j), tick, value: a });
+                return Err(TrialError::NonFiniteTelemetry {
+                    what: Telemetry::JointAngle(j),
+                    tick,
+                    value: a,
+                });
             }
             if !r.is_finite() {
-                return Err(TrialError::NonFiniteTelemetry { what: Telemetry::JointRate(j), tick, value: r });
+                return Err(TrialError::NonFiniteTelemetry {
+                    what: Telemetry::JointRate(j),
+                    tick,
+                    value: r,
+                });
             }
         }
-        let tracking = state.angles.iter().zip(cmd.iter()).map(|(a, c)| (a - c).abs()).fold(0.0f32, f32::max);
+        let tracking = state
+            .angles
+            .iter()
+            .zip(cmd.iter())
+            .map(|(a, c)| (a - c).abs())
+            .fold(0.0f32, f32::max);
         report.max_tracking_error = report.max_tracking_error.max(tracking);
         if tick % plan.sample_every == 0 && out.len() < plan.samples {
             let p = rig.object_position().map_err(TrialError::Hal)?;
             for (axis, &value) in p.iter().enumerate() {
                 if !value.is_finite() {
-                    return Err(TrialError::NonFiniteTelemetry { what: Telemetry::Object(axis), tick, value });
+                    return Err(TrialError::NonFiniteTelemetry {
+                        what: Telemetry::Object(axis),
+                        tick,
+                        value,
+                    });
                 }
             }
             // Capacity was checked by validate: a full series cannot happen here.
@@ -411,7 +445,10 @@ impl hal::ErrorType for KinematicRig {
 
 impl hal::JointServos for KinematicRig {
     fn joint_state(&mut self) -> Result<hal::JointState, Self::Error> {
-        Ok(hal::JointState { angles: self.angles, rates: [0.0; 3] })
+        Ok(hal::JointState {
+            angles: self.angles,
+            rates: [0.0; 3],
+        })
     }
     fn command_angles(&mut self, angles: &JointAngles) -> Result<(), Self::Error> {
         self.command = *angles;
@@ -492,7 +529,15 @@ mod tests {
 
     fn recorder() -> Recorder {
         let arm = ArmModel::default();
-        Recorder { rig: KinematicRig { object: [1.4, 0.0, 0.125], ..Default::default() }, arm, path: [Vec3::zeros(); 601], n: 0 }
+        Recorder {
+            rig: KinematicRig {
+                object: [1.4, 0.0, 0.125],
+                ..Default::default()
+            },
+            arm,
+            path: [Vec3::zeros(); 601],
+            n: 0,
+        }
     }
 
     #[test]
@@ -500,7 +545,9 @@ mod tests {
         let mut rec = recorder();
         let arm = rec.arm;
         let plan = TrialPlan::default();
-        let action = Action { steps: [[0.2, 0.1, 0.1], [-0.1, -0.2, 0.2], [0.3, 0.0, -0.1]] };
+        let action = Action {
+            steps: [[0.2, 0.1, 0.1], [-0.1, -0.2, 0.2], [0.3, 0.0, -0.1]],
+        };
         let mut series = Series::<50>::new();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
         let rep = execute(&mut rec, &arm, &plan, &ExecOptions::default(), &action, &mut rng, &mut series).unwrap();
@@ -548,16 +595,61 @@ mod tests {
         let mut series = Series::<50>::new();
         let mut action = Action::<3>::default();
         action.steps[1][2] = f32::INFINITY;
-        let e = execute(&mut rec, &arm, &TrialPlan::default(), &ExecOptions::default(), &action, &mut rng, &mut series);
+        let e = execute(
+            &mut rec,
+            &arm,
+            &TrialPlan::default(),
+            &ExecOptions::default(),
+            &action,
+            &mut rng,
+            &mut series,
+        );
         assert!(matches!(e, Err(TrialError::Action(ActionError { step: 1, axis: 2, .. }))));
         let mut small = Series::<10>::new();
-        let e = execute(&mut rec, &arm, &TrialPlan::default(), &ExecOptions::default(), &Action::<3>::default(), &mut rng, &mut small);
-        assert!(matches!(e, Err(TrialError::Plan(PlanError::Capacity { samples: 50, capacity: 10 }))));
-        let plan = TrialPlan { start: [5.0, 0.0, 0.3], ..TrialPlan::default() };
-        let e = execute(&mut rec, &arm, &plan, &ExecOptions::default(), &Action::<3>::default(), &mut rng, &mut series);
+        let e = execute(
+            &mut rec,
+            &arm,
+            &TrialPlan::default(),
+            &ExecOptions::default(),
+            &Action::<3>::default(),
+            &mut rng,
+            &mut small,
+        );
+        assert!(matches!(
+            e,
+            Err(TrialError::Plan(PlanError::Capacity { samples: 50, capacity: 10 }))
+        ));
+        let plan = TrialPlan {
+            start: [5.0, 0.0, 0.3],
+            ..TrialPlan::default()
+        };
+        let e = execute(
+            &mut rec,
+            &arm,
+            &plan,
+            &ExecOptions::default(),
+            &Action::<3>::default(),
+            &mut rng,
+            &mut series,
+        );
         assert!(matches!(e, Err(TrialError::StartUnreachable { .. })));
         rec.rig.object = [f32::NAN, 0.0, 0.0];
-        let e = execute(&mut rec, &arm, &TrialPlan::default(), &ExecOptions::default(), &Action::<3>::default(), &mut rng, &mut series);
-        assert!(matches!(e, Err(TrialError::NonFiniteTelemetry { what: Telemetry::Object(0), tick: 12, .. })));
+        let e = execute(
+            &mut rec,
+            &arm,
+            &TrialPlan::default(),
+            &ExecOptions::default(),
+            &Action::<3>::default(),
+            &mut rng,
+            &mut series,
+        );
+        assert!(matches!(
+            e,
+            Err(TrialError::NonFiniteTelemetry {
+                what: Telemetry::Object(0),
+                tick: 12,
+                ..
+            })
+        ));
     }
 }

@@ -62,7 +62,10 @@ impl hal::Error for BenchError {
 }
 
 fn request(msg: String) -> BenchError {
-    BenchError { env: None, error: TrialError::Hal(SimError::Request(msg)) }
+    BenchError {
+        env: None,
+        error: TrialError::Hal(SimError::Request(msg)),
+    }
 }
 
 /// The simulated bench.
@@ -91,7 +94,10 @@ impl SimBench {
     pub fn with_asset(scenario: &Scenario, asset: Arc<ArmAsset>, seed: u64) -> Self {
         let arm = scenario.with_speed(asset.arm);
         Self {
-            spec: WorldSpec { asset, scenario: Arc::new(scenario.clone()) },
+            spec: WorldSpec {
+                asset,
+                scenario: Arc::new(scenario.clone()),
+            },
             arm,
             plan: scenario.plan(),
             exec: scenario.exec_options(),
@@ -148,7 +154,12 @@ impl SimBench {
     /// An environment of the given class with a freshly drawn factor.
     pub fn draw_environment(&mut self, class: u8) -> Environment {
         let factor = self.draw_factor(class);
-        Environment { params: EnvParams::with_factor(&self.spec.scenario, factor), class, factor, seed: self.rng.next_u64() }
+        Environment {
+            params: EnvParams::with_factor(&self.spec.scenario, factor),
+            class,
+            factor,
+            seed: self.rng.next_u64(),
+        }
     }
 
     /// Runs one trial of `action` in environment `env`, returning the series and the report.
@@ -203,7 +214,9 @@ impl Environments for SimBench {
             .enumerate()
             .map(|(i, ((s, c), env))| {
                 *c = Some(env.class);
-                this.rollout(env, action, run, s).map(|_| ()).map_err(|error| BenchError { env: Some(i), error })
+                this.rollout(env, action, run, s)
+                    .map(|_| ())
+                    .map_err(|error| BenchError { env: Some(i), error })
             })
             .collect();
         results.into_iter().collect()

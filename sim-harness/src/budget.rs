@@ -20,8 +20,14 @@ pub type ReferenceLearner = Learner<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, I
 /// `(structure, bytes)` of every core structure at the reference capacities.
 pub fn sizes() -> Vec<(&'static str, usize)> {
     vec![
-        ("Learner<W3,T50,N16,M60,I20> (the whole learning state)", size_of::<ReferenceLearner>()),
-        ("  Evaluator<T50,N16> (series, classes, clustering of one action)", size_of::<Evaluator<SAMPLES, ENVIRONMENTS>>()),
+        (
+            "Learner<W3,T50,N16,M60,I20> (the whole learning state)",
+            size_of::<ReferenceLearner>(),
+        ),
+        (
+            "  Evaluator<T50,N16> (series, classes, clustering of one action)",
+            size_of::<Evaluator<SAMPLES, ENVIRONMENTS>>(),
+        ),
         ("  Clustering<N16,K2,T50>", size_of::<Clustering<ENVIRONMENTS, CLUSTERS, SAMPLES>>()),
         ("  Learned<W3,T50> (action + 2 centroids)", size_of::<Learned<WAYPOINTS, SAMPLES>>()),
         ("  Cem<W3>", size_of::<Cem<WAYPOINTS>>()),
@@ -97,11 +103,21 @@ pub fn trial_stack() -> usize {
     measure_stack(|| {
         let arm = ArmModel::default();
         let plan = TrialPlan::default();
-        let action = Action { steps: [[0.3, 0.1, -0.4], [0.2, -0.4, 0.1], [-0.5, 0.2, 0.4]] };
+        let action = Action {
+            steps: [[0.3, 0.1, -0.4], [0.2, -0.4, 0.1], [-0.5, 0.2, 0.4]],
+        };
         let mut rig = KinematicRig::default();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
         let mut series = Series::<SAMPLES>::new();
-        let _ = black_box(trajectory::execute(&mut rig, &arm, &plan, &ExecOptions::default(), &action, &mut rng, &mut series));
+        let _ = black_box(trajectory::execute(
+            &mut rig,
+            &arm,
+            &plan,
+            &ExecOptions::default(),
+            &action,
+            &mut rng,
+            &mut series,
+        ));
     })
 }
 

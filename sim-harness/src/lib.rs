@@ -8,7 +8,7 @@
 //! | --- | --- |
 //! | [`scenario`] | scenario files -> validated configuration |
 //! | [`world`] | one rapier world (arm from the URDF, cube, ground, rover) as a per-trial rig |
-//! | [`bench`] | the batch interface over many worlds: factor sampling, parallel rollouts |
+//! | [`bench`](mod@bench) | the batch interface over many worlds: factor sampling, parallel rollouts |
 //! | [`runner`] | seeds of the learner, held-out scoring, results |
 //! | [`report`] | tables, JSON, CSV |
 //! | [`plot`] | reward curves and clustered series as PNG and SVG |

@@ -22,7 +22,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "causal-probe", version, about = "Interaction-based causal learning for a planetary rover arm, on a simulated bench")]
+#[command(
+    name = "causal-probe",
+    version,
+    about = "Interaction-based causal learning for a planetary rover arm, on a simulated bench"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -144,8 +148,20 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { scenario, seeds, out } => cmd_run(&scenario, seeds, &out),
-        Command::Reproduce { seeds, out, cases, actions, profiles, iterations } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations),
-        Command::Classify { results, objects, seed, draw_seed } => cmd_classify(&results, objects, seed, draw_seed),
+        Command::Reproduce {
+            seeds,
+            out,
+            cases,
+            actions,
+            profiles,
+            iterations,
+        } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations),
+        Command::Classify {
+            results,
+            objects,
+            seed,
+            draw_seed,
+        } => cmd_classify(&results, objects, seed, draw_seed),
         Command::Budget { out } => cmd_budget(out.as_deref()),
         Command::Bench { scenario, rollouts } => cmd_bench(&scenario, rollouts),
     };
@@ -217,9 +233,16 @@ fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &s
     mkdir(out)?;
     let json = serde_json::to_string_pretty(&report::results_json(s, results)).map_err(|e| format!("results.json: {e}"))?;
     report::write(&out.join("results.json"), &json)?;
-    report::write(&out.join("history.csv"), &report::history_csv(results).map_err(|e| format!("history.csv: {e}"))?)?;
+    report::write(
+        &out.join("history.csv"),
+        &report::history_csv(results).map_err(|e| format!("history.csv: {e}"))?,
+    )?;
     let curve = runner::mean_curve(results, s.learning.iterations);
-    plot::reward_curves(&out.join("reward_curve"), title, &[(format!("{} actions", s.learning.actions), curve)])?;
+    plot::reward_curves(
+        &out.join("reward_curve"),
+        title,
+        &[(format!("{} actions", s.learning.actions), curve)],
+    )?;
     if let Some(best) = results.iter().filter(|r| r.heldout.score.is_some()).max_by(|a, b| {
         let ra = a.heldout.score.map_or(f32::MIN, |x| x.reward);
         let rb = b.heldout.score.map_or(f32::MIN, |x| x.reward);
@@ -255,11 +278,22 @@ fn cmd_run(a: &ScenarioArgs, seeds: u64, out: &Path) -> Result<(), String> {
     write_run_outputs(&s, &results, out, &title)?;
     let rollouts: u64 = results.iter().map(|r| r.rollouts).sum();
     let secs = started.elapsed().as_secs_f64();
-    println!("{rollouts} rollouts in {secs:.1} s ({:.0} rollouts/s); wrote {}/{{results.json, history.csv, reward_curve.png/svg, clustered_series.png/svg}}", rollouts as f64 / secs, out.display());
+    println!(
+        "{rollouts} rollouts in {secs:.1} s ({:.0} rollouts/s); wrote {}/{{results.json, history.csv, reward_curve.png/svg, clustered_series.png/svg}}",
+        rollouts as f64 / secs,
+        out.display()
+    );
     Ok(())
 }
 
-fn cmd_reproduce(seeds: u64, out: &Path, cases: &[Case], actions: &[usize], profiles: &[Profile], iterations: Option<usize>) -> Result<(), String> {
+fn cmd_reproduce(
+    seeds: u64,
+    out: &Path,
+    cases: &[Case],
+    actions: &[usize],
+    profiles: &[Profile],
+    iterations: Option<usize>,
+) -> Result<(), String> {
     if seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
@@ -276,14 +310,37 @@ fn cmd_reproduce(seeds: u64, out: &Path, cases: &[Case], actions: &[usize], prof
             let mut rows = Vec::new();
             let mut curves = Vec::new();
             for &m in actions {
-                let args = ScenarioArgs { case, scenario: None, actions: Some(m), iterations, envs: None, profile };
+                let args = ScenarioArgs {
+                    case,
+                    scenario: None,
+                    actions: Some(m),
+                    iterations,
+                    envs: None,
+                    profile,
+                };
                 let s = load_scenario(&args)?;
-                let label = format!("{} {} {m}", s.case.name, if profile == Profile::Paper { "paper" } else { "default" });
+                let label = format!(
+                    "{} {} {m}",
+                    s.case.name,
+                    if profile == Profile::Paper { "paper" } else { "default" }
+                );
                 let results = run_seeds(&s, seeds, &label)?;
-                let sub = out.join(format!("{}-{}-{m}", s.case.name, if profile == Profile::Paper { "paper" } else { "default" }));
+                let sub = out.join(format!(
+                    "{}-{}-{m}",
+                    s.case.name,
+                    if profile == Profile::Paper { "paper" } else { "default" }
+                ));
                 write_run_outputs(&s, &results, &sub, &label)?;
-                let row = TableRow { actions: m, final_rfs: runner::mean_final(&results), heldout_rfs: runner::mean_heldout(&results), seeds: results.len() };
-                println!("{label}: final R {:.3} F {:.3} S {:.3} | held-out R {:.3} F {:.3} S {:.3}", row.final_rfs[0], row.final_rfs[1], row.final_rfs[2], row.heldout_rfs[0], row.heldout_rfs[1], row.heldout_rfs[2]);
+                let row = TableRow {
+                    actions: m,
+                    final_rfs: runner::mean_final(&results),
+                    heldout_rfs: runner::mean_heldout(&results),
+                    seeds: results.len(),
+                };
+                println!(
+                    "{label}: final R {:.3} F {:.3} S {:.3} | held-out R {:.3} F {:.3} S {:.3}",
+                    row.final_rfs[0], row.final_rfs[1], row.final_rfs[2], row.heldout_rfs[0], row.heldout_rfs[1], row.heldout_rfs[2]
+                );
                 curves.push((format!("{m} actions"), runner::mean_curve(&results, s.learning.iterations)));
                 rows.push(row);
             }
@@ -291,9 +348,17 @@ fn cmd_reproduce(seeds: u64, out: &Path, cases: &[Case], actions: &[usize], prof
             md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
             md.push_str(&report::markdown_table(factor, "causal-probe", &rows));
             md.push('\n');
-            let stem = out.join(format!("curves-{}-{}", factor.name(), if profile == Profile::Paper { "paper" } else { "default" }));
+            let stem = out.join(format!(
+                "curves-{}-{}",
+                factor.name(),
+                if profile == Profile::Paper { "paper" } else { "default" }
+            ));
             plot::reward_curves(&stem, &format!("{} ({profile_name})", factor.name()), &curves)?;
-            md.push_str(&format!("![{}]({}.png)\n\n", factor.name(), stem.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())));
+            md.push_str(&format!(
+                "![{}]({}.png)\n\n",
+                factor.name(),
+                stem.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())
+            ));
         }
     }
     let secs = started.elapsed().as_secs_f64();
@@ -313,30 +378,52 @@ fn cmd_classify(path: &Path, objects: usize, seed: Option<u64>, draw_seed: u64) 
     s.source = Some(case_file(s.case.factor));
     s.validate().map_err(|e| format!("{}: scenario inside: {e}", path.display()))?;
     let run = match seed {
-        Some(k) => results.runs.iter().find(|r| r.seed == k).ok_or_else(|| format!("{}: no run with seed {k}", path.display()))?,
+        Some(k) => results
+            .runs
+            .iter()
+            .find(|r| r.seed == k)
+            .ok_or_else(|| format!("{}: no run with seed {k}", path.display()))?,
         None => results
             .runs
             .iter()
             .filter(|r| r.final_best.is_some())
-            .max_by(|a, b| a.heldout.map_or(f32::MIN, |h| h.reward).total_cmp(&b.heldout.map_or(f32::MIN, |h| h.reward)))
+            .max_by(|a, b| {
+                a.heldout
+                    .map_or(f32::MIN, |h| h.reward)
+                    .total_cmp(&b.heldout.map_or(f32::MIN, |h| h.reward))
+            })
             .ok_or_else(|| format!("{}: no run has a learned action", path.display()))?,
     };
-    let learned_json = run.final_best.as_ref().ok_or_else(|| format!("{}: seed {} has no learned action", path.display(), run.seed))?;
+    let learned_json = run
+        .final_best
+        .as_ref()
+        .ok_or_else(|| format!("{}: seed {} has no learned action", path.display(), run.seed))?;
     let learned = report::learned_from_json(learned_json).map_err(|e| format!("{}: seed {}: {e}", path.display(), run.seed))?;
     if learned.class_of_cluster(0).is_none() {
-        return Err(format!("{}: seed {} learned without true classes; its clusters name no class", path.display(), run.seed));
+        return Err(format!(
+            "{}: seed {} learned without true classes; its clusters name no class",
+            path.display(),
+            run.seed
+        ));
     }
     let mut bench = SimBench::new(&s, draw_seed).map_err(|e| e.to_string())?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(draw_seed);
-    let envs: Vec<_> = (0..objects).map(|_| {
-        let class = rng::index(&mut rng, 2) as u8;
-        bench.draw_environment(class)
-    }).collect();
+    let envs: Vec<_> = (0..objects)
+        .map(|_| {
+            let class = rng::index(&mut rng, 2) as u8;
+            bench.draw_environment(class)
+        })
+        .collect();
     let mut correct = 0;
-    println!("classifying {objects} new {} objects with seed {}'s learned action {:?}", s.case.name, run.seed, learned.action.steps);
+    println!(
+        "classifying {objects} new {} objects with seed {}'s learned action {:?}",
+        s.case.name, run.seed, learned.action.steps
+    );
     for (i, env) in envs.iter().enumerate() {
         let mut series = SimSeries::new();
-        bench.rollout(env, &learned.action, i as u64 + 1, &mut series).map_err(|e| format!("object {i}: {e}"))?;
+        bench
+            .rollout(env, &learned.action, i as u64 + 1, &mut series)
+            .map_err(|e| format!("object {i}: {e}"))?;
         let c = classify(&learned, &series).map_err(|e| format!("object {i}: {e}"))?;
         let ok = c.class == Some(env.class);
         correct += usize::from(ok);
@@ -416,11 +503,28 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize) -> Result<(), String> {
         std::hint::black_box(score::score::<ENVIRONMENTS, SAMPLES>(&series, cl.labels(), &classes, 0.3));
     }
     let scoring = started.elapsed().as_secs_f64() / f64::from(reps);
-    println!("bench: case {}, {} single-thread rollouts of random actions, then {} parallel batches of {}", s.case.name, rollouts, batches, ENVIRONMENTS);
-    println!("  single thread:   {:.1} rollouts/s per core ({:.2} ms per rollout)", rollouts as f64 / single, 1e3 * single / rollouts as f64);
+    println!(
+        "bench: case {}, {} single-thread rollouts of random actions, then {} parallel batches of {}",
+        s.case.name, rollouts, batches, ENVIRONMENTS
+    );
+    println!(
+        "  single thread:   {:.1} rollouts/s per core ({:.2} ms per rollout)",
+        rollouts as f64 / single,
+        1e3 * single / rollouts as f64
+    );
     println!("  physics steps:   {:.0} steps/s per core ({} steps)", steps as f64 / single, steps);
-    println!("  physics share:   {:.1}% of rollout time inside the physics step", 100.0 * physics.as_secs_f64() / single);
-    println!("  all {} threads:  {:.1} rollouts/s", rayon::current_num_threads(), (batches * ENVIRONMENTS) as f64 / parallel);
-    println!("  score an action: {:.1} us (k-means x4 restarts + F1 + silhouette, 16 x 50 x 3)", scoring * 1e6);
+    println!(
+        "  physics share:   {:.1}% of rollout time inside the physics step",
+        100.0 * physics.as_secs_f64() / single
+    );
+    println!(
+        "  all {} threads:  {:.1} rollouts/s",
+        rayon::current_num_threads(),
+        (batches * ENVIRONMENTS) as f64 / parallel
+    );
+    println!(
+        "  score an action: {:.1} us (k-means x4 restarts + F1 + silhouette, 16 x 50 x 3)",
+        scoring * 1e6
+    );
     Ok(())
 }

@@ -18,7 +18,14 @@ fn register_font() {
     });
 }
 
-const COLOURS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(255, 127, 14), RGBColor(148, 103, 189), RGBColor(140, 86, 75)];
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
 
 fn err(path: &Path, e: impl std::fmt::Display) -> String {
     format!("{}: cannot draw: {e}", path.display())
@@ -30,7 +37,12 @@ where
 {
     area.fill(&WHITE).map_err(|e| e.to_string())?;
     let n = curves.iter().map(|c| c.1.len()).max().unwrap_or(1).max(1);
-    let lo = curves.iter().flat_map(|c| c.1.iter().copied()).filter(|v| v.is_finite()).fold(1.0f64, f64::min).min(0.4);
+    let lo = curves
+        .iter()
+        .flat_map(|c| c.1.iter().copied())
+        .filter(|v| v.is_finite())
+        .fold(1.0f64, f64::min)
+        .min(0.4);
     let mut chart = ChartBuilder::on(&area)
         .caption(title, ("sans-serif", 22))
         .margin(12)
@@ -38,11 +50,20 @@ where
         .y_label_area_size(50)
         .build_cartesian_2d(1f64..n as f64, (lo - 0.02)..1.02f64)
         .map_err(|e| e.to_string())?;
-    chart.configure_mesh().x_desc("iteration").y_desc("mean best reward R").label_style(("sans-serif", 14)).draw().map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("iteration")
+        .y_desc("mean best reward R")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
     for (i, (label, ys)) in curves.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         chart
-            .draw_series(LineSeries::new(ys.iter().enumerate().map(|(k, y)| ((k + 1) as f64, *y)), colour.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                ys.iter().enumerate().map(|(k, y)| ((k + 1) as f64, *y)),
+                colour.stroke_width(2),
+            ))
             .map_err(|e| e.to_string())?
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
@@ -81,7 +102,9 @@ where
     // Distance of the object from its first sample, against time.
     let travel = |s: &[[f32; 3]]| -> Vec<f64> {
         let first = s.first().copied().unwrap_or([0.0; 3]);
-        s.iter().map(|p| (0..3).map(|k| f64::from(p[k] - first[k]).powi(2)).sum::<f64>().sqrt()).collect()
+        s.iter()
+            .map(|p| (0..3).map(|k| f64::from(p[k] - first[k]).powi(2)).sum::<f64>().sqrt())
+            .collect()
     };
     let curves: Vec<(Vec<f64>, u8, u8)> = series.iter().map(|(s, l, c)| (travel(s), *l, *c)).collect();
     let top = curves.iter().flat_map(|c| c.0.iter().copied()).fold(0.01f64, f64::max) * 1.05;
@@ -93,21 +116,38 @@ where
         .y_label_area_size(60)
         .build_cartesian_2d(0f64..(len as f64 * dt), 0f64..top)
         .map_err(|e| e.to_string())?;
-    chart.configure_mesh().x_desc("time (s)").y_desc("object travel (m)").label_style(("sans-serif", 14)).draw().map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("object travel (m)")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
     for cluster in 0..2u8 {
         let colour = COLOURS[usize::from(cluster)];
         let mut first = true;
         for (ys, l, _) in curves.iter().filter(|c| c.1 == cluster) {
             let s = chart
-                .draw_series(LineSeries::new(ys.iter().enumerate().map(|(k, y)| ((k + 1) as f64 * dt, *y)), colour.stroke_width(1)))
+                .draw_series(LineSeries::new(
+                    ys.iter().enumerate().map(|(k, y)| ((k + 1) as f64 * dt, *y)),
+                    colour.stroke_width(1),
+                ))
                 .map_err(|e| e.to_string())?;
             if first {
-                s.label(format!("cluster {l}")).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                s.label(format!("cluster {l}"))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
                 first = false;
             }
         }
     }
-    chart.configure_series_labels().position(SeriesLabelPosition::UpperLeft).background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 14)).draw().map_err(|e| e.to_string())?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
     area.present().map_err(|e| e.to_string())
 }
 

@@ -28,13 +28,23 @@ pub struct ScoreJson {
 
 impl From<Score> for ScoreJson {
     fn from(s: Score) -> Self {
-        Self { reward: s.reward, f1: s.f1, silhouette: s.silhouette, swapped: s.swapped }
+        Self {
+            reward: s.reward,
+            f1: s.f1,
+            silhouette: s.silhouette,
+            swapped: s.swapped,
+        }
     }
 }
 
 impl From<ScoreJson> for Score {
     fn from(s: ScoreJson) -> Self {
-        Self { reward: s.reward, f1: s.f1, silhouette: s.silhouette, swapped: s.swapped }
+        Self {
+            reward: s.reward,
+            f1: s.f1,
+            silhouette: s.silhouette,
+            swapped: s.swapped,
+        }
     }
 }
 
@@ -97,10 +107,15 @@ impl From<&SimLearned> for LearnedJson {
 
 /// What is wrong with a stored learned action.
 pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, String> {
-    let steps: [[f32; 3]; crate::WAYPOINTS] =
-        j.action.clone().try_into().map_err(|v: Vec<[f32; 3]>| format!("action has {} displacement vectors, this build needs {}", v.len(), crate::WAYPOINTS))?;
+    let steps: [[f32; 3]; crate::WAYPOINTS] = j
+        .action
+        .clone()
+        .try_into()
+        .map_err(|v: Vec<[f32; 3]>| format!("action has {} displacement vectors, this build needs {}", v.len(), crate::WAYPOINTS))?;
     let action: SimAction = Action { steps };
-    action.validate().map_err(|e| format!("action step {} axis {} is not finite ({})", e.step, e.axis, e.value))?;
+    action
+        .validate()
+        .map_err(|e| format!("action step {} axis {} is not finite ({})", e.step, e.axis, e.value))?;
     let mut centroids = [Series::new(); 2];
     for (k, c) in j.centroids.iter().enumerate() {
         if c.len() > crate::SAMPLES {
@@ -113,7 +128,12 @@ pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, String> {
             centroids[k].push(*s).map_err(|_| format!("centroid {k} is too long"))?;
         }
     }
-    Ok(Learned { action, score: j.score.into(), centroids, iteration: j.iteration })
+    Ok(Learned {
+        action,
+        score: j.score.into(),
+        centroids,
+        iteration: j.iteration,
+    })
 }
 
 /// One seed as stored.
@@ -203,7 +223,18 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
 /// `history.csv`: one row per seed and iteration.
 pub fn history_csv(results: &[SeedResult]) -> Result<String, csv::Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(["seed", "iteration", "best_r", "best_f", "best_s", "mean_r", "mean_f", "mean_s", "mean_sigma", "failed"])?;
+    w.write_record([
+        "seed",
+        "iteration",
+        "best_r",
+        "best_f",
+        "best_s",
+        "mean_r",
+        "mean_f",
+        "mean_s",
+        "mean_sigma",
+        "failed",
+    ])?;
     for r in results {
         for h in &r.history {
             let f = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
@@ -233,9 +264,24 @@ pub fn write(path: &Path, text: &str) -> Result<(), String> {
 /// The paper's Tables 2-4: (actions, R, F, S).
 pub fn paper_table(factor: Factor) -> [(usize, f64, f64, f64); 4] {
     match factor {
-        Factor::Mass => [(10, 0.656, 0.775, 0.379), (20, 0.783, 0.867, 0.587), (40, 0.890, 0.938, 0.779), (60, 0.941, 0.973, 0.868)],
-        Factor::Friction => [(10, 0.695, 0.811, 0.423), (20, 0.748, 0.842, 0.530), (40, 0.885, 0.937, 0.765), (60, 0.929, 0.968, 0.839)],
-        Factor::Gravity => [(10, 0.571, 0.705, 0.261), (20, 0.735, 0.805, 0.572), (40, 0.951, 0.969, 0.910), (60, 0.946, 0.961, 0.912)],
+        Factor::Mass => [
+            (10, 0.656, 0.775, 0.379),
+            (20, 0.783, 0.867, 0.587),
+            (40, 0.890, 0.938, 0.779),
+            (60, 0.941, 0.973, 0.868),
+        ],
+        Factor::Friction => [
+            (10, 0.695, 0.811, 0.423),
+            (20, 0.748, 0.842, 0.530),
+            (40, 0.885, 0.937, 0.765),
+            (60, 0.929, 0.968, 0.839),
+        ],
+        Factor::Gravity => [
+            (10, 0.571, 0.705, 0.261),
+            (20, 0.735, 0.805, 0.572),
+            (40, 0.951, 0.969, 0.910),
+            (60, 0.946, 0.961, 0.912),
+        ],
     }
 }
 
@@ -255,7 +301,10 @@ pub struct TableRow {
 /// A markdown table of a case: the paper beside causal-probe (in-sample and held-out).
 pub fn markdown_table(factor: Factor, profile: &str, rows: &[TableRow]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "| actions | paper R | paper F | paper S | {profile} R | F | S | held-out R | F | S | seeds |");
+    let _ = writeln!(
+        s,
+        "| actions | paper R | paper F | paper S | {profile} R | F | S | held-out R | F | S | seeds |"
+    );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for row in rows {
         let paper = paper_table(factor).into_iter().find(|p| p.0 == row.actions);
@@ -278,7 +327,10 @@ pub fn markdown_table(factor: Factor, profile: &str, rows: &[TableRow]) -> Strin
 /// A per-seed text table for `run`.
 pub fn seeds_table(results: &[SeedResult]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "seed | final R     F     S   | last-iter mean R | held-out R     F     S   | rollouts | s");
+    let _ = writeln!(
+        s,
+        "seed | final R     F     S   | last-iter mean R | held-out R     F     S   | rollouts | s"
+    );
     for r in results {
         let b = r.last().map(|l| l.best).unwrap_or_default();
         let m = r.last().map_or(f32::NAN, |l| l.mean_reward);
@@ -308,5 +360,10 @@ pub fn seeds_table(results: &[SeedResult]) -> String {
 
 /// Series of the held-out run grouped for plotting: (x-positions over time, cluster label, class).
 pub fn series_for_plot(series: &[SimSeries], labels: &[u8], classes: &[u8]) -> Vec<(Vec<[f32; 3]>, u8, u8)> {
-    series.iter().zip(labels).zip(classes).map(|((s, l), c)| (s.samples().to_vec(), *l, *c)).collect()
+    series
+        .iter()
+        .zip(labels)
+        .zip(classes)
+        .map(|((s, l), c)| (s.samples().to_vec(), *l, *c))
+        .collect()
 }

@@ -86,7 +86,9 @@ impl SeedResult {
 /// # Errors
 /// [`RunError::Sim`] for an unusable asset.
 pub fn load_asset(scenario: &Scenario) -> Result<Arc<ArmAsset>, RunError> {
-    ArmAsset::load(&scenario.urdf_path(), scenario.world.arm_friction as f32).map(Arc::new).map_err(RunError::Sim)
+    ArmAsset::load(&scenario.urdf_path(), scenario.world.arm_friction as f32)
+        .map(Arc::new)
+        .map_err(RunError::Sim)
 }
 
 /// Runs the learner for one seed, calling `on_iteration` after each iteration.
@@ -117,7 +119,12 @@ pub fn run_seed(
     let final_best = learner.last_best().copied();
     let heldout = match &final_best {
         Some(b) => evaluate_heldout(&mut bench, b, scenario, &mut rng)?,
-        None => HeldOut { score: None, environments: Vec::new(), series: Vec::new(), labels: Vec::new() },
+        None => HeldOut {
+            score: None,
+            environments: Vec::new(),
+            series: Vec::new(),
+            labels: Vec::new(),
+        },
     };
     Ok(SeedResult {
         seed,
@@ -135,7 +142,12 @@ pub fn run_seed(
 ///
 /// # Errors
 /// [`RunError::Learner`] for a fatal bench error.
-pub fn evaluate_heldout(bench: &mut SimBench, learned: &SimLearned, scenario: &Scenario, rng: &mut Xoshiro256PlusPlus) -> Result<HeldOut, RunError> {
+pub fn evaluate_heldout(
+    bench: &mut SimBench,
+    learned: &SimLearned,
+    scenario: &Scenario,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<HeldOut, RunError> {
     let n = scenario.learning.heldout_environments;
     let mut eval: Box<Evaluator<SAMPLES, HELDOUT>> = Box::default();
     let scored = eval.evaluate(bench, &learned.action, n, &scenario.learner_options(), rng)?;
@@ -168,7 +180,14 @@ pub fn mean_final(results: &[SeedResult]) -> [f64; 3] {
 
 /// The mean held-out R, F, S over seeds (a failed held-out run counts as R = F = S = 0).
 pub fn mean_heldout(results: &[SeedResult]) -> [f64; 3] {
-    let score = |r: &SeedResult| r.heldout.score.unwrap_or(Score { reward: 0.0, f1: Some(0.0), silhouette: 0.0, swapped: false });
+    let score = |r: &SeedResult| {
+        r.heldout.score.unwrap_or(Score {
+            reward: 0.0,
+            f1: Some(0.0),
+            silhouette: 0.0,
+            swapped: false,
+        })
+    };
     [
         mean(results.iter().map(|r| f64::from(score(r).reward))),
         mean(results.iter().map(|r| f64::from(score(r).f1.unwrap_or(0.0)))),
@@ -188,6 +207,13 @@ pub fn mean_last_iteration(results: &[SeedResult]) -> [f64; 3] {
 /// Mean best reward per iteration over seeds (a seed that stopped early holds its last value).
 pub fn mean_curve(results: &[SeedResult], iterations: usize) -> Vec<f64> {
     (0..iterations)
-        .map(|i| mean(results.iter().filter_map(|r| r.history.get(i).or(r.history.last())).map(|h| f64::from(h.best.reward))))
+        .map(|i| {
+            mean(
+                results
+                    .iter()
+                    .filter_map(|r| r.history.get(i).or(r.history.last()))
+                    .map(|h| f64::from(h.best.reward)),
+            )
+        })
         .collect()
 }

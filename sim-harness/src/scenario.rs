@@ -55,7 +55,13 @@ pub struct CaseConfig {
 
 impl Default for CaseConfig {
     fn default() -> Self {
-        Self { name: "mass".into(), factor: Factor::Mass, peaks: [25.0, 50.0], sigma: 25.0 / 3.0, minimum: 1.0 }
+        Self {
+            name: "mass".into(),
+            factor: Factor::Mass,
+            peaks: [25.0, 50.0],
+            sigma: 25.0 / 3.0,
+            minimum: 1.0,
+        }
     }
 }
 
@@ -133,7 +139,15 @@ pub struct TrialConfig {
 
 impl Default for TrialConfig {
     fn default() -> Self {
-        Self { start: [1.0, 0.0, 0.3], rate_hz: 240.0, segment_seconds: 0.5, hold_seconds: 1.0, sample_hz: 20.0, waypoints: 3, max_speed: 2.0 }
+        Self {
+            start: [1.0, 0.0, 0.3],
+            rate_hz: 240.0,
+            segment_seconds: 0.5,
+            hold_seconds: 1.0,
+            sample_hz: 20.0,
+            waypoints: 3,
+            max_speed: 2.0,
+        }
     }
 }
 
@@ -149,7 +163,10 @@ pub struct SensorConfig {
 
 impl Default for SensorConfig {
     fn default() -> Self {
-        Self { resolution: 0.001, noise_sigma: 0.0 }
+        Self {
+            resolution: 0.001,
+            noise_sigma: 0.0,
+        }
     }
 }
 
@@ -268,14 +285,28 @@ pub fn case_file(factor: Factor) -> PathBuf {
 impl Scenario {
     /// The reference scenario of a test case, without reading a file.
     pub fn reference(factor: Factor) -> Self {
-        let mut s = Self::default();
-        s.case = match factor {
+        let case = match factor {
             Factor::Mass => CaseConfig::default(),
-            Factor::Friction => CaseConfig { name: "friction".into(), factor, peaks: [0.4, 0.6], sigma: 0.2 / 3.0, minimum: 0.05 },
-            Factor::Gravity => CaseConfig { name: "gravity".into(), factor, peaks: [1.625, 3.721], sigma: 0.01, minimum: 0.1 },
+            Factor::Friction => CaseConfig {
+                name: "friction".into(),
+                factor,
+                peaks: [0.4, 0.6],
+                sigma: 0.2 / 3.0,
+                minimum: 0.05,
+            },
+            Factor::Gravity => CaseConfig {
+                name: "gravity".into(),
+                factor,
+                peaks: [1.625, 3.721],
+                sigma: 0.01,
+                minimum: 0.1,
+            },
         };
-        s.source = Some(case_file(factor));
-        s
+        Self {
+            case,
+            source: Some(case_file(factor)),
+            ..Self::default()
+        }
     }
 
     /// Reads and validates a scenario file.
@@ -306,7 +337,11 @@ impl Scenario {
         if self.world.urdf.is_absolute() {
             return self.world.urdf.clone();
         }
-        let base = self.source.as_ref().and_then(|p| p.parent().map(Path::to_path_buf)).unwrap_or_else(|| assets_dir().join("scenarios"));
+        let base = self
+            .source
+            .as_ref()
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+            .unwrap_or_else(|| assets_dir().join("scenarios"));
         base.join(&self.world.urdf)
     }
 
@@ -324,9 +359,27 @@ impl Scenario {
     /// # Errors
     /// The first bad field.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let pos = |field: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(self.err(field, v, "must be finite and > 0")) };
-        let nonneg = |field: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(self.err(field, v, "must be finite and >= 0")) };
-        let finite3 = |field: &str, v: [f64; 3]| if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(self.err(field, v, "must be finite")) };
+        let pos = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.err(field, v, "must be finite and > 0"))
+            }
+        };
+        let nonneg = |field: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(self.err(field, v, "must be finite and >= 0"))
+            }
+        };
+        let finite3 = |field: &str, v: [f64; 3]| {
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(self.err(field, v, "must be finite"))
+            }
+        };
         let c = &self.case;
         for (i, p) in c.peaks.iter().enumerate() {
             pos(&format!("case.peaks[{i}]"), *p)?;
@@ -364,11 +417,19 @@ impl Scenario {
         pos("trial.sample_hz", t.sample_hz)?;
         pos("trial.max_speed", t.max_speed)?;
         if t.waypoints != crate::WAYPOINTS {
-            return Err(self.err("trial.waypoints", t.waypoints, &format!("this build is compiled for {} displacement vectors per action", crate::WAYPOINTS)));
+            return Err(self.err(
+                "trial.waypoints",
+                t.waypoints,
+                &format!("this build is compiled for {} displacement vectors per action", crate::WAYPOINTS),
+            ));
         }
         let ratio = t.rate_hz / t.sample_hz;
         if (ratio - ratio.round()).abs() > 1e-9 || ratio < 1.0 {
-            return Err(self.err("trial.sample_hz", t.sample_hz, "must divide trial.rate_hz into a whole number of ticks"));
+            return Err(self.err(
+                "trial.sample_hz",
+                t.sample_hz,
+                "must divide trial.rate_hz into a whole number of ticks",
+            ));
         }
         for (field, secs) in [("trial.segment_seconds", t.segment_seconds), ("trial.hold_seconds", t.hold_seconds)] {
             let ticks = secs * t.rate_hz;
@@ -380,16 +441,28 @@ impl Scenario {
         nonneg("sensor.noise_sigma", self.sensor.noise_sigma)?;
         let l = &self.learning;
         if l.environments < 2 || l.environments > crate::ENVIRONMENTS || l.environments % 2 != 0 {
-            return Err(self.err("learning.environments", l.environments, &format!("must be even, in 2..={}", crate::ENVIRONMENTS)));
+            return Err(self.err(
+                "learning.environments",
+                l.environments,
+                &format!("must be even, in 2..={}", crate::ENVIRONMENTS),
+            ));
         }
         if l.iterations == 0 || l.iterations > crate::ITERATIONS {
-            return Err(self.err("learning.iterations", l.iterations, &format!("must be in 1..={}", crate::ITERATIONS)));
+            return Err(self.err(
+                "learning.iterations",
+                l.iterations,
+                &format!("must be in 1..={}", crate::ITERATIONS),
+            ));
         }
         if l.actions < 2 || l.actions > crate::ACTIONS {
             return Err(self.err("learning.actions", l.actions, &format!("must be in 2..={}", crate::ACTIONS)));
         }
         if l.heldout_environments < 2 || l.heldout_environments > crate::HELDOUT || l.heldout_environments % 2 != 0 {
-            return Err(self.err("learning.heldout_environments", l.heldout_environments, &format!("must be even, in 2..={}", crate::HELDOUT)));
+            return Err(self.err(
+                "learning.heldout_environments",
+                l.heldout_environments,
+                &format!("must be even, in 2..={}", crate::HELDOUT),
+            ));
         }
         if !(0.0..=1.0).contains(&l.alpha) {
             return Err(self.err("learning.alpha", l.alpha, "must be in [0, 1]"));
@@ -401,17 +474,31 @@ impl Scenario {
         }
         let samples = self.plan().samples;
         if samples > crate::SAMPLES {
-            return Err(self.err("trial.sample_hz", t.sample_hz, &format!("gives {samples} samples per series; this build holds {}", crate::SAMPLES)));
+            return Err(self.err(
+                "trial.sample_hz",
+                t.sample_hz,
+                &format!("gives {samples} samples per series; this build holds {}", crate::SAMPLES),
+            ));
         }
         self.arm_speed_check()?;
-        self.plan().validate::<{ crate::WAYPOINTS }, { crate::SAMPLES }>().map_err(|e| self.err("trial", "", &e.to_string()))?;
-        self.learner_options().cem.validate().map_err(|e| self.err("learning", "", &e.to_string()))?;
+        self.plan()
+            .validate::<{ crate::WAYPOINTS }, { crate::SAMPLES }>()
+            .map_err(|e| self.err("trial", "", &e.to_string()))?;
+        self.learner_options()
+            .cem
+            .validate()
+            .map_err(|e| self.err("learning", "", &e.to_string()))?;
         Ok(())
     }
 
     fn arm_speed_check(&self) -> Result<(), ScenarioError> {
         let s = &self.sensor;
-        SensorModel { resolution: s.resolution as f32, noise_sigma: s.noise_sigma as f32 }.validate().map_err(|e| self.err("sensor", "", &e.to_string()))
+        SensorModel {
+            resolution: s.resolution as f32,
+            noise_sigma: s.noise_sigma as f32,
+        }
+        .validate()
+        .map_err(|e| self.err("sensor", "", &e.to_string()))
     }
 
     /// The trial plan for the core.
@@ -434,7 +521,10 @@ impl Scenario {
     /// Execution options (IK defaults, the sensor).
     pub fn exec_options(&self) -> ExecOptions {
         ExecOptions {
-            sensor: SensorModel { resolution: self.sensor.resolution as f32, noise_sigma: self.sensor.noise_sigma as f32 },
+            sensor: SensorModel {
+                resolution: self.sensor.resolution as f32,
+                noise_sigma: self.sensor.noise_sigma as f32,
+            },
             ..ExecOptions::default()
         }
     }
@@ -448,7 +538,11 @@ impl Scenario {
             environments: l.environments,
             alpha: l.alpha as f32,
             target_reward: l.target_reward.map(|r| r as f32),
-            kmeans: KMeansOptions { restarts: l.kmeans_restarts, max_iterations: l.kmeans_max_iterations, tolerance: l.kmeans_tolerance as f32 },
+            kmeans: KMeansOptions {
+                restarts: l.kmeans_restarts,
+                max_iterations: l.kmeans_max_iterations,
+                tolerance: l.kmeans_tolerance as f32,
+            },
             cem: CemOptions {
                 low: l.action_low as f32,
                 high: l.action_high as f32,
@@ -462,7 +556,10 @@ impl Scenario {
 
     /// Applies the speed limit of the scenario to an arm model read from the URDF.
     pub fn with_speed(&self, arm: ArmModel) -> ArmModel {
-        ArmModel { max_effector_speed: self.trial.max_speed as f32, ..arm }
+        ArmModel {
+            max_effector_speed: self.trial.max_speed as f32,
+            ..arm
+        }
     }
 }
 

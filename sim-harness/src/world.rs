@@ -87,7 +87,10 @@ pub struct ArmAsset {
 }
 
 fn asset_err(path: &Path, reason: impl Into<String>) -> SimError {
-    SimError::Asset { file: path.display().to_string(), reason: reason.into() }
+    SimError::Asset {
+        file: path.display().to_string(),
+        reason: reason.into(),
+    }
 }
 
 impl ArmAsset {
@@ -112,8 +115,17 @@ impl ArmAsset {
         }
         let (robot, urdf) = UrdfRobot::from_file(path, options, None).map_err(|e| asset_err(path, format!("not a valid URDF: {e}")))?;
         let joint = |name: &str| -> Result<(usize, &urdf_rs::Joint), SimError> {
-            let (ui, j) = urdf.joints.iter().enumerate().find(|(_, j)| j.name == name).ok_or_else(|| asset_err(path, format!("no joint named `{name}`")))?;
-            let slot = robot.joints.iter().position(|rj| rj.urdf_joint_index == ui).ok_or_else(|| asset_err(path, format!("joint `{name}` was dropped by the loader")))?;
+            let (ui, j) = urdf
+                .joints
+                .iter()
+                .enumerate()
+                .find(|(_, j)| j.name == name)
+                .ok_or_else(|| asset_err(path, format!("no joint named `{name}`")))?;
+            let slot = robot
+                .joints
+                .iter()
+                .position(|rj| rj.urdf_joint_index == ui)
+                .ok_or_else(|| asset_err(path, format!("joint `{name}` was dropped by the loader")))?;
             Ok((slot, j))
         };
         let (az_slot, az) = joint("azimuth")?;
@@ -121,14 +133,24 @@ impl ArmAsset {
         let (el_slot, el) = joint("elbow")?;
         let (_, mount) = joint("turret_mount")?;
         let expect_axis = |j: &urdf_rs::Joint, axis: [f64; 3]| {
-            if j.axis.xyz.0 == axis { Ok(()) } else { Err(asset_err(path, format!("joint `{}` axis {:?}: the core's kinematics need {axis:?}", j.name, j.axis.xyz.0))) }
+            if j.axis.xyz.0 == axis {
+                Ok(())
+            } else {
+                Err(asset_err(
+                    path,
+                    format!("joint `{}` axis {:?}: the core's kinematics need {axis:?}", j.name, j.axis.xyz.0),
+                ))
+            }
         };
         expect_axis(az, [0.0, 0.0, 1.0])?;
         expect_axis(sh, [0.0, -1.0, 0.0])?;
         expect_axis(el, [0.0, -1.0, 0.0])?;
         for j in [az, sh, el, mount] {
             if j.origin.rpy.0 != [0.0; 3] {
-                return Err(asset_err(path, format!("joint `{}` has a rotated origin; the core's kinematics need rpy 0", j.name)));
+                return Err(asset_err(
+                    path,
+                    format!("joint `{}` has a rotated origin; the core's kinematics need rpy 0", j.name),
+                ));
             }
         }
         let effector_link = &mount.child.link;
@@ -141,9 +163,21 @@ impl ArmAsset {
             .links
             .iter()
             .find(|l| &l.name == effector_link)
-            .and_then(|l| l.collision.iter().find_map(|c| if let urdf_rs::Geometry::Sphere { radius } = c.geometry { Some(radius) } else { None }))
+            .and_then(|l| {
+                l.collision.iter().find_map(|c| {
+                    if let urdf_rs::Geometry::Sphere { radius } = c.geometry {
+                        Some(radius)
+                    } else {
+                        None
+                    }
+                })
+            })
             .ok_or_else(|| asset_err(path, format!("end-effector link `{effector_link}` needs a sphere collision")))?;
-        let limit = |j: &urdf_rs::Joint| JointLimit { lower: j.limit.lower as f32, upper: j.limit.upper as f32, max_torque: j.limit.effort as f32 };
+        let limit = |j: &urdf_rs::Joint| JointLimit {
+            lower: j.limit.lower as f32,
+            upper: j.limit.upper as f32,
+            max_torque: j.limit.effort as f32,
+        };
         let arm = ArmModel {
             base_height: az.origin.xyz.0[2] as f32,
             shoulder_offset: sh.origin.xyz.0[0] as f32,
@@ -155,7 +189,13 @@ impl ArmAsset {
             max_effector_speed: ArmModel::default().max_effector_speed,
         };
         arm.validate().map_err(|e| asset_err(path, e.to_string()))?;
-        Ok(Self { path: path.to_path_buf(), robot, joint_slots: [az_slot, sh_slot, el_slot], effector_slot, arm })
+        Ok(Self {
+            path: path.to_path_buf(),
+            robot,
+            joint_slots: [az_slot, sh_slot, el_slot],
+            effector_slot,
+            arm,
+        })
     }
 }
 
@@ -174,7 +214,11 @@ impl EnvParams {
     /// The scenario's fixed values with `factor` set to `value`.
     pub fn with_factor(scenario: &Scenario, value: f64) -> Self {
         let w = &scenario.world;
-        let mut p = Self { mass: w.mass as f32, friction: w.friction as f32, gravity: w.gravity as f32 };
+        let mut p = Self {
+            mass: w.mass as f32,
+            friction: w.friction as f32,
+            gravity: w.gravity as f32,
+        };
         match scenario.case.factor {
             Factor::Mass => p.mass = value as f32,
             Factor::Friction => p.friction = value as f32,
@@ -199,6 +243,8 @@ struct Live {
     cube: RigidBodyHandle,
     joints: [MultibodyJointHandle; 3],
     effector: RigidBodyHandle,
+    ground: RigidBodyHandle,
+    rover: RigidBodyHandle,
 }
 
 /// A simulated rig: one environment, rebuilt at every trial start.
@@ -222,7 +268,17 @@ const DIM: usize = 3;
 impl World {
     /// A world for one environment; call [`TrialSetup::start_trial`] before stepping it.
     pub fn new(spec: WorldSpec, env: EnvParams) -> Self {
-        Self { spec, env, live: None, command: [0.0; 3], previous_command: [0.0; 3], last_torque: [0.0; 3], max_torque_ratio: 0.0, physics_time: std::time::Duration::ZERO, tick: 0 }
+        Self {
+            spec,
+            env,
+            live: None,
+            command: [0.0; 3],
+            previous_command: [0.0; 3],
+            last_torque: [0.0; 3],
+            max_torque_ratio: 0.0,
+            physics_time: std::time::Duration::ZERO,
+            tick: 0,
+        }
     }
 
     /// The environment.
@@ -236,11 +292,15 @@ impl World {
     }
 
     fn live(&self) -> Result<&Live, SimError> {
-        self.live.as_ref().ok_or_else(|| SimError::Request("world used before start_trial".into()))
+        self.live
+            .as_ref()
+            .ok_or_else(|| SimError::Request("world used before start_trial".into()))
     }
 
     fn live_mut(&mut self) -> Result<&mut Live, SimError> {
-        self.live.as_mut().ok_or_else(|| SimError::Request("world used before start_trial".into()))
+        self.live
+            .as_mut()
+            .ok_or_else(|| SimError::Request("world used before start_trial".into()))
     }
 
     /// Builds the physics state: ground, rover body, cube at its start, arm at `angles`, at rest.
@@ -253,28 +313,47 @@ impl World {
         physics.integration_parameters.num_solver_iterations = w.solver_iterations;
         // Ground: top face at z = 0. All contacts multiply friction, so cube-ground = 1 * mu and
         // arm-cube = arm_friction * 1 exactly.
-        let ground = physics.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)));
+        let ground = physics
+            .bodies
+            .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)));
         physics.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(100.0, 100.0, 0.5).friction(self.env.friction).friction_combine_rule(CoefficientCombineRule::Multiply).restitution(0.0),
+            ColliderBuilder::cuboid(100.0, 100.0, 0.5)
+                .friction(self.env.friction)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .restitution(0.0),
             ground,
             &mut physics.bodies,
         );
         let (lo, hi) = (w.rover_min, w.rover_max);
-        let centre = Vector::new(((lo[0] + hi[0]) / 2.0) as f32, ((lo[1] + hi[1]) / 2.0) as f32, ((lo[2] + hi[2]) / 2.0) as f32);
+        let centre = Vector::new(
+            ((lo[0] + hi[0]) / 2.0) as f32,
+            ((lo[1] + hi[1]) / 2.0) as f32,
+            ((lo[2] + hi[2]) / 2.0) as f32,
+        );
         let half = [(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, (hi[2] - lo[2]) / 2.0].map(|v| v as f32);
         let rover = physics.bodies.insert(RigidBodyBuilder::fixed().translation(centre));
         physics.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(half[0], half[1], half[2]).friction(0.5).friction_combine_rule(CoefficientCombineRule::Multiply),
+            ColliderBuilder::cuboid(half[0], half[1], half[2])
+                .friction(0.5)
+                .friction_combine_rule(CoefficientCombineRule::Multiply),
             rover,
             &mut physics.bodies,
         );
         let s = w.cube_start.map(|v| v as f32);
         let cube = physics.bodies.insert(
-            RigidBodyBuilder::dynamic().translation(Vector::new(s[0], s[1], s[2])).linear_damping(0.0).angular_damping(0.0).can_sleep(false),
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(s[0], s[1], s[2]))
+                .linear_damping(0.0)
+                .angular_damping(0.0)
+                .can_sleep(false),
         );
         let h = (w.cube_side / 2.0) as f32;
         physics.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(h, h, h).mass(self.env.mass).friction(1.0).friction_combine_rule(CoefficientCombineRule::Multiply).restitution(0.0),
+            ColliderBuilder::cuboid(h, h, h)
+                .mass(self.env.mass)
+                .friction(1.0)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .restitution(0.0),
             cube,
             &mut physics.bodies,
         );
@@ -293,9 +372,16 @@ impl World {
                 .and_then(|h| h.joint)
                 .ok_or_else(|| asset_err(&asset.path, format!("joint `{}` is not a multibody joint", JOINT_NAMES[j])))?;
         }
-        let effector = handles.links.get(asset.effector_slot).map(|l| l.body).ok_or_else(|| asset_err(&asset.path, "no end-effector body"))?;
+        let effector = handles
+            .links
+            .get(asset.effector_slot)
+            .map(|l| l.body)
+            .ok_or_else(|| asset_err(&asset.path, "no end-effector body"))?;
         for (j, h) in joints.iter().enumerate() {
-            let (mb, link) = physics.multibody_joints.get_mut(*h).ok_or_else(|| asset_err(&asset.path, "joint handle lost"))?;
+            let (mb, link) = physics
+                .multibody_joints
+                .get_mut(*h)
+                .ok_or_else(|| asset_err(&asset.path, "joint handle lost"))?;
             if j == 0 {
                 mb.damping_mut().fill(0.0); // no joint damping (rapier adds 0.1 by default)
             }
@@ -306,7 +392,14 @@ impl World {
             mb.forward_kinematics(&physics.bodies, true);
             mb.update_rigid_bodies(&mut physics.bodies, true);
         }
-        Ok(Live { physics, cube, joints, effector })
+        Ok(Live {
+            physics,
+            cube,
+            joints,
+            effector,
+            ground,
+            rover,
+        })
     }
 
     /// Joint angles and rates of the live world.
@@ -314,7 +407,11 @@ impl World {
         let live = self.live()?;
         let mut state = JointState::default();
         for (j, h) in live.joints.iter().enumerate() {
-            let (mb, link_id) = live.physics.multibody_joints.get(*h).ok_or_else(|| SimError::Request("joint handle lost".into()))?;
+            let (mb, link_id) = live
+                .physics
+                .multibody_joints
+                .get(*h)
+                .ok_or_else(|| SimError::Request("joint handle lost".into()))?;
             let link = mb.link(link_id).ok_or_else(|| SimError::Request("joint link lost".into()))?;
             state.angles[j] = link.joint().coords()[DIM];
             state.rates[j] = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0);
@@ -343,7 +440,11 @@ impl World {
         let live = self.live_mut()?;
         let mut pairs = Vec::with_capacity(3);
         for (j, h) in live.joints.iter().enumerate() {
-            let (mb, link_id) = live.physics.multibody_joints.get(*h).ok_or_else(|| SimError::Request("joint handle lost".into()))?;
+            let (mb, link_id) = live
+                .physics
+                .multibody_joints
+                .get(*h)
+                .ok_or_else(|| SimError::Request("joint handle lost".into()))?;
             let link = mb.link(link_id).ok_or_else(|| SimError::Request("joint link lost".into()))?;
             let parent = link.parent_id().and_then(|p| mb.link(p)).map(|p| p.rigid_body_handle());
             let child = link.rigid_body_handle();
@@ -351,7 +452,12 @@ impl World {
             pairs.push((child, parent, local_axis, torque[j]));
         }
         for (child, parent, local_axis, t) in pairs {
-            let axis = live.physics.bodies.get(child).map(|b| *b.rotation() * local_axis).unwrap_or(Vector::ZERO);
+            let axis = live
+                .physics
+                .bodies
+                .get(child)
+                .map(|b| *b.rotation() * local_axis)
+                .unwrap_or(Vector::ZERO);
             if let Some(b) = live.physics.bodies.get_mut(child) {
                 b.add_torque(axis * t, true);
             }
@@ -390,8 +496,39 @@ impl World {
     /// [`SimError::Request`] before a trial started.
     pub fn effector_position(&self) -> Result<[f32; 3], SimError> {
         let live = self.live()?;
-        let p = live.physics.bodies.get(live.effector).map(|b| b.translation()).unwrap_or(Vector::ZERO);
+        let p = live
+            .physics
+            .bodies
+            .get(live.effector)
+            .map(|b| b.translation())
+            .unwrap_or(Vector::ZERO);
         Ok([p.x, p.y, p.z])
+    }
+
+    /// The combined friction of every touching contact pair, named by its bodies
+    /// (`cube-ground`, `arm-cube`, `arm-ground`, ...), for validation tests.
+    ///
+    /// # Errors
+    /// [`SimError::Request`] before a trial started.
+    pub fn contact_frictions(&self) -> Result<Vec<(String, f32)>, SimError> {
+        let live = self.live()?;
+        let name = |h: ColliderHandle| -> &'static str {
+            match live.physics.colliders.get(h).and_then(|c| c.parent()) {
+                Some(b) if b == live.cube => "cube",
+                Some(b) if b == live.ground => "ground",
+                Some(b) if b == live.rover => "rover",
+                _ => "arm",
+            }
+        };
+        let mut out = Vec::new();
+        for pair in live.physics.narrow_phase.contact_pairs() {
+            let mut names = [name(pair.collider1), name(pair.collider2)];
+            names.sort_unstable();
+            for m in pair.manifolds().iter().filter(|m| !m.data.solver_contacts.is_empty()) {
+                out.push((format!("{}-{}", names[0], names[1]), m.data.friction));
+            }
+        }
+        Ok(out)
     }
 
     /// Ticks stepped since the trial started.
@@ -451,7 +588,10 @@ impl ControlClock for World {
         let tick = self.tick;
         let start = self.spec.scenario.world.cube_start;
         let escape = self.spec.scenario.world.escape_distance as f32;
-        let live = self.live.as_mut().ok_or_else(|| SimError::Request("world used before start_trial".into()))?;
+        let live = self
+            .live
+            .as_mut()
+            .ok_or_else(|| SimError::Request("world used before start_trial".into()))?;
         let t0 = std::time::Instant::now();
         live.physics.step();
         self.physics_time += t0.elapsed();
@@ -474,7 +614,12 @@ impl ControlClock for World {
 impl ObjectSensor for World {
     fn object_position(&mut self) -> Result<[f32; 3], SimError> {
         let live = self.live()?;
-        let p = live.physics.bodies.get(live.cube).map(|b| b.translation()).ok_or_else(|| SimError::Request("cube lost".into()))?;
+        let p = live
+            .physics
+            .bodies
+            .get(live.cube)
+            .map(|b| b.translation())
+            .ok_or_else(|| SimError::Request("cube lost".into()))?;
         Ok([p.x, p.y, p.z])
     }
 }

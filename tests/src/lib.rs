@@ -1,1 +1,102 @@
-//! x
+//! Shared helpers of the hardware-in-the-loop-style tests: the reference scenario, worlds,
+//! and a recording rig that wraps a simulated world and logs what happens at every tick.
+
+use causal_probe_core::arm::JointAngles;
+use causal_probe_core::hal::{ControlClock, ErrorType, JointServos, JointState, ObjectSensor, TrialSetup};
+use causal_probe_sim::scenario::{Factor, Scenario, case_file};
+use causal_probe_sim::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
+use std::sync::Arc;
+
+/// The shipped scenario of a case.
+pub fn scenario(factor: Factor) -> Scenario {
+    match Scenario::load(&case_file(factor)) {
+        Ok(s) => s,
+        Err(e) => panic!("shipped scenario: {e}"),
+    }
+}
+
+/// A world spec for a scenario.
+pub fn spec(s: &Scenario) -> WorldSpec {
+    let asset = match ArmAsset::load(&s.urdf_path(), s.world.arm_friction as f32) {
+        Ok(a) => a,
+        Err(e) => panic!("arm asset: {e}"),
+    };
+    WorldSpec {
+        asset: Arc::new(asset),
+        scenario: Arc::new(s.clone()),
+    }
+}
+
+/// One tick as recorded.
+#[derive(Clone, Copy, Debug)]
+pub struct TickLog {
+    /// End-effector centre from the physics.
+    pub effector: [f32; 3],
+    /// Joint angles read back.
+    pub angles: JointAngles,
+    /// Torques applied.
+    pub torque: [f32; 3],
+}
+
+/// A world that records every tick.
+pub struct Recorder {
+    /// The world.
+    pub world: World,
+    /// The log, from the trial start.
+    pub log: Vec<TickLog>,
+}
+
+impl Recorder {
+    /// A recorder around a new world.
+    pub fn new(spec: WorldSpec, env: EnvParams) -> Self {
+        Self {
+            world: World::new(spec, env),
+            log: Vec::new(),
+        }
+    }
+
+    fn record(&mut self) -> Result<(), SimError> {
+        let effector = self.world.effector_position()?;
+        let angles = self.world.joint_state()?.angles;
+        self.log.push(TickLog {
+            effector,
+            angles,
+            torque: self.world.last_torque,
+        });
+        Ok(())
+    }
+}
+
+impl ErrorType for Recorder {
+    type Error = SimError;
+}
+
+impl JointServos for Recorder {
+    fn joint_state(&mut self) -> Result<JointState, SimError> {
+        self.world.joint_state()
+    }
+    fn command_angles(&mut self, angles: &JointAngles) -> Result<(), SimError> {
+        self.world.command_angles(angles)
+    }
+}
+
+impl ControlClock for Recorder {
+    fn wait_tick(&mut self) -> Result<(), SimError> {
+        self.world.wait_tick()?;
+        self.record()
+    }
+}
+
+impl ObjectSensor for Recorder {
+    fn object_position(&mut self) -> Result<[f32; 3], SimError> {
+        self.world.object_position()
+    }
+}
+
+impl TrialSetup for Recorder {
+    fn start_trial(&mut self, angles: &JointAngles) -> Result<(), SimError> {
+        self.world.start_trial(angles)?;
+        self.log.clear();
+        self.record()
+    }
+}
