@@ -4,7 +4,7 @@
      Angles: azimuth about +z; shoulder = elevation of the upper arm above horizontal (axis -y,
      so positive raises the arm); elbow = forearm relative to upper arm, 0 straight, negative
      folds it downwards. Each joint's effort is its servo torque limit (N m); the harness reads
-     it from here. Inertias are those of the collision boxes (uniform rods) and of the sphere. -->
+     it from here. Inertias are those of uniform rods along the links and of the sphere. -->
 <robot name="causal_probe_arm">
   <link name="base_link">
     <inertial>
@@ -60,34 +60,23 @@
     <limit lower="-3.1415927" upper="0" effort="240" velocity="10"/>
   </joint>
 
-  <!-- Blue link: 0.80 m, 8 kg. The collision box stops short of the turret sphere. -->
+  <!-- Blue link: 0.80 m, 8 kg (a uniform rod), carrying the end effector: a sphere of radius
+       0.05 m and 5 kg at its tip, whose centre is the point IK places. One link for both keeps
+       the multibody at four links (a fixed-joint turret link would cost a fifth). Inertial:
+       13 kg at x = (8 * 0.4 + 5 * 0.8) / 13 = 0.553846; Iyy = Izz = rod 8 (0.8^2 + 0.06^2) / 12
+       + sphere 2/5 * 5 * 0.05^2, both shifted to that centre (parallel axes) = 0.926374. -->
   <link name="forearm">
     <inertial>
-      <origin xyz="0.4 0 0" rpy="0 0 0"/>
-      <mass value="8.0"/>
-      <inertia ixx="0.0048" ixy="0" ixz="0" iyy="0.4291" iyz="0" izz="0.4291"/>
+      <origin xyz="0.553846 0 0" rpy="0 0 0"/>
+      <mass value="13.0"/>
+      <inertia ixx="0.0098" ixy="0" ixz="0" iyy="0.926374" iyz="0" izz="0.926374"/>
     </inertial>
     <collision>
       <origin xyz="0.4 0 0" rpy="0 0 0"/>
       <geometry><box size="0.70 0.06 0.06"/></geometry>
     </collision>
-  </link>
-
-  <joint name="turret_mount" type="fixed">
-    <parent link="forearm"/>
-    <child link="turret"/>
-    <origin xyz="0.80 0 0" rpy="0 0 0"/>
-  </joint>
-
-  <!-- End effector: sphere of radius 0.05 m, 5 kg; its centre is the point IK places. -->
-  <link name="turret">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="5.0"/>
-      <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.005"/>
-    </inertial>
     <collision>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <origin xyz="0.80 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.05"/></geometry>
     </collision>
   </link>

@@ -6,10 +6,10 @@
 //! own noise generator, seeded from the environment and the rollout count, so results do not
 //! depend on thread scheduling: the same seed gives the same bits.
 
-use crate::scenario::Scenario;
+use crate::scenario::{Factor, Scenario};
 use crate::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
 use causal_probe_core::arm::ArmModel;
-use causal_probe_core::hal::{self, Environments, ErrorKind};
+use causal_probe_core::hal::{self, ControlClock, Environments, ErrorKind, ObjectSensor, TrialSetup};
 use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::{self, Action, ExecOptions, TrialError, TrialPlan, TrialReport};
@@ -78,6 +78,10 @@ pub struct SimBench {
     envs: Vec<Environment>,
     runs: u64,
     rollouts: Arc<AtomicU64>,
+    /// True positions of each current environment's cube when nothing touches it.
+    resting: Vec<Option<Vec<[f32; 3]>>>,
+    /// Rollouts answered from `resting` instead of a full simulation.
+    shared: Arc<AtomicU64>,
 }
 
 impl SimBench {
@@ -105,6 +109,8 @@ impl SimBench {
             envs: Vec::new(),
             runs: 0,
             rollouts: Arc::new(AtomicU64::new(0)),
+            resting: Vec::new(),
+            shared: Arc::new(AtomicU64::new(0)),
         }
     }
 
@@ -135,7 +141,20 @@ impl SimBench {
 
     /// Sets the environments directly (for tests and `classify`).
     pub fn set_environments(&mut self, envs: Vec<Environment>) {
+        self.resting = vec![None; envs.len()];
         self.envs = envs;
+    }
+
+    /// Rollouts answered by the untouched-cube shortcut so far.
+    pub fn shared_counter(&self) -> Arc<AtomicU64> {
+        Arc::clone(&self.shared)
+    }
+
+    /// True when one environment's arm motion stands for all: the environments differ only in
+    /// the cube (mass or friction), and the shortcut is on.
+    fn can_share(&self) -> bool {
+        let s = &self.spec.scenario;
+        s.world.share_untouched && s.case.factor != Factor::Gravity
     }
 
     /// Rollouts run so far (shared counter, for progress and throughput).
@@ -173,11 +192,62 @@ impl SimBench {
         run: u64,
         out: &mut Series<T>,
     ) -> Result<TrialReport, TrialError<SimError>> {
+        self.rollout_tracked(env, action, run, out).0
+    }
+
+    /// The sensor-noise generator of one environment's rollout number `run`.
+    fn noise(env: &Environment, run: u64) -> Xoshiro256PlusPlus {
+        Xoshiro256PlusPlus::seed_from_u64(env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    }
+
+    /// A full rollout, and whether the arm ever touched the cube.
+    fn rollout_tracked<const W: usize, const T: usize>(
+        &self,
+        env: &Environment,
+        action: &Action<W>,
+        run: u64,
+        out: &mut Series<T>,
+    ) -> (Result<TrialReport, TrialError<SimError>>, bool) {
         let mut world = World::new(self.spec.clone(), env.params);
-        let mut noise = Xoshiro256PlusPlus::seed_from_u64(env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut noise = Self::noise(env, run);
         let r = trajectory::execute(&mut world, &self.arm, &self.plan, &self.exec, action, &mut noise, out);
         self.rollouts.fetch_add(1, Ordering::Relaxed);
-        r
+        (r, world.touched)
+    }
+
+    /// True positions of an untouched cube at every sample tick, simulated without the arm.
+    fn resting_positions(&self, env: &Environment) -> Result<Vec<[f32; 3]>, TrialError<SimError>> {
+        let mut world = World::without_arm(self.spec.clone(), env.params);
+        world.start_trial(&[0.0; 3]).map_err(TrialError::Hal)?;
+        let ticks = self.plan.total_ticks(crate::WAYPOINTS) as u32;
+        let mut out = Vec::with_capacity(self.plan.samples);
+        for tick in 1..=ticks {
+            world.wait_tick().map_err(TrialError::Hal)?;
+            if tick % self.plan.sample_every == 0 && out.len() < self.plan.samples {
+                out.push(world.object_position().map_err(TrialError::Hal)?);
+            }
+        }
+        Ok(out)
+    }
+
+    /// The series an untouched cube gives in `env`, through the sensor with this rollout's noise
+    /// (the same readings `execute` would make).
+    fn untouched_series<const T: usize>(
+        &self,
+        env: &Environment,
+        resting: &[[f32; 3]],
+        run: u64,
+        out: &mut Series<T>,
+    ) -> Result<(), TrialError<SimError>> {
+        let mut noise = Self::noise(env, run);
+        out.clear();
+        for &p in resting {
+            out.push(self.exec.sensor.measure(p, &mut noise))
+                .map_err(|_| TrialError::Hal(SimError::Request("series capacity".into())))?;
+        }
+        self.rollouts.fetch_add(1, Ordering::Relaxed);
+        self.shared.fetch_add(1, Ordering::Relaxed);
+        Ok(())
     }
 }
 
@@ -191,7 +261,8 @@ impl Environments for SimBench {
             return Err(request(format!("{count} environments: at least 2 are needed")));
         }
         let half = count / 2;
-        self.envs = (0..count).map(|i| self.draw_environment(u8::from(i >= half))).collect();
+        let envs = (0..count).map(|i| self.draw_environment(u8::from(i >= half))).collect();
+        self.set_environments(envs);
         Ok(())
     }
 
@@ -206,18 +277,44 @@ impl Environments for SimBench {
         }
         self.runs += 1;
         let run = self.runs;
+        for (c, env) in classes.iter_mut().zip(self.envs.iter()) {
+            *c = Some(env.class);
+        }
+        let fail = |i: usize| move |error| BenchError { env: Some(i), error };
+        // Shortcut: run the first environment in full; if its arm never touched the cube, the
+        // arm moved identically in every environment (they differ only in the cube), so every
+        // other cube simply rests: its series comes from a cube-only world (exact, tested).
+        let mut start = 0;
+        if self.can_share() && !series.is_empty() {
+            let (first, rest) = series.split_at_mut(1);
+            let (r, touched) = self.rollout_tracked(&self.envs[0], action, run, &mut first[0]);
+            r.map_err(fail(0))?;
+            start = 1;
+            if !touched {
+                for i in 1..self.envs.len() {
+                    if self.resting[i].is_none() {
+                        self.resting[i] = Some(self.resting_positions(&self.envs[i]).map_err(fail(i))?);
+                    }
+                }
+                let this = &*self;
+                let results: Vec<Result<(), BenchError>> = rest
+                    .par_iter_mut()
+                    .enumerate()
+                    .map(|(k, s)| {
+                        let i = k + 1;
+                        let resting = this.resting[i].as_deref().unwrap_or(&[]);
+                        this.untouched_series(&this.envs[i], resting, run, s).map_err(fail(i))
+                    })
+                    .collect();
+                return results.into_iter().collect();
+            }
+        }
         let this = &*self;
-        let results: Vec<Result<(), BenchError>> = series
+        let results: Vec<Result<(), BenchError>> = series[start..]
             .par_iter_mut()
-            .zip(classes.par_iter_mut())
-            .zip(this.envs.par_iter())
+            .zip(this.envs[start..].par_iter())
             .enumerate()
-            .map(|(i, ((s, c), env))| {
-                *c = Some(env.class);
-                this.rollout(env, action, run, s)
-                    .map(|_| ())
-                    .map_err(|error| BenchError { env: Some(i), error })
-            })
+            .map(|(k, (s, env))| this.rollout(env, action, run, s).map(|_| ()).map_err(fail(k + start)))
             .collect();
         results.into_iter().collect()
     }

@@ -77,6 +77,9 @@ struct ScenarioArgs {
     /// Sensor profile.
     #[arg(long, value_enum, default_value = "default")]
     profile: Profile,
+    /// Turn off the exact speed shortcut (untouched rollouts answered from a cube-only world).
+    #[arg(long)]
+    no_shortcuts: bool,
 }
 
 #[derive(Subcommand)]
@@ -185,6 +188,9 @@ fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
     }
     if let Some(n) = a.envs {
         s.learning.environments = n;
+    }
+    if a.no_shortcuts {
+        s.world.share_untouched = false;
     }
     if a.profile == Profile::Paper {
         s.sensor.resolution = 0.0;
@@ -317,6 +323,7 @@ fn cmd_reproduce(
                     iterations,
                     envs: None,
                     profile,
+                    no_shortcuts: false,
                 };
                 let s = load_scenario(&args)?;
                 let label = format!(
@@ -466,64 +473,74 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize) -> Result<(), String> {
         .collect();
     bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
     let envs = bench.environments().to_vec();
-    // Single thread: per-core rollouts/s and the physics share.
+    // Single thread: full simulations, per-core rollouts/s and the physics share.
     let (arm, plan, exec) = (bench.arm(), bench.plan(), bench.exec());
     let mut physics = std::time::Duration::ZERO;
-    let mut steps = 0u64;
+    let mut ticks = 0u64;
     let started = Instant::now();
     for (i, act) in actions.iter().enumerate() {
         let env = &envs[i % envs.len()];
         let mut world = World::new(bench.spec().clone(), env.params);
         let mut noise = Xoshiro256PlusPlus::seed_from_u64(i as u64);
-        let mut series = SimSeries::new();
-        let r = causal_probe_core::trajectory::execute(&mut world, &arm, &plan, &exec, act, &mut noise, &mut series);
-        physics += world.physics_time;
-        steps += u64::from(world.tick());
-        if let Err(e) = r {
+        let mut out = SimSeries::new();
+        if let Err(e) = causal_probe_core::trajectory::execute(&mut world, &arm, &plan, &exec, act, &mut noise, &mut out) {
             println!("rollout {i} failed: {e}");
         }
+        physics += world.physics_time;
+        ticks += u64::from(world.tick());
     }
     let single = started.elapsed().as_secs_f64();
-    // All threads: the bench's own parallel batch.
+    // All threads: the bench's parallel batches, shortcut on (k = 0) and off (k = 1)
+    // interleaved batch by batch so both see the same machine load.
+    let mut plain = s.clone();
+    plain.world.share_untouched = false;
+    let mut plain_bench = SimBench::new(&plain, 7).map_err(|e| e.to_string())?;
+    plain_bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
     let batches = rollouts.div_ceil(ENVIRONMENTS).max(1);
-    let mut series = vec![SimSeries::new(); ENVIRONMENTS];
+    let mut series = [vec![SimSeries::new(); ENVIRONMENTS], vec![SimSeries::new(); ENVIRONMENTS]];
     let mut classes = vec![None; ENVIRONMENTS];
-    let started = Instant::now();
+    let mut parallel = [0.0f64; 2];
+    let mut mismatches = 0;
     for act in actions.iter().take(batches) {
-        bench.run(act, &mut series, &mut classes).map_err(|e| e.to_string())?;
+        for (k, b) in [&mut bench, &mut plain_bench].into_iter().enumerate() {
+            let started = Instant::now();
+            b.run(act, &mut series[k], &mut classes).map_err(|e| e.to_string())?;
+            parallel[k] += started.elapsed().as_secs_f64();
+        }
+        mismatches += usize::from(series[0] != series[1]);
     }
-    let parallel = started.elapsed().as_secs_f64();
+    let series = &series[0];
     // Scoring one action: k-means (4 restarts) + F1 + silhouette on 16 series.
     let opts = KMeansOptions::default();
     let mut cl = Clustering::<ENVIRONMENTS, 2, SAMPLES>::default();
     let reps = 2000;
     let started = Instant::now();
     for _ in 0..reps {
-        kmeans::fit(&series, &opts, &mut rng, &mut cl).map_err(|e| e.to_string())?;
-        std::hint::black_box(score::score::<ENVIRONMENTS, SAMPLES>(&series, cl.labels(), &classes, 0.3));
+        kmeans::fit(series, &opts, &mut rng, &mut cl).map_err(|e| e.to_string())?;
+        std::hint::black_box(score::score::<ENVIRONMENTS, SAMPLES>(series, cl.labels(), &classes, 0.3));
     }
     let scoring = started.elapsed().as_secs_f64() / f64::from(reps);
+    let n = (batches * ENVIRONMENTS) as f64;
+    println!("bench: case {}, {rollouts} random actions", s.case.name);
     println!(
-        "bench: case {}, {} single-thread rollouts of random actions, then {} parallel batches of {}",
-        s.case.name, rollouts, batches, ENVIRONMENTS
-    );
-    println!(
-        "  single thread:   {:.1} rollouts/s per core ({:.2} ms per rollout)",
+        "  single thread:     {:.1} rollouts/s per core ({:.2} ms per full rollout)",
         rollouts as f64 / single,
         1e3 * single / rollouts as f64
     );
-    println!("  physics steps:   {:.0} steps/s per core ({} steps)", steps as f64 / single, steps);
+    println!("  physics steps:     {:.0} steps/s per core", ticks as f64 / single);
     println!(
-        "  physics share:   {:.1}% of rollout time inside the physics step",
+        "  physics share:     {:.1}% of rollout time inside the physics step",
         100.0 * physics.as_secs_f64() / single
     );
     println!(
-        "  all {} threads:  {:.1} rollouts/s",
+        "  all {} threads:     {:.1} rollouts/s with the untouched shortcut, {:.1} without: x{:.2} ({batches} batches of {ENVIRONMENTS}; {mismatches} batches differ)",
         rayon::current_num_threads(),
-        (batches * ENVIRONMENTS) as f64 / parallel
+        n / parallel[0],
+        n / parallel[1],
+        parallel[1] / parallel[0]
     );
     println!(
-        "  score an action: {:.1} us (k-means x4 restarts + F1 + silhouette, 16 x 50 x 3)",
+        "  score an action:   {:.1} us (k-means x4 restarts + F1 + silhouette, 16 x 50 x 3)",
         scoring * 1e6
     );
     Ok(())

@@ -95,6 +95,16 @@ pub struct WorldConfig {
     pub solver_iterations: usize,
     /// A trial whose object leaves this distance (m) from its start is a failed trial.
     pub escape_distance: f64,
+    /// A body slower than this (m/s) ...
+    pub sleep_linear: f64,
+    /// ... and this (rad/s) ...
+    pub sleep_angular: f64,
+    /// ... for this long (s) falls asleep (rapier's sleeping; asleep, it does not move).
+    pub sleep_after: f64,
+    /// In the mass and friction cases, when the first environment's arm never touches the
+    /// cube, give every other environment the series of its resting cube instead of a full
+    /// simulation (exact: the arm moves identically). `--no-shortcuts` turns it off.
+    pub share_untouched: bool,
 }
 
 impl Default for WorldConfig {
@@ -113,6 +123,10 @@ impl Default for WorldConfig {
             servo_damping: [1_500.0, 1_500.0, 600.0],
             solver_iterations: 4,
             escape_distance: 50.0,
+            sleep_linear: 0.002,
+            sleep_angular: 0.005,
+            sleep_after: 0.25,
+            share_untouched: true,
         }
     }
 }
@@ -409,6 +423,9 @@ impl Scenario {
             return Err(self.err("world.solver_iterations", w.solver_iterations, "must be in 1..=100"));
         }
         pos("world.escape_distance", w.escape_distance)?;
+        nonneg("world.sleep_linear", w.sleep_linear)?;
+        nonneg("world.sleep_angular", w.sleep_angular)?;
+        pos("world.sleep_after", w.sleep_after)?;
         let t = &self.trial;
         finite3("trial.start", t.start)?;
         pos("trial.rate_hz", t.rate_hz)?;

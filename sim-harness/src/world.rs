@@ -80,7 +80,7 @@ pub struct ArmAsset {
     pub robot: UrdfRobot,
     /// Index in `robot.joints` of each of the three joints.
     pub joint_slots: [usize; 3],
-    /// Index in `robot.links` of the end-effector link.
+    /// Index in `robot.links` of the link carrying the end-effector sphere.
     pub effector_slot: usize,
     /// Kinematics, joint ranges and torque limits (efforts) read from the URDF.
     pub arm: ArmModel,
@@ -102,7 +102,7 @@ impl ArmAsset {
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
             enable_joint_collisions: false,
-            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            rigid_body_blueprint: RigidBodyBuilder::dynamic(),
             collider_blueprint: ColliderBuilder::default()
                 .density(0.0)
                 .friction(arm_friction)
@@ -131,7 +131,6 @@ impl ArmAsset {
         let (az_slot, az) = joint("azimuth")?;
         let (sh_slot, sh) = joint("shoulder")?;
         let (el_slot, el) = joint("elbow")?;
-        let (_, mount) = joint("turret_mount")?;
         let expect_axis = |j: &urdf_rs::Joint, axis: [f64; 3]| {
             if j.axis.xyz.0 == axis {
                 Ok(())
@@ -145,7 +144,7 @@ impl ArmAsset {
         expect_axis(az, [0.0, 0.0, 1.0])?;
         expect_axis(sh, [0.0, -1.0, 0.0])?;
         expect_axis(el, [0.0, -1.0, 0.0])?;
-        for j in [az, sh, el, mount] {
+        for j in [az, sh, el] {
             if j.origin.rpy.0 != [0.0; 3] {
                 return Err(asset_err(
                     path,
@@ -153,26 +152,30 @@ impl ArmAsset {
                 ));
             }
         }
-        let effector_link = &mount.child.link;
+        // The end effector: the sphere collision of the elbow's child link, on its x axis.
+        let effector_link = &el.child.link;
         let effector_slot = robot
             .links
             .iter()
             .position(|l| urdf.links.get(l.urdf_link_index).is_some_and(|u| &u.name == effector_link))
             .ok_or_else(|| asset_err(path, format!("end-effector link `{effector_link}` missing")))?;
-        let radius = urdf
+        let (radius, centre) = urdf
             .links
             .iter()
             .find(|l| &l.name == effector_link)
             .and_then(|l| {
-                l.collision.iter().find_map(|c| {
-                    if let urdf_rs::Geometry::Sphere { radius } = c.geometry {
-                        Some(radius)
-                    } else {
-                        None
-                    }
+                l.collision.iter().find_map(|c| match c.geometry {
+                    urdf_rs::Geometry::Sphere { radius } => Some((radius, c.origin.xyz.0)),
+                    _ => None,
                 })
             })
-            .ok_or_else(|| asset_err(path, format!("end-effector link `{effector_link}` needs a sphere collision")))?;
+            .ok_or_else(|| asset_err(path, format!("link `{effector_link}` needs a sphere collision (the end effector)")))?;
+        if centre[1] != 0.0 || centre[2] != 0.0 {
+            return Err(asset_err(
+                path,
+                format!("end-effector sphere at {centre:?}: the core's kinematics need it on the link's x axis"),
+            ));
+        }
         let limit = |j: &urdf_rs::Joint| JointLimit {
             lower: j.limit.lower as f32,
             upper: j.limit.upper as f32,
@@ -182,7 +185,7 @@ impl ArmAsset {
             base_height: az.origin.xyz.0[2] as f32,
             shoulder_offset: sh.origin.xyz.0[0] as f32,
             upper_arm: el.origin.xyz.0[0] as f32,
-            forearm: mount.origin.xyz.0[0] as f32,
+            forearm: centre[0] as f32,
             effector_radius: radius as f32,
             ground_height: 0.0,
             joints: [limit(az), limit(sh), limit(el)],
@@ -241,6 +244,8 @@ pub struct WorldSpec {
 struct Live {
     physics: PhysicsWorld,
     cube: RigidBodyHandle,
+    cube_collider: ColliderHandle,
+    has_arm: bool,
     joints: [MultibodyJointHandle; 3],
     effector: RigidBodyHandle,
     ground: RigidBodyHandle,
@@ -260,6 +265,10 @@ pub struct World {
     pub max_torque_ratio: f32,
     /// Time spent inside the physics step since the world was made (for `bench`).
     pub physics_time: std::time::Duration,
+    /// True once any part of the arm has been in contact (or within the contact prediction
+    /// distance) of the cube since the trial started.
+    pub touched: bool,
+    with_arm: bool,
     tick: u32,
 }
 
@@ -277,7 +286,18 @@ impl World {
             last_torque: [0.0; 3],
             max_torque_ratio: 0.0,
             physics_time: std::time::Duration::ZERO,
+            touched: false,
+            with_arm: true,
             tick: 0,
+        }
+    }
+
+    /// A world with the cube, the ground and the rover body but no arm: what the cube does
+    /// when nothing touches it (used to share untouched rollouts between environments).
+    pub fn without_arm(spec: WorldSpec, env: EnvParams) -> Self {
+        Self {
+            with_arm: false,
+            ..Self::new(spec, env)
         }
     }
 
@@ -344,11 +364,10 @@ impl World {
             RigidBodyBuilder::dynamic()
                 .translation(Vector::new(s[0], s[1], s[2]))
                 .linear_damping(0.0)
-                .angular_damping(0.0)
-                .can_sleep(false),
+                .angular_damping(0.0),
         );
         let h = (w.cube_side / 2.0) as f32;
-        physics.colliders.insert_with_parent(
+        let cube_collider = physics.colliders.insert_with_parent(
             ColliderBuilder::cuboid(h, h, h)
                 .mass(self.env.mass)
                 .friction(1.0)
@@ -357,6 +376,40 @@ impl World {
             cube,
             &mut physics.bodies,
         );
+        let mut joints = [MultibodyJointHandle::invalid(); 3];
+        let mut effector = cube;
+        if self.with_arm {
+            (joints, effector) = self.insert_arm(&mut physics, angles)?;
+        }
+        // Bodies fall asleep once slow for a while (rapier's sleeping, with tighter thresholds
+        // than its defaults); a command change or a contact wakes them.
+        let (lin, ang, after) = (w.sleep_linear as f32, w.sleep_angular as f32, w.sleep_after as f32);
+        for (_, b) in physics.bodies.iter_mut() {
+            if b.is_dynamic() {
+                let a = b.activation_mut();
+                a.normalized_linear_threshold = lin;
+                a.angular_threshold = ang;
+                a.time_until_sleep = after;
+            }
+        }
+        Ok(Live {
+            physics,
+            cube,
+            cube_collider,
+            has_arm: self.with_arm,
+            joints,
+            effector,
+            ground,
+            rover,
+        })
+    }
+
+    /// Inserts the arm multibody at `angles`, at rest, with no joint damping.
+    fn insert_arm(
+        &self,
+        physics: &mut PhysicsWorld,
+        angles: &JointAngles,
+    ) -> Result<([MultibodyJointHandle; 3], RigidBodyHandle), SimError> {
         let asset = &self.spec.asset;
         let handles = asset.robot.clone().insert_using_multibody_joints(
             &mut physics.bodies,
@@ -392,20 +445,16 @@ impl World {
             mb.forward_kinematics(&physics.bodies, true);
             mb.update_rigid_bodies(&mut physics.bodies, true);
         }
-        Ok(Live {
-            physics,
-            cube,
-            joints,
-            effector,
-            ground,
-            rover,
-        })
+        Ok((joints, effector))
     }
 
     /// Joint angles and rates of the live world.
     fn read_joints(&self) -> Result<JointState, SimError> {
         let live = self.live()?;
         let mut state = JointState::default();
+        if !live.has_arm {
+            return Ok(state);
+        }
         for (j, h) in live.joints.iter().enumerate() {
             let (mb, link_id) = live
                 .physics
@@ -421,7 +470,10 @@ impl World {
 
     /// Applies the servo torques for the current command: PD with velocity feed-forward,
     /// saturated at each joint's limit, as equal and opposite torques on the joint's two links.
-    fn apply_servos(&mut self) -> Result<(), SimError> {
+    fn apply_servos(&mut self, wake: bool) -> Result<(), SimError> {
+        if !self.with_arm {
+            return Ok(());
+        }
         let state = self.read_joints()?;
         let dt = (1.0 / self.spec.scenario.trial.rate_hz) as f32;
         let w = &self.spec.scenario.world;
@@ -459,10 +511,10 @@ impl World {
                 .map(|b| *b.rotation() * local_axis)
                 .unwrap_or(Vector::ZERO);
             if let Some(b) = live.physics.bodies.get_mut(child) {
-                b.add_torque(axis * t, true);
+                b.add_torque(axis * t, wake);
             }
             if let Some(b) = parent.and_then(|p| live.physics.bodies.get_mut(p)) {
-                b.add_torque(-axis * t, true);
+                b.add_torque(-axis * t, wake);
             }
         }
         Ok(())
@@ -496,12 +548,9 @@ impl World {
     /// [`SimError::Request`] before a trial started.
     pub fn effector_position(&self) -> Result<[f32; 3], SimError> {
         let live = self.live()?;
-        let p = live
-            .physics
-            .bodies
-            .get(live.effector)
-            .map(|b| b.translation())
-            .unwrap_or(Vector::ZERO);
+        // The sphere sits `forearm` along the x axis of the link that carries it.
+        let offset = Vector::new(self.spec.asset.arm.forearm, 0.0, 0.0);
+        let p = live.physics.bodies.get(live.effector).map(|b| *b.position() * offset).unwrap_or(Vector::ZERO);
         Ok([p.x, p.y, p.z])
     }
 
@@ -556,6 +605,7 @@ impl TrialSetup for World {
         self.previous_command = *arm_angles;
         self.last_torque = [0.0; 3];
         self.max_torque_ratio = 0.0;
+        self.touched = false;
         self.tick = 0;
         Ok(())
     }
@@ -581,7 +631,8 @@ impl ControlClock for World {
                 b.reset_torques(false);
             }
         }
-        self.apply_servos()?;
+        let command_changed = self.command != self.previous_command;
+        self.apply_servos(command_changed)?;
         // The feed-forward rate holds for one tick only.
         self.previous_command = self.command;
         self.tick += 1;
@@ -595,6 +646,24 @@ impl ControlClock for World {
         let t0 = std::time::Instant::now();
         live.physics.step();
         self.physics_time += t0.elapsed();
+        if !self.touched {
+            let (ground, rover, cube) = (live.ground, live.rover, live.cube);
+            let colliders = &live.physics.colliders;
+            let is_arm = |h: ColliderHandle| {
+                colliders
+                    .get(h)
+                    .and_then(|c| c.parent())
+                    .is_some_and(|b| b != ground && b != rover && b != cube)
+            };
+            self.touched = live.physics.narrow_phase.contact_pairs_with(live.cube_collider).any(|p| {
+                let other = if p.collider1 == live.cube_collider {
+                    p.collider2
+                } else {
+                    p.collider1
+                };
+                is_arm(other) && p.manifolds().iter().any(|m| !m.points.is_empty())
+            });
+        }
         for (_, b) in live.physics.bodies.iter() {
             let p = b.translation();
             if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
