@@ -25,6 +25,10 @@ pub struct CemOptions {
     pub smoothing: f32,
     /// Smallest standard deviation of any entry.
     pub sigma_floor: f32,
+    /// Leave the distribution as it is when the elites score no better than the worst action
+    /// (every action tied: nothing was learned, so do not shrink sigma around arbitrary
+    /// actions). Off in the paper's method.
+    pub hold_when_uninformative: bool,
 }
 
 impl Default for CemOptions {
@@ -37,6 +41,7 @@ impl Default for CemOptions {
             min_elites: 2,
             smoothing: 0.7,
             sigma_floor: 1e-3,
+            hold_when_uninformative: false,
         }
     }
 }
@@ -196,6 +201,13 @@ impl<const W: usize> Cem<W> {
             return Err(CemError::NanReward { index });
         }
         let is_elite = |i: usize| rank(rewards, i) < e;
+        if self.options.hold_when_uninformative {
+            let worst = rewards.iter().copied().fold(f32::INFINITY, f32::min);
+            let best_elite_gain = (0..n).filter(|&i| is_elite(i)).any(|i| rewards.get(i).is_some_and(|&r| r > worst));
+            if !best_elite_gain {
+                return Ok(()); // uninformative: keep mean, sigma and the uniform first draw
+            }
+        }
         let beta = self.options.smoothing;
         let inv = 1.0 / e as f32;
         for (d, (m, s)) in self.mean.flat_mut().iter_mut().zip(self.sigma.flat_mut().iter_mut()).enumerate() {
@@ -254,6 +266,30 @@ mod tests {
             assert!(err < 0.05, "seed {seed}: mean {:?} err {err}", cem.mean);
             assert!(cem.mean_sigma() < 0.05, "sigma {}", cem.mean_sigma());
         }
+    }
+
+    #[test]
+    fn uninformative_iterations_leave_the_distribution_alone() {
+        let o = CemOptions {
+            hold_when_uninformative: true,
+            ..CemOptions::default()
+        };
+        let mut cem = Cem::<3>::new(o).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut a = [Action::<3>::default(); 10];
+        cem.sample(&mut rng, &mut a);
+        let before = cem;
+        cem.update(&a, &[0.4667; 10]).unwrap();
+        assert_eq!(cem, before, "a tie everywhere must not move the distribution");
+        let mut r = [0.4667; 10];
+        r[3] = 0.9;
+        cem.update(&a, &r).unwrap();
+        assert_eq!(cem.updates, 1);
+        assert!(cem.mean_sigma() < before.mean_sigma());
+        // The paper's CEM shrinks sigma around arbitrary actions on a tie.
+        let mut paper = Cem::<3>::new(CemOptions::default()).unwrap();
+        paper.update(&a, &[0.4667; 10]).unwrap();
+        assert!(paper.mean_sigma() < before.mean_sigma());
     }
 
     #[test]

@@ -36,6 +36,12 @@ pub struct LearnerOptions {
     pub kmeans: KMeansOptions,
     /// CEM options.
     pub cem: CemOptions,
+    /// Actions in the first (uniform) iteration; 0 = `actions`. At most `M`.
+    pub first_actions: usize,
+    /// Carry the best action found so far into every later iteration (it replaces the last
+    /// sampled action and is scored again on that iteration's fresh environments). Off in the
+    /// paper's method.
+    pub keep_best: bool,
 }
 
 impl Default for LearnerOptions {
@@ -49,6 +55,19 @@ impl Default for LearnerOptions {
             target_reward: None,
             kmeans: KMeansOptions::default(),
             cem: CemOptions::default(),
+            first_actions: 0,
+            keep_best: false,
+        }
+    }
+}
+
+impl LearnerOptions {
+    /// Actions in iteration `iteration` (from 1).
+    pub fn actions_in(&self, iteration: usize) -> usize {
+        if iteration == 1 && self.first_actions > 0 {
+            self.first_actions
+        } else {
+            self.actions
         }
     }
 }
@@ -300,6 +319,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         for (field, value, lo, hi) in [
             ("iterations", o.iterations, 1, I),
             ("actions", o.actions, 1, M),
+            ("first_actions", o.first_actions, 0, M),
             ("environments", o.environments, 2, N),
         ] {
             if value > hi {
@@ -371,7 +391,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
 
     /// The latest iteration's actions and rewards.
     pub fn last_iteration(&self) -> (&[Action<W>], &[f32]) {
-        let m = self.options.actions;
+        let m = self.options.actions_in(self.history.len().max(1));
         (self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[]))
     }
 
@@ -393,11 +413,14 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         if self.stopped.is_some() {
             return Err(LearnerError::Finished);
         }
-        let (m, n) = (self.options.actions, self.options.environments);
+        let iteration = self.history.len() as u32 + 1;
+        let (m, n) = (self.options.actions_in(iteration as usize), self.options.environments);
         batch.draw(n).map_err(LearnerError::Batch)?;
         let actions = self.actions.get_mut(..m).unwrap_or(&mut []);
         self.cem.sample(rng, actions);
-        let iteration = self.history.len() as u32 + 1;
+        if let (true, Some(best), Some(last)) = (self.options.keep_best, self.best_ever.as_ref(), actions.last_mut()) {
+            *last = best.action;
+        }
         let mut best: Option<Learned<W, T>> = None;
         let (mut sum_r, mut sum_f, mut sum_s, mut scored, mut failed) = (0.0f32, 0.0f32, 0.0f32, 0u32, 0u32);
         let mut f1_known = true;
@@ -518,6 +541,37 @@ mod tests {
         assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::TargetReached);
         assert!(l.history().len() < 20);
         assert!(matches!(l.step(&mut batch, &mut rng), Err(LearnerError::Finished)));
+    }
+
+    #[test]
+    fn keep_best_and_first_actions() {
+        let mut batch = SyntheticBatch::<16>::new(4);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let opts = LearnerOptions {
+            iterations: 3,
+            keep_best: true,
+            first_actions: 20,
+            actions: 10,
+            ..Default::default()
+        };
+        let mut l = L::new::<core::convert::Infallible>(opts).unwrap();
+        l.step(&mut batch, &mut rng).unwrap();
+        assert_eq!(batch.rollouts, 20 * 16);
+        let best = l.best_ever().unwrap().action;
+        l.step(&mut batch, &mut rng).unwrap();
+        assert_eq!(batch.rollouts, 30 * 16);
+        assert_eq!(l.last_iteration().0.last(), Some(&best), "the best action so far is carried over");
+        let bad = LearnerOptions {
+            first_actions: 21,
+            ..Default::default()
+        };
+        assert!(matches!(
+            L::new::<()>(bad),
+            Err(LearnerError::Option {
+                field: "first_actions",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -159,3 +159,75 @@ mod tests {
         assert!(idle < 4_096, "measured {idle} bytes for no work");
     }
 }
+
+/// Workloads to count instructions of under `valgrind --tool=callgrind` (see `docs/budget.md`).
+pub mod workload {
+    use super::*;
+    use causal_probe_core::hal::Environments;
+    use causal_probe_core::kmeans::{self, KMeansOptions};
+    use causal_probe_core::score;
+
+    /// One scored action: k-means (4 restarts) + F1 + silhouette on 16 series of 50 x 3,
+    /// `reps` times.
+    #[inline(never)]
+    pub fn scored_actions(reps: u32) -> f32 {
+        let mut batch = SyntheticBatch::<ENVIRONMENTS>::new(1);
+        let _ = batch.draw(ENVIRONMENTS);
+        let action = Action {
+            steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
+        };
+        let mut series = [Series::<SAMPLES>::new(); ENVIRONMENTS];
+        let mut classes = [None; ENVIRONMENTS];
+        let _ = batch.run(&action, &mut series, &mut classes);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let mut cl = Clustering::<ENVIRONMENTS, CLUSTERS, SAMPLES>::default();
+        let mut total = 0.0;
+        for _ in 0..reps {
+            total += score_once(&series, &classes, &mut rng, &mut cl);
+        }
+        total
+    }
+
+    /// The measured unit: one k-means fit and one score.
+    #[inline(never)]
+    pub fn score_once(
+        series: &[Series<SAMPLES>],
+        classes: &[Option<u8>],
+        rng: &mut Xoshiro256PlusPlus,
+        cl: &mut Clustering<ENVIRONMENTS, CLUSTERS, SAMPLES>,
+    ) -> f32 {
+        let _ = kmeans::fit(series, &KMeansOptions::default(), rng, cl);
+        score::score::<ENVIRONMENTS, SAMPLES>(series, cl.labels(), classes, 0.3).reward
+    }
+
+    /// `reps` trials of 600 control ticks against the kinematic rig.
+    #[inline(never)]
+    pub fn trials(reps: u32) -> usize {
+        let arm = ArmModel::default();
+        let plan = TrialPlan::default();
+        let action = Action {
+            steps: [[0.3, 0.1, -0.4], [0.2, -0.4, 0.1], [-0.5, 0.2, 0.4]],
+        };
+        let mut rig = KinematicRig::default();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        let mut n = 0;
+        for _ in 0..reps {
+            n += trial_once(&arm, &plan, &action, &mut rig, &mut rng);
+        }
+        n
+    }
+
+    /// The measured unit: one trial (600 ticks: IK, limiter, command, sensor).
+    #[inline(never)]
+    pub fn trial_once(
+        arm: &ArmModel,
+        plan: &TrialPlan,
+        action: &Action<WAYPOINTS>,
+        rig: &mut KinematicRig,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> usize {
+        let mut series = Series::<SAMPLES>::new();
+        let _ = trajectory::execute(rig, arm, plan, &ExecOptions::default(), action, rng, &mut series);
+        series.len()
+    }
+}

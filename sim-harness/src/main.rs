@@ -80,6 +80,15 @@ struct ScenarioArgs {
     /// Turn off the exact speed shortcut (untouched rollouts answered from a cube-only world).
     #[arg(long)]
     no_shortcuts: bool,
+    /// Carry the best action so far into every iteration.
+    #[arg(long)]
+    keep_best: Option<bool>,
+    /// No CEM update after an iteration where every action tied.
+    #[arg(long)]
+    hold_uninformative: Option<bool>,
+    /// Actions in the first iteration (0 = --actions).
+    #[arg(long)]
+    first_actions: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -137,6 +146,15 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a core workload for instruction counting under callgrind (docs/budget.md).
+    #[command(hide = true)]
+    Workload {
+        /// `score` (one scored action) or `trial` (one 600-tick trial on the kinematic rig).
+        what: String,
+        /// Repetitions.
+        #[arg(long, default_value_t = 100)]
+        reps: u32,
+    },
     /// Rollouts/s, physics steps/s, share of time in the physics step, time to score an action.
     Bench {
         #[command(flatten)]
@@ -167,6 +185,17 @@ fn main() -> ExitCode {
         } => cmd_classify(&results, objects, seed, draw_seed),
         Command::Budget { out } => cmd_budget(out.as_deref()),
         Command::Bench { scenario, rollouts } => cmd_bench(&scenario, rollouts),
+        Command::Workload { what, reps } => match what.as_str() {
+            "score" => {
+                println!("{}", budget::workload::scored_actions(reps));
+                Ok(())
+            }
+            "trial" => {
+                println!("{}", budget::workload::trials(reps));
+                Ok(())
+            }
+            other => Err(format!("workload `{other}`: expected `score` or `trial`")),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -191,6 +220,15 @@ fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
     }
     if a.no_shortcuts {
         s.world.share_untouched = false;
+    }
+    if let Some(v) = a.keep_best {
+        s.learning.keep_best = v;
+    }
+    if let Some(v) = a.hold_uninformative {
+        s.learning.hold_when_uninformative = v;
+    }
+    if let Some(v) = a.first_actions {
+        s.learning.first_actions = v;
     }
     if a.profile == Profile::Paper {
         s.sensor.resolution = 0.0;
@@ -218,12 +256,14 @@ fn mkdir(dir: &Path) -> Result<(), String> {
 fn run_seeds(s: &Scenario, seeds: u64, label: &str) -> Result<Vec<SeedResult>, String> {
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
     let l = &s.learning;
-    let per_seed = (l.iterations * l.actions * l.environments + l.heldout_environments) as u64;
+    let o = s.learner_options();
+    let per_seed = ((1..=l.iterations).map(|i| o.actions_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64;
     let pb = progress(per_seed * seeds, label);
-    let per_iteration = (l.actions * l.environments) as u64;
     let mut results = Vec::new();
     for seed in 0..seeds {
-        let r = runner::run_seed(s, &asset, seed, |_| pb.inc(per_iteration)).map_err(|e| format!("seed {seed}: {e}"))?;
+        let on_iteration =
+            |r: &causal_probe_core::learner::IterationRecord| pb.inc((o.actions_in(r.iteration as usize) * l.environments) as u64);
+        let r = runner::run_seed(s, &asset, seed, on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
         pb.inc(l.heldout_environments as u64);
         results.push(r);
     }
@@ -324,6 +364,9 @@ fn cmd_reproduce(
                     envs: None,
                     profile,
                     no_shortcuts: false,
+                    keep_best: None,
+                    hold_uninformative: None,
+                    first_actions: None,
                 };
                 let s = load_scenario(&args)?;
                 let label = format!(

@@ -218,6 +218,12 @@ pub struct LearningConfig {
     pub sigma_floor: f64,
     /// Fresh environments for the held-out score of the final action.
     pub heldout_environments: usize,
+    /// Actions in the first (uniform) iteration; 0 = `actions` (the paper).
+    pub first_actions: usize,
+    /// Carry the best action so far into every later iteration (not in the paper).
+    pub keep_best: bool,
+    /// Leave the CEM distribution alone after an iteration where every action tied (not in the paper).
+    pub hold_when_uninformative: bool,
 }
 
 impl Default for LearningConfig {
@@ -238,6 +244,9 @@ impl Default for LearningConfig {
             smoothing: 0.7,
             sigma_floor: 1e-3,
             heldout_environments: 64,
+            first_actions: 0,
+            keep_best: false,
+            hold_when_uninformative: false,
         }
     }
 }
@@ -471,6 +480,13 @@ impl Scenario {
                 &format!("must be in 1..={}", crate::ITERATIONS),
             ));
         }
+        if l.first_actions > crate::ACTIONS || l.first_actions == 1 {
+            return Err(self.err(
+                "learning.first_actions",
+                l.first_actions,
+                &format!("must be 0 (same as actions) or in 2..={}", crate::ACTIONS),
+            ));
+        }
         if l.actions < 2 || l.actions > crate::ACTIONS {
             return Err(self.err("learning.actions", l.actions, &format!("must be in 2..={}", crate::ACTIONS)));
         }
@@ -567,7 +583,10 @@ impl Scenario {
                 min_elites: l.min_elites,
                 smoothing: l.smoothing as f32,
                 sigma_floor: l.sigma_floor as f32,
+                hold_when_uninformative: l.hold_when_uninformative,
             },
+            first_actions: l.first_actions,
+            keep_best: l.keep_best,
         }
     }
 

@@ -550,7 +550,12 @@ impl World {
         let live = self.live()?;
         // The sphere sits `forearm` along the x axis of the link that carries it.
         let offset = Vector::new(self.spec.asset.arm.forearm, 0.0, 0.0);
-        let p = live.physics.bodies.get(live.effector).map(|b| *b.position() * offset).unwrap_or(Vector::ZERO);
+        let p = live
+            .physics
+            .bodies
+            .get(live.effector)
+            .map(|b| *b.position() * offset)
+            .unwrap_or(Vector::ZERO);
         Ok([p.x, p.y, p.z])
     }
 
