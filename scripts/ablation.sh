@@ -6,14 +6,15 @@ cd "$(dirname "$0")/.."
 case=${1:-mass}; actions=${2:-10}; seeds=${3:-8}
 bin=target/release/causal-probe
 cargo build --release -q -p causal-probe-sim
+# Every run starts from the paper's method (1 mm sensor) and switches options on.
 run() {
   local name=$1; shift
   echo "== $name"
   $bin run --case "$case" --actions "$actions" --seeds "$seeds" --out "out/ablation/$case-$actions-$name" \
-    --keep-best false --hold-uninformative false --first-actions 0 "$@" | grep -E "^mean|rollouts in"
+    --keep-best "${KB:-false}" --hold-uninformative "${HU:-false}" --first-actions "${FA:-0}" | grep -E "^mean|rollouts in"
 }
-run paper
-run keep-best --keep-best true
-run hold --hold-uninformative true
-run first-40 --first-actions 40
-run all --keep-best true --hold-uninformative true --first-actions 40
+[ "${SKIP_PAPER:-0}" = 1 ] || run paper
+KB=true run keep-best
+HU=true run hold
+FA=40 run first-40
+KB=true HU=true FA=40 run all

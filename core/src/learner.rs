@@ -36,7 +36,7 @@ pub struct LearnerOptions {
     pub kmeans: KMeansOptions,
     /// CEM options.
     pub cem: CemOptions,
-    /// Actions in the first (uniform) iteration; 0 = `actions`. At most `M`.
+    /// Actions in the first (uniform) iteration: the larger of this and `actions`. At most `M`.
     pub first_actions: usize,
     /// Carry the best action found so far into every later iteration (it replaces the last
     /// sampled action and is scored again on that iteration's fresh environments). Off in the

@@ -51,9 +51,9 @@ impl From<Case> for Factor {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum Profile {
-    /// 1 mm sensor (SCENARIO.md's default).
+    /// 1 mm sensor and the measured best learner options (the scenario file as it is).
     Default,
-    /// Exact positions, the paper's method as SCENARIO.md fixes it.
+    /// Exact positions and the paper's method as SCENARIO.md fixes it (no options beyond it).
     Paper,
 }
 
@@ -231,8 +231,7 @@ fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
         s.learning.first_actions = v;
     }
     if a.profile == Profile::Paper {
-        s.sensor.resolution = 0.0;
-        s.sensor.noise_sigma = 0.0;
+        s.paper_faithful();
     }
     // Flags override the file: validate again, naming the flag's field.
     s.validate().map_err(|e| format!("{e} (after command-line flags)"))?;
@@ -412,7 +411,19 @@ fn cmd_reproduce(
         }
     }
     let secs = started.elapsed().as_secs_f64();
-    md.push_str(&format!("Wall time: {secs:.0} s on {} threads.\n", rayon::current_num_threads()));
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    md.push_str(&format!(
+        "Wall time: {secs:.0} s on {} threads ({cpu}).\n",
+        rayon::current_num_threads()
+    ));
     report::write(&out.join("results.md"), &md)?;
     print!("{md}");
     Ok(())

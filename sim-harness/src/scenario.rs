@@ -218,7 +218,7 @@ pub struct LearningConfig {
     pub sigma_floor: f64,
     /// Fresh environments for the held-out score of the final action.
     pub heldout_environments: usize,
-    /// Actions in the first (uniform) iteration; 0 = `actions` (the paper).
+    /// Actions in the first (uniform) iteration: the larger of this and `actions` (0: the paper).
     pub first_actions: usize,
     /// Carry the best action so far into every later iteration (not in the paper).
     pub keep_best: bool,
@@ -244,9 +244,9 @@ impl Default for LearningConfig {
             smoothing: 0.7,
             sigma_floor: 1e-3,
             heldout_environments: 64,
-            first_actions: 0,
-            keep_best: false,
-            hold_when_uninformative: false,
+            first_actions: 40,
+            keep_best: true,
+            hold_when_uninformative: true,
         }
     }
 }
@@ -588,6 +588,16 @@ impl Scenario {
             first_actions: l.first_actions,
             keep_best: l.keep_best,
         }
+    }
+
+    /// Switches to the paper-faithful profile: exact positions and the paper's method (no
+    /// options beyond it).
+    pub fn paper_faithful(&mut self) {
+        self.sensor.resolution = 0.0;
+        self.sensor.noise_sigma = 0.0;
+        self.learning.first_actions = 0;
+        self.learning.keep_best = false;
+        self.learning.hold_when_uninformative = false;
     }
 
     /// Applies the speed limit of the scenario to an arm model read from the URDF.
