@@ -246,8 +246,8 @@ fn update<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], 
     }
     for ((centre, sum), &size) in c.centroids.iter_mut().zip(sums.iter()).zip(c.sizes.iter()) {
         if size > 0 {
-            let inv = 1.0 / size as f32;
-            centre.fill_from_flat(sum.flat().iter().map(|v| v * inv), len);
+            *centre = *sum;
+            centre.scale(1.0 / size as f32);
         } // an empty cluster keeps its previous centroid
     }
 }

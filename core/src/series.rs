@@ -88,17 +88,38 @@ impl<const T: usize> Series<T> {
 
     /// Adds `other` value by value (over the common length).
     pub fn add_assign(&mut self, other: &Self) {
-        let n = self.len.min(other.len);
-        for (a, b) in self.samples.iter_mut().zip(other.samples.iter()).take(n) {
-            for (x, y) in a.iter_mut().zip(b.iter()) {
-                *x += y;
-            }
+        let n = 3 * self.len.min(other.len);
+        let (a, b) = (self.samples.as_flattened_mut(), other.flat());
+        for (x, y) in a.iter_mut().zip(b).take(n) {
+            *x += y;
+        }
+    }
+
+    /// Multiplies every recorded value by `k`.
+    pub fn scale(&mut self, k: f32) {
+        let n = 3 * self.len;
+        for x in self.samples.as_flattened_mut().iter_mut().take(n) {
+            *x *= k;
         }
     }
 
     /// Squared Euclidean distance between two series over their common length.
+    ///
+    /// Summed in 8 independent lanes (then the lanes, then the tail), so the compiler can use
+    /// SIMD; the order is fixed, so the result is the same on every run.
     pub fn distance_sq(&self, other: &Self) -> f32 {
-        self.flat().iter().zip(other.flat()).map(|(a, b)| (a - b) * (a - b)).sum()
+        let (a, b) = (self.flat(), other.flat());
+        let n = a.len().min(b.len());
+        let (a, b) = (a.get(..n).unwrap_or(&[]), b.get(..n).unwrap_or(&[]));
+        let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+        let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| (x - y) * (x - y)).sum();
+        let mut lanes = [0.0f32; 8];
+        for (xa, xb) in ca.zip(cb) {
+            for ((lane, x), y) in lanes.iter_mut().zip(xa).zip(xb) {
+                *lane += (x - y) * (x - y);
+            }
+        }
+        lanes.iter().sum::<f32>() + tail
     }
 
     /// True when every value is finite.
