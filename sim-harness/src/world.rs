@@ -274,6 +274,16 @@ pub struct World {
 
 const DIM: usize = 3;
 
+/// The multibody and link of a joint.
+fn joint_link(physics: &PhysicsWorld, h: MultibodyJointHandle) -> Result<(&Multibody, &MultibodyLink), SimError> {
+    let (mb, link_id) = physics
+        .multibody_joints
+        .get(h)
+        .ok_or_else(|| SimError::Request("joint handle lost".into()))?;
+    let link = mb.link(link_id).ok_or_else(|| SimError::Request("joint link lost".into()))?;
+    Ok((mb, link))
+}
+
 impl World {
     /// A world for one environment; call [`TrialSetup::start_trial`] before stepping it.
     pub fn new(spec: WorldSpec, env: EnvParams) -> Self {
@@ -456,12 +466,7 @@ impl World {
             return Ok(state);
         }
         for (j, h) in live.joints.iter().enumerate() {
-            let (mb, link_id) = live
-                .physics
-                .multibody_joints
-                .get(*h)
-                .ok_or_else(|| SimError::Request("joint handle lost".into()))?;
-            let link = mb.link(link_id).ok_or_else(|| SimError::Request("joint link lost".into()))?;
+            let (mb, link) = joint_link(&live.physics, *h)?;
             state.angles[j] = link.joint().coords()[DIM];
             state.rates[j] = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0);
         }
@@ -492,12 +497,7 @@ impl World {
         let live = self.live_mut()?;
         let mut pairs = Vec::with_capacity(3);
         for (j, h) in live.joints.iter().enumerate() {
-            let (mb, link_id) = live
-                .physics
-                .multibody_joints
-                .get(*h)
-                .ok_or_else(|| SimError::Request("joint handle lost".into()))?;
-            let link = mb.link(link_id).ok_or_else(|| SimError::Request("joint link lost".into()))?;
+            let (mb, link) = joint_link(&live.physics, *h)?;
             let parent = link.parent_id().and_then(|p| mb.link(p)).map(|p| p.rigid_body_handle());
             let child = link.rigid_body_handle();
             let local_axis = link.joint().data.local_frame2.rotation * Vector::X;

@@ -16,7 +16,9 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
     s.world.escape_distance = 0.05; // any push "escapes"
     let mut bench = SimBench::new(&s, 1).unwrap();
     bench.draw(4).unwrap();
-    let strike = Action { steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]] };
+    let strike = Action {
+        steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
+    };
     let mut series = [Series::<50>::new(); 4];
     let mut classes = [None; 4];
     let err = bench.run(&strike, &mut series, &mut classes).unwrap_err();
@@ -42,8 +44,15 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
         fn draw(&mut self, n: usize) -> Result<(), Self::Error> {
             self.0.draw(n)
         }
-        fn run<const W: usize, const T: usize>(&mut self, _: &Action<W>, s: &mut [Series<T>], c: &mut [Option<u8>]) -> Result<(), Self::Error> {
-            let strike = Action { steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]] };
+        fn run<const W: usize, const T: usize>(
+            &mut self,
+            _: &Action<W>,
+            s: &mut [Series<T>],
+            c: &mut [Option<u8>],
+        ) -> Result<(), Self::Error> {
+            let strike = Action {
+                steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
+            };
             self.0.run(&strike, s, c)
         }
     }
