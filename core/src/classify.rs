@@ -76,7 +76,7 @@ mod tests {
     fn learned_centroids_classify_new_objects() {
         let mut batch = SyntheticBatch::<16>::new(3);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-        let mut l = Learner::<3, 50, 16, 20, 20>::new::<()>(LearnerOptions::default()).unwrap();
+        let mut l = Learner::<3, 50, 16, 20, 20>::new(LearnerOptions::default()).unwrap();
         l.run(&mut batch, &mut rng).unwrap();
         let learned = *l.last_best().unwrap();
         batch.draw(16).unwrap();

@@ -13,6 +13,7 @@ use crate::kmeans::{self, Clustering, KMeansError, KMeansOptions};
 use crate::score::{self, Score};
 use crate::series::Series;
 use crate::trajectory::Action;
+use core::convert::Infallible;
 use heapless::Vec;
 use rand_core::Rng;
 
@@ -158,6 +159,20 @@ pub enum LearnerError<E> {
     Batch(E),
     /// [`Learner::step`] was called after learning finished.
     Finished,
+}
+
+impl LearnerError<Infallible> {
+    /// The same error as a `LearnerError<E>` for any batch error type `E` (it holds none).
+    pub fn widen<E>(self) -> LearnerError<E> {
+        match self {
+            Self::Option { field, value, limit } => LearnerError::Option { field, value, limit },
+            Self::RealOption { field, value } => LearnerError::RealOption { field, value },
+            Self::Cem(e) => LearnerError::Cem(e),
+            Self::KMeans(e) => LearnerError::KMeans(e),
+            Self::Batch(never) => match never {},
+            Self::Finished => LearnerError::Finished,
+        }
+    }
 }
 
 impl<E: hal::Error> hal::Error for LearnerError<E> {
@@ -313,8 +328,9 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     ///
     /// # Errors
     /// [`LearnerError::Option`] when a count exceeds its capacity or is too small,
-    /// [`LearnerError::RealOption`] for a bad alpha or target, [`LearnerError::Cem`].
-    pub fn new<E>(options: LearnerOptions) -> Result<Self, LearnerError<E>> {
+    /// [`LearnerError::RealOption`] for a bad alpha or target, [`LearnerError::Cem`]. The error
+    /// holds no batch error; [`LearnerError::widen`] converts it for any batch.
+    pub fn new(options: LearnerOptions) -> Result<Self, LearnerError<Infallible>> {
         let o = &options;
         for (field, value, lo, hi) in [
             ("iterations", o.iterations, 1, I),
@@ -515,7 +531,7 @@ mod tests {
         for seed in 0..6 {
             let mut batch = SyntheticBatch::<16>::new(seed + 100);
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-            let mut l = L::new::<core::convert::Infallible>(LearnerOptions::default()).unwrap();
+            let mut l = L::new(LearnerOptions::default()).unwrap();
             assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::Iterations);
             let h = l.history();
             assert_eq!(h.len(), 20);
@@ -537,7 +553,7 @@ mod tests {
             target_reward: Some(0.9),
             ..Default::default()
         };
-        let mut l = L::new::<core::convert::Infallible>(opts).unwrap();
+        let mut l = L::new(opts).unwrap();
         assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::TargetReached);
         assert!(l.history().len() < 20);
         assert!(matches!(l.step(&mut batch, &mut rng), Err(LearnerError::Finished)));
@@ -554,7 +570,7 @@ mod tests {
             actions: 10,
             ..Default::default()
         };
-        let mut l = L::new::<core::convert::Infallible>(opts).unwrap();
+        let mut l = L::new(opts).unwrap();
         l.step(&mut batch, &mut rng).unwrap();
         assert_eq!(batch.rollouts, 20 * 16);
         let best = l.best_ever().unwrap().action;
@@ -566,7 +582,7 @@ mod tests {
             ..Default::default()
         };
         assert!(matches!(
-            L::new::<()>(bad),
+            L::new(bad),
             Err(LearnerError::Option {
                 field: "first_actions",
                 ..
@@ -581,7 +597,7 @@ mod tests {
             ..Default::default()
         };
         assert!(matches!(
-            L::new::<()>(too_many),
+            L::new(too_many),
             Err(LearnerError::Option {
                 field: "actions",
                 value: 21,
@@ -592,15 +608,12 @@ mod tests {
             environments: 1,
             ..Default::default()
         };
-        assert!(matches!(
-            L::new::<()>(one_env),
-            Err(LearnerError::Option { field: "environments", .. })
-        ));
+        assert!(matches!(L::new(one_env), Err(LearnerError::Option { field: "environments", .. })));
         let alpha = LearnerOptions {
             alpha: f32::NAN,
             ..Default::default()
         };
-        assert!(matches!(L::new::<()>(alpha), Err(LearnerError::RealOption { field: "alpha", .. })));
+        assert!(matches!(L::new(alpha), Err(LearnerError::RealOption { field: "alpha", .. })));
     }
 
     #[test]
@@ -608,7 +621,7 @@ mod tests {
         let run = || {
             let mut batch = SyntheticBatch::<16>::new(5);
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-            let mut l = Learner::<3, 50, 16, 10, 5>::new::<core::convert::Infallible>(LearnerOptions {
+            let mut l = Learner::<3, 50, 16, 10, 5>::new(LearnerOptions {
                 iterations: 5,
                 actions: 10,
                 ..Default::default()

@@ -19,7 +19,7 @@ type ReferenceLearner = Learner<3, 50, 16, 60, 20>;
 #[allow(unsafe_code)] // `no_mangle` only: an exported C symbol, no unsafe operation.
 #[unsafe(no_mangle)]
 pub extern "C" fn causal_probe_selftest(seed: u64) -> i32 {
-    let Ok(mut learner) = ReferenceLearner::new::<()>(LearnerOptions::default()) else {
+    let Ok(mut learner) = ReferenceLearner::new(LearnerOptions::default()) else {
         return -1;
     };
     let mut batch = SyntheticBatch::<16>::new(seed);

@@ -88,7 +88,7 @@ pub fn measure_stack<F: FnOnce() + Send + 'static>(work: F) -> usize {
 /// in a static.
 pub fn learner_run_stack() -> usize {
     measure_stack(|| {
-        let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new::<()>(LearnerOptions::default()) {
+        let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new(LearnerOptions::default()) {
             Ok(l) => l,
             Err(_) => return,
         });

@@ -105,7 +105,7 @@ pub fn run_seed(
     let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed);
     let counter = bench.rollout_counter();
     let options = scenario.learner_options();
-    let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options)?);
+    let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options).map_err(LearnerError::widen)?);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let stop = loop {
         let progress = learner.step(&mut bench, &mut rng)?;

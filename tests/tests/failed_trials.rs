@@ -34,7 +34,7 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
     opts.actions = 4;
     opts.first_actions = 0;
     opts.environments = 4;
-    let mut learner = Box::new(Learner::<3, 50, 4, 4, 1>::new::<()>(opts).unwrap());
+    let mut learner = Box::new(Learner::<3, 50, 4, 4, 1>::new(opts).unwrap());
     // Every action of the first iteration strikes, so every one fails.
     struct Striker(SimBench);
     impl causal_probe_core::hal::ErrorType for Striker {

@@ -37,7 +37,7 @@ type L = Learner<3, 50, 16, 20, 20>;
 #[test]
 fn learner_run_allocates_nothing() {
     // Everything is built before counting starts; the learner lives on this thread's stack.
-    let mut learner = L::new::<()>(LearnerOptions::default()).unwrap();
+    let mut learner = L::new(LearnerOptions::default()).unwrap();
     let mut batch = SyntheticBatch::<16>::new(7);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     let before = ALLOCATIONS.load(Ordering::SeqCst);

@@ -12,7 +12,7 @@ fn learner_runs_in_a_64_kib_thread() {
             actions: 60,
             ..LearnerOptions::default()
         };
-        let mut learner = Learner::<3, 50, 16, 60, 20>::new::<()>(opts).unwrap();
+        let mut learner = Learner::<3, 50, 16, 60, 20>::new(opts).unwrap();
         let mut batch = SyntheticBatch::<16>::new(2);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         let reason = learner.run(&mut batch, &mut rng).unwrap();
