@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+"""Builds the reproduction tables of docs/results.md from the per-row `results.json` files of
+one or more `causal-probe reproduce` output folders (default out/reproduce), and copies the
+reward-curve figures and one clustered-series figure per case into docs/figures/.
+Usage: scripts/finalize_results.py [OUT_DIR ...]"""
+import json, re, shutil, sys, pathlib
+
+PAPER = {
+    "mass": {10: (0.656, 0.775, 0.379), 20: (0.783, 0.867, 0.587), 40: (0.890, 0.938, 0.779), 60: (0.941, 0.973, 0.868)},
+    "friction": {10: (0.695, 0.811, 0.423), 20: (0.748, 0.842, 0.530), 40: (0.885, 0.937, 0.765), 60: (0.929, 0.968, 0.839)},
+    "gravity": {10: (0.571, 0.705, 0.261), 20: (0.735, 0.805, 0.572), 40: (0.951, 0.969, 0.910), 60: (0.946, 0.961, 0.912)},
+}
+PROFILES = {"default": "default profile (1 mm sensor, options beyond the paper)", "paper": "paper-faithful profile (exact positions, the paper's method)"}
+outs = [pathlib.Path(p) for p in (sys.argv[1:] or ["out/reproduce"])]
+docs = pathlib.Path(__file__).resolve().parent.parent / "docs"
+figs = docs / "figures"
+figs.mkdir(exist_ok=True)
+rows = {}
+for out in outs:
+    for f in out.glob("*-*-*/results.json"):
+        case, profile, actions = f.parent.name.split("-")
+        d = json.load(open(f))
+        rows[(case, profile, int(actions))] = (d["summary"], f.parent)
+    for png in out.glob("curves-*.png"):
+        shutil.copy(png, figs / png.name)
+lines = []
+total_s = 0.0
+for case in ["mass", "friction", "gravity"]:
+    for profile in ["default", "paper"]:
+        keys = sorted(a for (c, p, a) in rows if c == case and p == profile)
+        if not keys:
+            continue
+        lines.append(f"### {case}: {PROFILES[profile]}\n")
+        lines.append("| actions | paper R | paper F | paper S | R | F | S | last-iter mean R | held-out R | F | S | seeds |")
+        lines.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        for a in keys:
+            s, _ = rows[(case, profile, a)]
+            total_s += s["seconds"]
+            p = tuple(f"{v:.3f}" for v in PAPER[case][a]) if a in PAPER[case] else ("-", "-", "-")
+            r, f_, si = s["final_rfs"]; m = s["last_iteration_mean_rfs"][0]; hr, hf, hs = s["heldout_rfs"]
+            lines.append(f"| {a} | {p[0]} | {p[1]} | {p[2]} | {r:.3f} | {f_:.3f} | {si:.3f} | {m:.3f} | {hr:.3f} | {hf:.3f} | {hs:.3f} | {s['seeds']} |")
+        lines.append("")
+        curve = figs / f"curves-{case}-{profile}.png"
+        if curve.exists():
+            lines.append(f"![{case} {profile}](figures/{curve.name})\n")
+    src = next((d / "clustered_series.png" for (c, p, a), (_, d) in sorted(rows.items()) if c == case and p == "default"), None)
+    if src and src.exists():
+        shutil.copy(src, figs / f"series-{case}.png")
+        lines.append(f"![{case}: a learned action's clustered held-out series](figures/series-{case}.png)\n")
+lines.append(f"Sum of the runs' wall times: {total_s / 60:.0f} min on this 2-core machine.")
+md = "\n".join(lines)
+text = (docs / "results.md").read_text()
+start, end = "<!-- reproduction -->", "<!-- /reproduction -->"
+block = f"{start}\n{md}\n{end}"
+if "__REPRODUCTION__" in text:
+    text = text.replace("__REPRODUCTION__", block)
+else:
+    text = re.sub(re.escape(start) + ".*?" + re.escape(end), lambda _: block, text, flags=re.S)
+(docs / "results.md").write_text(text)
+print(md)
