@@ -54,6 +54,7 @@ where
         .configure_mesh()
         .x_desc("iteration")
         .y_desc("mean best reward R")
+        .x_label_formatter(&|x| format!("{x:.0}"))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| e.to_string())?;
