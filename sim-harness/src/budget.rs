@@ -101,23 +101,7 @@ pub fn learner_run_stack() -> usize {
 /// Stack high-water of one trial's `execute` against the kinematic rig.
 pub fn trial_stack() -> usize {
     measure_stack(|| {
-        let arm = ArmModel::default();
-        let plan = TrialPlan::default();
-        let action = Action {
-            steps: [[0.3, 0.1, -0.4], [0.2, -0.4, 0.1], [-0.5, 0.2, 0.4]],
-        };
-        let mut rig = KinematicRig::default();
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        let mut series = Series::<SAMPLES>::new();
-        let _ = black_box(trajectory::execute(
-            &mut rig,
-            &arm,
-            &plan,
-            &ExecOptions::default(),
-            &action,
-            &mut rng,
-            &mut series,
-        ));
+        black_box(workload::trials(1));
     })
 }
 
