@@ -495,13 +495,17 @@ impl World {
         }
         self.last_torque = torque;
         let live = self.live_mut()?;
-        let mut pairs = Vec::with_capacity(3);
-        for (j, h) in live.joints.iter().enumerate() {
+        // Read every joint's bodies and axis first (the multibody borrow), then push torques.
+        let mut pairs = [(RigidBodyHandle::invalid(), None, Vector::ZERO, 0.0f32); 3];
+        for ((pair, h), t) in pairs.iter_mut().zip(live.joints.iter()).zip(torque) {
             let (mb, link) = joint_link(&live.physics, *h)?;
             let parent = link.parent_id().and_then(|p| mb.link(p)).map(|p| p.rigid_body_handle());
-            let child = link.rigid_body_handle();
-            let local_axis = link.joint().data.local_frame2.rotation * Vector::X;
-            pairs.push((child, parent, local_axis, torque[j]));
+            *pair = (
+                link.rigid_body_handle(),
+                parent,
+                link.joint().data.local_frame2.rotation * Vector::X,
+                t,
+            );
         }
         for (child, parent, local_axis, t) in pairs {
             let axis = live
