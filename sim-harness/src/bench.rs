@@ -192,7 +192,9 @@ impl SimBench {
         run: u64,
         out: &mut Series<T>,
     ) -> Result<TrialReport, TrialError<SimError>> {
-        self.rollout_tracked(env, action, run, out).0
+        let r = self.rollout_tracked(env, action, run, out).0;
+        self.rollouts.fetch_add(1, Ordering::Relaxed);
+        r
     }
 
     /// The sensor-noise generator of one environment's rollout number `run`.
@@ -200,7 +202,8 @@ impl SimBench {
         Xoshiro256PlusPlus::seed_from_u64(env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
-    /// A full rollout, and whether the arm ever touched the cube.
+    /// A full rollout, and whether the arm ever touched the cube (not counted: the caller counts
+    /// the rollouts it uses).
     fn rollout_tracked<const W: usize, const T: usize>(
         &self,
         env: &Environment,
@@ -211,7 +214,6 @@ impl SimBench {
         let mut world = World::new(self.spec.clone(), env.params);
         let mut noise = Self::noise(env, run);
         let r = trajectory::execute(&mut world, &self.arm, &self.plan, &self.exec, action, &mut noise, out);
-        self.rollouts.fetch_add(1, Ordering::Relaxed);
         (r, world.touched)
     }
 
@@ -284,12 +286,32 @@ impl Environments for SimBench {
         // Shortcut: run the first environment in full; if its arm never touched the cube, the
         // arm moved identically in every environment (they differ only in the cube), so every
         // other cube simply rests: its series comes from a cube-only world (exact, tested).
+        // The first environments run together, one per thread, so that no core idles while
+        // the first one decides; when the shortcut applies, the others' full series are
+        // replaced by the shortcut's (the same bits, tested), so the answer never depends on
+        // the number of threads.
         let mut start = 0;
         if self.can_share() && !series.is_empty() {
-            let (first, rest) = series.split_at_mut(1);
-            let (r, touched) = self.rollout_tracked(&self.envs[0], action, run, &mut first[0]);
-            r.map_err(fail(0))?;
-            start = 1;
+            let lead = rayon::current_num_threads().clamp(1, series.len());
+            let (first, rest) = series.split_at_mut(lead);
+            let this = &*self;
+            let led: Vec<(Result<TrialReport, TrialError<SimError>>, bool)> = first
+                .par_iter_mut()
+                .zip(this.envs[..lead].par_iter())
+                .map(|(s, env)| this.rollout_tracked(env, action, run, s))
+                .collect();
+            let mut touched = false;
+            for (i, (r, t)) in led.into_iter().enumerate() {
+                if i == 0 {
+                    r.map_err(fail(0))?;
+                    touched = t;
+                } else if touched {
+                    r.map_err(fail(i))?;
+                    self.rollouts.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            self.rollouts.fetch_add(1, Ordering::Relaxed);
+            start = lead;
             if !touched {
                 for i in 1..self.envs.len() {
                     if self.resting[i].is_none() {
@@ -297,8 +319,10 @@ impl Environments for SimBench {
                     }
                 }
                 let this = &*self;
-                let results: Vec<Result<(), BenchError>> = rest
+                let (_, others) = first.split_at_mut(1.min(lead));
+                let results: Vec<Result<(), BenchError>> = others
                     .par_iter_mut()
+                    .chain(rest.par_iter_mut())
                     .enumerate()
                     .map(|(k, s)| {
                         let i = k + 1;

@@ -124,6 +124,10 @@ enum Command {
         /// CEM iterations.
         #[arg(long)]
         iterations: Option<usize>,
+        /// Keep the seeds an earlier run already wrote to OUT (same scenario, same version)
+        /// and run only the missing ones: the same numbers as one uninterrupted run.
+        #[arg(long)]
+        resume: bool,
     },
     /// Classify K new random objects with a learned action and its centroids.
     Classify {
@@ -176,7 +180,8 @@ fn main() -> ExitCode {
             actions,
             profiles,
             iterations,
-        } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations),
+            resume,
+        } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations, resume),
         Command::Classify {
             results,
             objects,
@@ -253,13 +258,60 @@ fn mkdir(dir: &Path) -> Result<(), String> {
 
 /// Runs `seeds` seeds of a scenario with a progress bar.
 fn run_seeds(s: &Scenario, seeds: u64, label: &str) -> Result<Vec<SeedResult>, String> {
+    run_seeds_after(s, seeds, label, Vec::new())
+}
+
+/// The seeds below `seeds` that `file` (an earlier `results.json` of the same row) holds, for
+/// `reproduce --resume`; none when the file does not exist.
+///
+/// # Errors
+/// The file is unreadable, not a results file, or was made with another scenario or version.
+fn earlier_seeds(file: &Path, s: &Scenario, seeds: u64) -> Result<Vec<SeedResult>, String> {
+    let text = match std::fs::read_to_string(file) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(format!("{}: cannot read: {e}", file.display())),
+    };
+    let stored: report::ResultsJson = serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", file.display()))?;
+    if stored.version != env!("CARGO_PKG_VERSION") {
+        return Err(format!(
+            "{}: written by version {}, this is {}: cannot resume (remove it or run without --resume)",
+            file.display(),
+            stored.version,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    let mut stored_scenario = stored.scenario.clone();
+    stored_scenario.source.clone_from(&s.source); // the file it came from is not stored
+    if &stored_scenario != s {
+        return Err(format!(
+            "{}: made with a different scenario than this run's: cannot resume (remove it or run without --resume)",
+            file.display()
+        ));
+    }
+    stored
+        .runs
+        .iter()
+        .filter(|r| r.seed < seeds)
+        .map(|r| report::seed_from_json(r).map_err(|e| format!("{}: {e}", file.display())))
+        .collect()
+}
+
+/// Runs seeds `0..seeds`, reusing the results in `earlier` for the seeds it holds.
+fn run_seeds_after(s: &Scenario, seeds: u64, label: &str, earlier: Vec<SeedResult>) -> Result<Vec<SeedResult>, String> {
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
     let l = &s.learning;
     let o = s.learner_options();
     let per_seed = ((1..=l.iterations).map(|i| o.actions_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64;
-    let pb = progress(per_seed * seeds, label);
+    let missing = (0..seeds).filter(|k| !earlier.iter().any(|r| r.seed == *k)).count() as u64;
+    let pb = progress(per_seed * missing, label);
+    let mut earlier = earlier;
     let mut results = Vec::new();
     for seed in 0..seeds {
+        if let Some(i) = earlier.iter().position(|r| r.seed == seed) {
+            results.push(earlier.swap_remove(i));
+            continue;
+        }
         let on_iteration =
             |r: &causal_probe_core::learner::IterationRecord| pb.inc((o.actions_in(r.iteration as usize) * l.environments) as u64);
         let r = runner::run_seed(s, &asset, seed, on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
@@ -288,11 +340,16 @@ fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &s
         title,
         &[(format!("{} actions", s.learning.actions), curve)],
     )?;
-    if let Some(best) = results.iter().filter(|r| r.heldout.score.is_some()).max_by(|a, b| {
-        let ra = a.heldout.score.map_or(f32::MIN, |x| x.reward);
-        let rb = b.heldout.score.map_or(f32::MIN, |x| x.reward);
-        ra.total_cmp(&rb)
-    }) {
+    // (Seeds read back by `reproduce --resume` have no held-out series to plot.)
+    if let Some(best) = results
+        .iter()
+        .filter(|r| r.heldout.score.is_some() && !r.heldout.series.is_empty())
+        .max_by(|a, b| {
+            let ra = a.heldout.score.map_or(f32::MIN, |x| x.reward);
+            let rb = b.heldout.score.map_or(f32::MIN, |x| x.reward);
+            ra.total_cmp(&rb)
+        })
+    {
         let classes: Vec<u8> = best.heldout.environments.iter().map(|e| e.class).collect();
         let series = report::series_for_plot(&best.heldout.series, &best.heldout.labels, &classes);
         let t = format!("{title}: seed {} best action on {} held-out objects", best.seed, series.len());
@@ -338,6 +395,7 @@ fn cmd_reproduce(
     actions: &[usize],
     profiles: &[Profile],
     iterations: Option<usize>,
+    resume: bool,
 ) -> Result<(), String> {
     if seeds == 0 {
         return Err("--seeds must be at least 1".into());
@@ -373,12 +431,17 @@ fn cmd_reproduce(
                     s.case.name,
                     if profile == Profile::Paper { "paper" } else { "default" }
                 );
-                let results = run_seeds(&s, seeds, &label)?;
                 let sub = out.join(format!(
                     "{}-{}-{m}",
                     s.case.name,
                     if profile == Profile::Paper { "paper" } else { "default" }
                 ));
+                let earlier = if resume {
+                    earlier_seeds(&sub.join("results.json"), &s, seeds)?
+                } else {
+                    Vec::new()
+                };
+                let results = run_seeds_after(&s, seeds, &label, earlier)?;
                 write_run_outputs(&s, &results, &sub, &label)?;
                 let row = TableRow {
                     actions: m,

@@ -2,10 +2,10 @@
 //! centroids, the held-out scores and the scenario itself), `history.csv`, and the markdown
 //! tables of `reproduce` beside the paper's numbers.
 
-use crate::runner::{SeedResult, mean_final, mean_heldout, mean_last_iteration};
+use crate::runner::{HeldOut, SeedResult, mean_final, mean_heldout, mean_last_iteration};
 use crate::scenario::{Factor, Scenario};
 use crate::{SimAction, SimLearned, SimSeries};
-use causal_probe_core::learner::{IterationRecord, Learned};
+use causal_probe_core::learner::{IterationRecord, Learned, StopReason};
 use causal_probe_core::score::Score;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
@@ -159,6 +159,50 @@ pub struct SeedJson {
     pub seconds: f64,
 }
 
+impl From<&IterationJson> for IterationRecord {
+    fn from(j: &IterationJson) -> Self {
+        Self {
+            iteration: j.iteration,
+            best: j.best.into(),
+            mean_reward: j.mean_reward,
+            mean_f1: j.mean_f1,
+            mean_silhouette: j.mean_silhouette,
+            mean_sigma: j.mean_sigma,
+            failed: j.failed,
+        }
+    }
+}
+
+/// A stored seed read back as a result: its scores, history and actions (not the held-out
+/// series, which `results.json` does not keep).
+///
+/// # Errors
+/// What is wrong with the stored seed (its stop reason or a learned action).
+pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, String> {
+    let stop = match j.stop.as_str() {
+        "Iterations" => StopReason::Iterations,
+        "TargetReached" => StopReason::TargetReached,
+        other => return Err(format!("seed {}: unknown stop reason `{other}`", j.seed)),
+    };
+    let learned = |l: &Option<LearnedJson>| l.as_ref().map(learned_from_json).transpose();
+    Ok(SeedResult {
+        seed: j.seed,
+        history: j.history.iter().map(IterationRecord::from).collect(),
+        final_best: learned(&j.final_best).map_err(|e| format!("seed {} final_best: {e}", j.seed))?,
+        best_ever: learned(&j.best_ever).map_err(|e| format!("seed {} best_ever: {e}", j.seed))?,
+        stop,
+        heldout: HeldOut {
+            score: j.heldout.map(Score::from),
+            environments: Vec::new(),
+            series: Vec::new(),
+            labels: Vec::new(),
+            count: j.heldout_environments,
+        },
+        rollouts: j.rollouts,
+        seconds: j.seconds,
+    })
+}
+
 /// Means over seeds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SummaryJson {
@@ -199,7 +243,7 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             final_best: r.final_best.as_ref().map(LearnedJson::from),
             best_ever: r.best_ever.as_ref().map(LearnedJson::from),
             heldout: r.heldout.score.map(ScoreJson::from),
-            heldout_environments: r.heldout.environments.len(),
+            heldout_environments: r.heldout.count,
             stop: format!("{:?}", r.stop),
             rollouts: r.rollouts,
             seconds: r.seconds,

@@ -51,6 +51,9 @@ pub struct HeldOut {
     pub series: Vec<SimSeries>,
     /// Their cluster labels.
     pub labels: Vec<u8>,
+    /// Held-out environments run (the length of `environments`, unless the result was read
+    /// back from a file, which keeps the scores but not the series).
+    pub count: usize,
 }
 
 /// Everything one seed produced.
@@ -124,6 +127,7 @@ pub fn run_seed(
             environments: Vec::new(),
             series: Vec::new(),
             labels: Vec::new(),
+            count: 0,
         },
     };
     Ok(SeedResult {
@@ -159,6 +163,7 @@ pub fn evaluate_heldout(
         environments: bench.environments().to_vec(),
         series: eval.series[..n].to_vec(),
         labels: eval.clustering.labels().to_vec(),
+        count: n,
     })
 }
 
