@@ -11,11 +11,13 @@
 //! | [`bench`](mod@bench) | the batch interface over many worlds: factor sampling, parallel rollouts |
 //! | [`runner`] | seeds of the learner, held-out scoring, results |
 //! | [`report`] | tables, JSON, CSV |
+//! | [`phases`] | where a rollout's time goes, tick by tick, by phase of the trial |
 //! | [`plot`] | reward curves and clustered series as PNG and SVG |
 //! | [`budget`] | the core's RAM per structure and measured stack use |
 
 pub mod bench;
 pub mod budget;
+pub mod phases;
 pub mod plot;
 pub mod report;
 pub mod runner;

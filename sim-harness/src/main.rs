@@ -8,11 +8,12 @@ use causal_probe_core::kmeans::{self, Clustering, KMeansOptions};
 use causal_probe_core::rng;
 use causal_probe_core::score;
 use causal_probe_sim::bench::SimBench;
+use causal_probe_sim::phases::{PHASES, PhaseTimer, PhaseTimes};
 use causal_probe_sim::report::{self, TableRow};
 use causal_probe_sim::runner::{self, SeedResult};
 use causal_probe_sim::scenario::{Factor, Scenario, case_file};
 use causal_probe_sim::world::World;
-use causal_probe_sim::{ENVIRONMENTS, SAMPLES, SimAction, SimSeries, budget, plot};
+use causal_probe_sim::{ENVIRONMENTS, SAMPLES, SimAction, SimSeries, WAYPOINTS, budget, plot};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand_core::SeedableRng;
@@ -166,6 +167,10 @@ enum Command {
         /// Rollouts to time.
         #[arg(long, default_value_t = 64)]
         rollouts: usize,
+        /// Also time the final learned actions of these results.json files (each in 16 fresh
+        /// environments, one thread), tick by tick, by phase of the trial.
+        #[arg(long, num_args = 1..)]
+        learned: Vec<PathBuf>,
     },
 }
 
@@ -189,7 +194,11 @@ fn main() -> ExitCode {
             draw_seed,
         } => cmd_classify(&results, objects, seed, draw_seed),
         Command::Budget { out } => cmd_budget(out.as_deref()),
-        Command::Bench { scenario, rollouts } => cmd_bench(&scenario, rollouts),
+        Command::Bench {
+            scenario,
+            rollouts,
+            learned,
+        } => cmd_bench(&scenario, rollouts, &learned),
         Command::Workload { what, reps } => match what.as_str() {
             "score" => {
                 println!("{}", budget::workload::scored_actions(reps));
@@ -575,8 +584,9 @@ fn cmd_budget(out: Option<&Path>) -> Result<(), String> {
     Ok(())
 }
 
-fn cmd_bench(a: &ScenarioArgs, rollouts: usize) -> Result<(), String> {
+fn cmd_bench(a: &ScenarioArgs, rollouts: usize, learned: &[PathBuf]) -> Result<(), String> {
     let s = load_scenario(a)?;
+    let learned = learned_actions(learned)?;
     let mut bench = SimBench::new(&s, 7).map_err(|e| e.to_string())?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     let actions: Vec<SimAction> = (0..rollouts)
@@ -659,6 +669,84 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize) -> Result<(), String> {
     println!(
         "  score an action:   {:.1} us (k-means x4 restarts + F1 + silhouette, 16 x 50 x 3)",
         scoring * 1e6
+    );
+    if !learned.is_empty() {
+        bench_phases(&bench, &learned)?;
+    }
+    Ok(())
+}
+
+/// The final learned actions stored in `files` (results.json), for `bench --learned`.
+fn learned_actions(files: &[PathBuf]) -> Result<Vec<SimAction>, String> {
+    let mut actions = Vec::new();
+    for path in files {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let results: report::ResultsJson =
+            serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", path.display()))?;
+        for run in &results.runs {
+            if let Some(l) = &run.final_best {
+                let l = report::learned_from_json(l).map_err(|e| format!("{}: seed {}: {e}", path.display(), run.seed))?;
+                actions.push(l.action);
+            }
+        }
+    }
+    if actions.is_empty() && !files.is_empty() {
+        return Err("--learned: the files hold no learned action".into());
+    }
+    Ok(actions)
+}
+
+/// `bench --learned`: full rollouts of stored learned actions, their time by trial phase.
+fn bench_phases(bench: &SimBench, actions: &[SimAction]) -> Result<(), String> {
+    let (arm, plan, exec) = (bench.arm(), bench.plan(), bench.exec());
+    let hold_from = (plan.total_ticks(WAYPOINTS) - u64::from(plan.hold_ticks)) as u32;
+    let mut times = PhaseTimes::default();
+    let mut touches = Vec::new();
+    let started = Instant::now();
+    for act in actions {
+        for env in bench.environments() {
+            let mut world = World::new(bench.spec().clone(), env.params);
+            let mut timer = PhaseTimer::new(&mut world, hold_from);
+            let mut noise = Xoshiro256PlusPlus::seed_from_u64(env.seed);
+            let mut out = SimSeries::new();
+            if let Err(e) = causal_probe_core::trajectory::execute(&mut timer, &arm, &plan, &exec, act, &mut noise, &mut out) {
+                println!("  a learned action failed: {e}");
+            }
+            times.add(&timer.times);
+            touches.push(timer.first_touch.unwrap_or(u32::MAX));
+        }
+    }
+    let total = started.elapsed().as_secs_f64();
+    let ticks: u64 = times.ticks.iter().sum();
+    println!(
+        "  learned actions:   {} actions x {} environments, {:.1} rollouts/s on one thread",
+        actions.len(),
+        bench.environments().len(),
+        touches.len() as f64 / total
+    );
+    println!("  | phase | share of rollout time | share of ticks | us per tick |");
+    println!("  | --- | --- | --- | --- |");
+    for (k, name) in PHASES.iter().enumerate() {
+        println!(
+            "  | {name} | {:.1}% | {:.1}% | {:.1} |",
+            100.0 * times.seconds[k] / total,
+            100.0 * times.ticks[k] as f64 / ticks.max(1) as f64,
+            1e6 * times.seconds[k] / times.ticks[k].max(1) as f64
+        );
+    }
+    touches.sort_unstable();
+    let at = |q: usize| {
+        touches
+            .get(touches.len() * q / 10)
+            .map_or("-".into(), |t| if *t == u32::MAX { "never".into() } else { t.to_string() })
+    };
+    println!(
+        "  first touch tick:  p10 {}, median {}, p90 {} (of {}); hold ticks with every body asleep: {:.1}%",
+        at(1),
+        at(5),
+        at(9),
+        plan.total_ticks(WAYPOINTS),
+        100.0 * times.hold_all_asleep as f64 / times.hold.max(1) as f64
     );
     Ok(())
 }

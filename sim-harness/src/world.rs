@@ -589,6 +589,22 @@ impl World {
         Ok(out)
     }
 
+    /// Whether the cube, and every arm link, is asleep (rapier's sleeping: not integrated).
+    ///
+    /// # Errors
+    /// [`SimError::Request`] before a trial started.
+    pub fn asleep(&self) -> Result<(bool, bool), SimError> {
+        let live = self.live()?;
+        let cube = live.physics.bodies.get(live.cube).is_some_and(|b| b.is_sleeping());
+        let arm = live
+            .physics
+            .bodies
+            .iter()
+            .filter(|(h, b)| b.is_dynamic() && *h != live.cube)
+            .all(|(_, b)| b.is_sleeping());
+        Ok((cube, arm))
+    }
+
     /// Ticks stepped since the trial started.
     pub fn tick(&self) -> u32 {
         self.tick

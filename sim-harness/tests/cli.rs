@@ -50,6 +50,8 @@ fn bad_flags_are_errors_not_panics() {
     let (ok, _, err) = run(&["classify", "--results", p.to_str().unwrap()]);
     assert!(!ok && err.contains("garbage.json") && err.contains("not a results.json"), "{err}");
     assert!(!err.contains("panicked"));
+    let (ok, _, err) = run(&["bench", "--learned", p.to_str().unwrap()]);
+    assert!(!ok && err.contains("garbage.json") && err.contains("not a results.json"), "{err}");
 }
 
 #[test]
@@ -105,4 +107,59 @@ fn small_run_writes_every_output_and_classify_reads_it() {
     ]);
     assert!(ok, "{err}");
     assert!(out.contains("accuracy: "), "{out}");
+}
+
+/// `results.json` without the wall times, which differ between any two runs.
+fn without_times(path: &std::path::Path) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["summary"]["seconds"] = serde_json::Value::Null;
+    for r in v["runs"].as_array_mut().unwrap() {
+        r["seconds"] = serde_json::Value::Null;
+    }
+    v
+}
+
+#[test]
+fn reproduce_resume_equals_one_uninterrupted_run() {
+    let dir = std::env::temp_dir().join(format!("causal-probe-resume-{}", std::process::id()));
+    let (resumed, fresh) = (dir.join("resumed"), dir.join("fresh"));
+    let small = ["--cases", "mass", "--actions", "4", "--iterations", "2", "--profiles", "default"];
+    let go = |out: &std::path::Path, seeds: &str, extra: &[&str]| {
+        let mut args = vec!["reproduce", "--seeds", seeds, "--out", out.to_str().unwrap()];
+        args.extend_from_slice(&small);
+        args.extend_from_slice(extra);
+        let (ok, _, err) = run(&args);
+        assert!(ok, "{err}");
+    };
+    go(&resumed, "1", &[]);
+    go(&resumed, "2", &["--resume"]);
+    go(&fresh, "2", &[]);
+    let row = |d: &std::path::Path| d.join("mass-default-4");
+    assert_eq!(
+        without_times(&row(&resumed).join("results.json")),
+        without_times(&row(&fresh).join("results.json"))
+    );
+    assert_eq!(
+        std::fs::read_to_string(row(&resumed).join("history.csv")).unwrap(),
+        std::fs::read_to_string(row(&fresh).join("history.csv")).unwrap()
+    );
+    // A file from another scenario is refused, naming the file.
+    let (ok, _, err) = run(&[
+        "reproduce",
+        "--seeds",
+        "2",
+        "--out",
+        resumed.to_str().unwrap(),
+        "--cases",
+        "mass",
+        "--actions",
+        "4",
+        "--iterations",
+        "3",
+        "--profiles",
+        "default",
+        "--resume",
+    ]);
+    assert!(!ok && err.contains("results.json") && err.contains("different scenario"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
