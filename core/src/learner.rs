@@ -43,6 +43,11 @@ pub struct LearnerOptions {
     /// sampled action and is scored again on that iteration's fresh environments). Off in the
     /// paper's method.
     pub keep_best: bool,
+    /// Score the best `rescore` actions of each iteration again, on a second fresh draw of
+    /// environments, and rank them by the mean of both scores: against the selection bias of
+    /// taking the best of many noisy scores. The iteration's best is chosen among them. 0 (the
+    /// paper's method) is off; at most `M`.
+    pub rescore: usize,
 }
 
 impl Default for LearnerOptions {
@@ -58,6 +63,7 @@ impl Default for LearnerOptions {
             cem: CemOptions::default(),
             first_actions: 0,
             keep_best: false,
+            rescore: 0,
         }
     }
 }
@@ -70,6 +76,13 @@ impl LearnerOptions {
         } else {
             self.actions
         }
+    }
+
+    /// Action evaluations (one action in every environment) in iteration `iteration`,
+    /// re-scoring included.
+    pub fn evaluations_in(&self, iteration: usize) -> usize {
+        let m = self.actions_in(iteration);
+        m + self.rescore.min(m)
     }
 }
 
@@ -316,6 +329,7 @@ pub struct Learner<const W: usize, const T: usize, const N: usize, const M: usiz
     cem: Cem<W>,
     actions: [Action<W>; M],
     rewards: [f32; M],
+    scores: [Option<Score>; M],
     eval: Evaluator<T, N>,
     history: Vec<IterationRecord, I>,
     last_best: Option<Learned<W, T>>,
@@ -336,6 +350,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             ("iterations", o.iterations, 1, I),
             ("actions", o.actions, 1, M),
             ("first_actions", o.first_actions, 0, M),
+            ("rescore", o.rescore, 0, M),
             ("environments", o.environments, 2, N),
         ] {
             if value > hi {
@@ -372,6 +387,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             cem,
             actions: [Action::default(); M],
             rewards: [0.0; M],
+            scores: [None; M],
             eval: Evaluator::default(),
             history: Vec::new(),
             last_best: None,
@@ -440,10 +456,12 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         let mut best: Option<Learned<W, T>> = None;
         let (mut sum_r, mut sum_f, mut sum_s, mut scored, mut failed) = (0.0f32, 0.0f32, 0.0f32, 0u32, 0u32);
         let mut f1_known = true;
-        for (action, reward) in self.actions.iter().zip(self.rewards.iter_mut()).take(m) {
+        for ((action, reward), kept) in self.actions.iter().zip(self.rewards.iter_mut()).zip(self.scores.iter_mut()).take(m) {
+            *kept = None;
             match self.eval.score(batch, action, n, &self.options, rng)? {
                 Scored::Ok(s) => {
                     *reward = s.reward;
+                    *kept = Some(s);
                     sum_s += s.silhouette;
                     match s.f1 {
                         Some(f) => sum_f += f,
@@ -460,6 +478,12 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                 }
             }
             sum_r += *reward;
+        }
+        if self.options.rescore > 0 && scored > 0 {
+            // (If every re-scored action fails on the second draw, the first pass's best stays.)
+            if let Some(b) = self.rescore(batch, rng, m, n, iteration)? {
+                best = Some(b);
+            }
         }
         self.cem
             .update(self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[]))
@@ -497,6 +521,60 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             None
         };
         Ok(self.stopped.map_or(Progress::Continue, Progress::Done))
+    }
+
+    /// Scores the best `rescore` of this iteration's `m` actions again on a fresh draw of `n`
+    /// environments; their rewards become the mean of both scores, and the best of them by
+    /// that mean is returned (its centroids from the second draw).
+    fn rescore<B, R>(
+        &mut self,
+        batch: &mut B,
+        rng: &mut R,
+        m: usize,
+        n: usize,
+        iteration: u32,
+    ) -> Result<Option<Learned<W, T>>, LearnerError<B::Error>>
+    where
+        B: Environments + ?Sized,
+        R: Rng + ?Sized,
+    {
+        batch.draw(n).map_err(LearnerError::Batch)?;
+        let mut done = [false; M];
+        let mut best: Option<Learned<W, T>> = None;
+        for _ in 0..self.options.rescore.min(m) {
+            // The highest first score not yet re-scored (bounded scan, no sorting buffer).
+            let mut pick: Option<(usize, Score)> = None;
+            for (i, (s, d)) in self.scores.iter().zip(done.iter()).take(m).enumerate() {
+                if let (Some(s), false) = (s, d) {
+                    if pick.is_none_or(|(_, p)| s.reward > p.reward) {
+                        pick = Some((i, *s));
+                    }
+                }
+            }
+            let Some((i, first)) = pick else { break };
+            if let Some(d) = done.get_mut(i) {
+                *d = true;
+            }
+            let action = self.actions.get(i).copied().unwrap_or_default();
+            let combined = match self.eval.score(batch, &action, n, &self.options, rng)? {
+                Scored::Ok(second) => Some(Score {
+                    reward: 0.5 * (first.reward + second.reward),
+                    f1: first.f1.zip(second.f1).map(|(a, b)| 0.5 * (a + b)),
+                    silhouette: 0.5 * (first.silhouette + second.silhouette),
+                    swapped: second.swapped,
+                }),
+                Scored::Failed(_) => None,
+            };
+            if let Some(r) = self.rewards.get_mut(i) {
+                *r = combined.map_or(FAILED_REWARD, |c| c.reward);
+            }
+            if let Some(c) = combined {
+                if best.as_ref().is_none_or(|b| c.reward > b.score.reward) {
+                    best = Some(self.eval.learned(&action, c, iteration));
+                }
+            }
+        }
+        Ok(best)
     }
 
     /// Runs iterations until learning stops; returns why.
@@ -588,6 +666,42 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn rescore_scores_the_top_actions_again_on_fresh_environments() {
+        let opts = LearnerOptions {
+            iterations: 2,
+            actions: 10,
+            rescore: 2,
+            ..Default::default()
+        };
+        let mut batch = SyntheticBatch::<16>::new(6);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
+        let mut l = L::new(opts).unwrap();
+        l.step(&mut batch, &mut rng).unwrap();
+        assert_eq!(batch.rollouts, 12 * 16, "10 actions and 2 again");
+        assert_eq!(opts.evaluations_in(1), 12);
+        // The two re-scored actions hold the mean of two scores; the best is one of them, and
+        // its reward is one of the rewards the CEM saw.
+        let (actions, rewards) = l.last_iteration();
+        let best = *l.last_best().unwrap();
+        let i = actions.iter().position(|a| *a == best.action).unwrap();
+        assert_eq!(rewards[i], best.score.reward);
+        // The first pass is the one a learner without re-scoring makes: exactly the two
+        // highest of its rewards were replaced.
+        let mut plain = L::new(LearnerOptions { rescore: 0, ..opts }).unwrap();
+        let (mut b2, mut r2) = (SyntheticBatch::<16>::new(6), Xoshiro256PlusPlus::seed_from_u64(6));
+        plain.step(&mut b2, &mut r2).unwrap();
+        assert_eq!(b2.rollouts, 10 * 16);
+        let first = plain.last_iteration().1;
+        let mut order: [usize; 10] = core::array::from_fn(|k| k);
+        order.sort_by(|a, b| first[*b].total_cmp(&first[*a]));
+        let changed: [bool; 10] = core::array::from_fn(|k| first[k] != rewards[k]);
+        assert!(changed[order[0]] && changed[order[1]], "{first:?} -> {rewards:?}");
+        assert_eq!(changed.iter().filter(|c| **c).count(), 2, "{first:?} -> {rewards:?}");
+        let bad = LearnerOptions { rescore: 21, ..Default::default() };
+        assert!(matches!(L::new(bad), Err(LearnerError::Option { field: "rescore", value: 21, limit: 20 })));
     }
 
     #[test]

@@ -90,6 +90,9 @@ struct ScenarioArgs {
     /// Actions in the first iteration (0 = --actions).
     #[arg(long)]
     first_actions: Option<usize>,
+    /// Score the best K actions of each iteration again on fresh environments (0 = off).
+    #[arg(long)]
+    rescore: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -244,6 +247,9 @@ fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
     if let Some(v) = a.first_actions {
         s.learning.first_actions = v;
     }
+    if let Some(v) = a.rescore {
+        s.learning.rescore = v;
+    }
     if a.profile == Profile::Paper {
         s.paper_faithful();
     }
@@ -311,7 +317,7 @@ fn run_seeds_after(s: &Scenario, seeds: u64, label: &str, earlier: Vec<SeedResul
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
     let l = &s.learning;
     let o = s.learner_options();
-    let per_seed = ((1..=l.iterations).map(|i| o.actions_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64;
+    let per_seed = ((1..=l.iterations).map(|i| o.evaluations_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64;
     let missing = (0..seeds).filter(|k| !earlier.iter().any(|r| r.seed == *k)).count() as u64;
     let pb = progress(per_seed * missing, label);
     let mut earlier = earlier;
@@ -322,7 +328,7 @@ fn run_seeds_after(s: &Scenario, seeds: u64, label: &str, earlier: Vec<SeedResul
             continue;
         }
         let on_iteration =
-            |r: &causal_probe_core::learner::IterationRecord| pb.inc((o.actions_in(r.iteration as usize) * l.environments) as u64);
+            |r: &causal_probe_core::learner::IterationRecord| pb.inc((o.evaluations_in(r.iteration as usize) * l.environments) as u64);
         let r = runner::run_seed(s, &asset, seed, on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
         pb.inc(l.heldout_environments as u64);
         results.push(r);
@@ -433,6 +439,7 @@ fn cmd_reproduce(
                     keep_best: None,
                     hold_uninformative: None,
                     first_actions: None,
+                    rescore: None,
                 };
                 let s = load_scenario(&args)?;
                 let label = format!(

@@ -224,6 +224,9 @@ pub struct LearningConfig {
     pub keep_best: bool,
     /// Leave the CEM distribution alone after an iteration where every action tied (not in the paper).
     pub hold_when_uninformative: bool,
+    /// Score the best this-many actions of each iteration again on fresh environments and rank
+    /// them by the mean (against selection bias; not in the paper; 0 = off).
+    pub rescore: usize,
 }
 
 impl Default for LearningConfig {
@@ -247,6 +250,7 @@ impl Default for LearningConfig {
             first_actions: 40,
             keep_best: true,
             hold_when_uninformative: true,
+            rescore: 0,
         }
     }
 }
@@ -487,6 +491,13 @@ impl Scenario {
                 &format!("must be 0 (same as actions) or in 2..={}", crate::ACTIONS),
             ));
         }
+        if l.rescore > l.actions.max(l.first_actions) {
+            return Err(self.err(
+                "learning.rescore",
+                l.rescore,
+                &format!("must be at most the actions per iteration ({})", l.actions.max(l.first_actions)),
+            ));
+        }
         if l.actions < 2 || l.actions > crate::ACTIONS {
             return Err(self.err("learning.actions", l.actions, &format!("must be in 2..={}", crate::ACTIONS)));
         }
@@ -587,6 +598,7 @@ impl Scenario {
             },
             first_actions: l.first_actions,
             keep_best: l.keep_best,
+            rescore: l.rescore,
         }
     }
 
@@ -598,6 +610,7 @@ impl Scenario {
         self.learning.first_actions = 0;
         self.learning.keep_best = false;
         self.learning.hold_when_uninformative = false;
+        self.learning.rescore = 0;
     }
 
     /// Applies the speed limit of the scenario to an arm model read from the URDF.
