@@ -700,8 +700,18 @@ mod tests {
         let changed: [bool; 10] = core::array::from_fn(|k| first[k] != rewards[k]);
         assert!(changed[order[0]] && changed[order[1]], "{first:?} -> {rewards:?}");
         assert_eq!(changed.iter().filter(|c| **c).count(), 2, "{first:?} -> {rewards:?}");
-        let bad = LearnerOptions { rescore: 21, ..Default::default() };
-        assert!(matches!(L::new(bad), Err(LearnerError::Option { field: "rescore", value: 21, limit: 20 })));
+        let bad = LearnerOptions {
+            rescore: 21,
+            ..Default::default()
+        };
+        assert!(matches!(
+            L::new(bad),
+            Err(LearnerError::Option {
+                field: "rescore",
+                value: 21,
+                limit: 20
+            })
+        ));
     }
 
     #[test]
