@@ -10,7 +10,11 @@ PAPER = {
     "friction": {10: (0.695, 0.811, 0.423), 20: (0.748, 0.842, 0.530), 40: (0.885, 0.937, 0.765), 60: (0.929, 0.968, 0.839)},
     "gravity": {10: (0.571, 0.705, 0.261), 20: (0.735, 0.805, 0.572), 40: (0.951, 0.969, 0.910), 60: (0.946, 0.961, 0.912)},
 }
-PROFILES = {"default": "default profile (1 mm sensor, options beyond the paper)", "paper": "paper-faithful profile (exact positions, the paper's method)"}
+PROFILES = {
+    "default": "default profile (1 mm sensor, options beyond the paper)",
+    "norescore": "the previous default profile, without `rescore` (1 mm sensor, keep-best, hold, first-40)",
+    "paper": "paper-faithful profile (exact positions, the paper's method)",
+}
 outs = [pathlib.Path(p) for p in (sys.argv[1:] or ["out/reproduce"])]
 docs = pathlib.Path(__file__).resolve().parent.parent / "docs"
 figs = docs / "figures"
@@ -26,7 +30,7 @@ for out in outs:
 lines = []
 total_s = 0.0
 for case in ["mass", "friction", "gravity"]:
-    for profile in ["default", "paper"]:
+    for profile in ["default", "norescore", "paper"]:
         keys = sorted(a for (c, p, a) in rows if c == case and p == profile)
         if not keys:
             continue
@@ -58,3 +62,31 @@ else:
     text = re.sub(re.escape(start) + ".*?" + re.escape(end), lambda _: block, text, flags=re.S)
 (docs / "results.md").write_text(text)
 print(md)
+
+# The ablation table (scripts/ablation.sh writes out/ablation/<case>-<actions>-<variant>/).
+VARIANTS = [
+    ("paper", "paper's method"),
+    ("keep-best", "+ keep the best action so far (`keep_best`)"),
+    ("hold", "+ no CEM update when every action tied (`hold_when_uninformative`)"),
+    ("first-40", "+ 40 actions in the uniform first iteration (`first_actions`)"),
+    ("rescore-2", "+ the best 2 actions of each iteration scored again on fresh environments (`rescore`)"),
+    ("all", "keep-best + hold + first-40 (the default profile)"),
+    ("all-rescore-2", "keep-best + hold + first-40 + rescore 2"),
+]
+abl = pathlib.Path("out/ablation")
+found = {p.name.split("-", 2)[2]: p for p in abl.glob("*-*-*") if (p / "results.json").exists()} if abl.exists() else {}
+if found:
+    out = ["| variant | final R | F | S | last-iteration mean R | held-out R | F | S | rollouts |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for key, label in VARIANTS:
+        if key not in found:
+            continue
+        s = json.load(open(found[key] / "results.json"))["summary"]
+        r, f_, si = s["final_rfs"]; m = s["last_iteration_mean_rfs"][0]; hr, hf, hs = s["heldout_rfs"]
+        out.append(f"| {label} | {r:.3f} | {f_:.3f} | {si:.3f} | {m:.3f} | {hr:.3f} | {hf:.3f} | {hs:.3f} | {s['rollouts']:,} |")
+    block = "<!-- ablation -->\n" + "\n".join(out) + "\n<!-- /ablation -->"
+    text = (docs / "results.md").read_text()
+    if "<!-- ablation -->" in text:
+        text = re.sub(r"<!-- ablation -->.*?<!-- /ablation -->", lambda _: block, text, flags=re.S)
+        (docs / "results.md").write_text(text)
+    print(block)

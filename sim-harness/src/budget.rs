@@ -1,6 +1,7 @@
 //! The core's resource budget: bytes of every core structure at the reference capacities, and
 //! the measured stack high-water mark of a learner run (by painting the stack).
 
+use crate::scenario::{Factor, Scenario};
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::cem::Cem;
 use causal_probe_core::kmeans::Clustering;
@@ -84,11 +85,12 @@ pub fn measure_stack<F: FnOnce() + Send + 'static>(work: F) -> usize {
 }
 
 /// Stack high-water of one whole learner run (20 iterations x 20 actions on the synthetic
-/// batch) with the learner itself held outside the stack, as flight software would hold it
-/// in a static.
+/// batch, every option of the default profile on) with the learner itself held outside the
+/// stack, as flight software would hold it in a static.
 pub fn learner_run_stack() -> usize {
     measure_stack(|| {
-        let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new(LearnerOptions::default()) {
+        let options = Scenario::reference(Factor::Mass).learner_options();
+        let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new(options) {
             Ok(l) => l,
             Err(_) => return,
         });
@@ -114,7 +116,11 @@ pub fn markdown() -> String {
         let _ = writeln!(s, "| {name} | {bytes} |");
     }
     let _ = writeln!(s, "\n| measured stack high-water | bytes |\n| --- | --- |");
-    let _ = writeln!(s, "| one learner run (learner state outside the stack) | {} |", learner_run_stack());
+    let _ = writeln!(
+        s,
+        "| one learner run, every option of the default profile on (learner state outside the stack) | {} |",
+        learner_run_stack()
+    );
     let _ = writeln!(s, "| one trial `execute` (kinematic rig) | {} |", trial_stack());
     s
 }

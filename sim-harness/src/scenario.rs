@@ -225,7 +225,9 @@ pub struct LearningConfig {
     /// Leave the CEM distribution alone after an iteration where every action tied (not in the paper).
     pub hold_when_uninformative: bool,
     /// Score the best this-many actions of each iteration again on fresh environments and rank
-    /// them by the mean (against selection bias; not in the paper; 0 = off).
+    /// them by the mean (against selection bias; not in the paper; 0 = off). Absent from a file,
+    /// it is 0, so a `results.json` written before the option existed reads back as it was made.
+    #[serde(default)]
     pub rescore: usize,
 }
 
@@ -250,7 +252,7 @@ impl Default for LearningConfig {
             first_actions: 40,
             keep_best: true,
             hold_when_uninformative: true,
-            rescore: 0,
+            rescore: 2,
         }
     }
 }

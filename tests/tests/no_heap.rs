@@ -37,7 +37,24 @@ type L = Learner<3, 50, 16, 20, 20>;
 #[test]
 fn learner_run_allocates_nothing() {
     // Everything is built before counting starts; the learner lives on this thread's stack.
-    let mut learner = L::new(LearnerOptions::default()).unwrap();
+    // The paper's method, then every option of the default profile on.
+    for options in [LearnerOptions::default(), default_profile(20)] {
+        runs_without_allocating(options);
+    }
+}
+
+/// The default profile's learner options (the shipped scenario's), with `actions` actions.
+fn default_profile(actions: usize) -> LearnerOptions {
+    let mut s = causal_probe_tests::scenario(causal_probe_sim::scenario::Factor::Mass);
+    s.learning.actions = actions;
+    s.learning.first_actions = s.learning.first_actions.min(actions);
+    let o = s.learner_options();
+    assert!(o.keep_best && o.rescore > 0 && o.cem.hold_when_uninformative, "{o:?}");
+    o
+}
+
+fn runs_without_allocating(options: LearnerOptions) {
+    let mut learner = L::new(options).unwrap();
     let mut batch = SyntheticBatch::<16>::new(7);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -45,7 +62,8 @@ fn learner_run_allocates_nothing() {
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     assert_eq!(reason, Ok(StopReason::Iterations));
     assert_eq!(after - before, 0, "the learner allocated {} times", after - before);
-    assert!(learner.history().len() == 20 && batch.rollouts == 20 * 20 * 16);
+    let evaluations: usize = (1..=20).map(|i| options.evaluations_in(i)).sum();
+    assert!(learner.history().len() == 20 && batch.rollouts == (evaluations * 16) as u64);
     // The counter works: a Vec allocates.
     let v: Vec<u8> = Vec::with_capacity(16);
     std::hint::black_box(&v);
