@@ -12,7 +12,7 @@ PAPER = {
 }
 PROFILES = {
     "default": "default profile (1 mm sensor, options beyond the paper)",
-    "norescore": "the previous default profile, without `rescore` (1 mm sensor, keep-best, hold, first-40)",
+    "rescore": "default profile + `--rescore 2` (measured, not the default)",
     "paper": "paper-faithful profile (exact positions, the paper's method)",
 }
 outs = [pathlib.Path(p) for p in (sys.argv[1:] or ["out/reproduce"])]
@@ -30,7 +30,7 @@ for out in outs:
 lines = []
 total_s = 0.0
 for case in ["mass", "friction", "gravity"]:
-    for profile in ["default", "norescore", "paper"]:
+    for profile in ["default", "rescore", "paper"]:
         keys = sorted(a for (c, p, a) in rows if c == case and p == profile)
         if not keys:
             continue
@@ -71,20 +71,29 @@ VARIANTS = [
     ("first-40", "+ 40 actions in the uniform first iteration (`first_actions`)"),
     ("rescore-2", "+ the best 2 actions of each iteration scored again on fresh environments (`rescore`)"),
     ("all", "keep-best + hold + first-40 (the default profile)"),
-    ("all-rescore-2", "keep-best + hold + first-40 + rescore 2"),
+    ("all-rescore-2", "keep-best + hold + first-40 + rescore 2 (not the default)"),
 ]
 abl = pathlib.Path("out/ablation")
-found = {p.name.split("-", 2)[2]: p for p in abl.glob("*-*-*") if (p / "results.json").exists()} if abl.exists() else {}
-if found:
-    out = ["| variant | final R | F | S | last-iteration mean R | held-out R | F | S | rollouts |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for key, label in VARIANTS:
-        if key not in found:
-            continue
-        s = json.load(open(found[key] / "results.json"))["summary"]
-        r, f_, si = s["final_rfs"]; m = s["last_iteration_mean_rfs"][0]; hr, hf, hs = s["heldout_rfs"]
-        out.append(f"| {label} | {r:.3f} | {f_:.3f} | {si:.3f} | {m:.3f} | {hr:.3f} | {hf:.3f} | {hs:.3f} | {s['rollouts']:,} |")
-    block = "<!-- ablation -->\n" + "\n".join(out) + "\n<!-- /ablation -->"
+groups = {}
+for p in (sorted(abl.glob("*-*-*")) if abl.exists() else []):
+    if (p / "results.json").exists():
+        case, actions, variant = p.name.split("-", 2)
+        groups.setdefault((case, int(actions)), {})[variant] = p
+if groups:
+    out = []
+    for (case, actions), found in sorted(groups.items(), key=lambda kv: (["mass", "friction", "gravity"].index(kv[0][0]), kv[0][1])):
+        seeds = {json.load(open(p / "results.json"))["summary"]["seeds"] for p in found.values()}
+        out.append(f"**{case}, {actions} actions per iteration, {'/'.join(str(x) for x in sorted(seeds))} seeds**\n")
+        out.append("| variant | final R | F | S | last-iteration mean R | held-out R | F | S | rollouts |")
+        out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        for key, label in VARIANTS:
+            if key not in found:
+                continue
+            s = json.load(open(found[key] / "results.json"))["summary"]
+            r, f_, si = s["final_rfs"]; m = s["last_iteration_mean_rfs"][0]; hr, hf, hs = s["heldout_rfs"]
+            out.append(f"| {label} | {r:.3f} | {f_:.3f} | {si:.3f} | {m:.3f} | {hr:.3f} | {hf:.3f} | {hs:.3f} | {s['rollouts']:,} |")
+        out.append("")
+    block = "<!-- ablation -->\n" + "\n".join(out) + "<!-- /ablation -->"
     text = (docs / "results.md").read_text()
     if "<!-- ablation -->" in text:
         text = re.sub(r"<!-- ablation -->.*?<!-- /ablation -->", lambda _: block, text, flags=re.S)

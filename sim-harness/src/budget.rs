@@ -85,11 +85,13 @@ pub fn measure_stack<F: FnOnce() + Send + 'static>(work: F) -> usize {
 }
 
 /// Stack high-water of one whole learner run (20 iterations x 20 actions on the synthetic
-/// batch, every option of the default profile on) with the learner itself held outside the
+/// batch, every learner option beyond the paper on) with the learner itself held outside the
 /// stack, as flight software would hold it in a static.
 pub fn learner_run_stack() -> usize {
     measure_stack(|| {
-        let options = Scenario::reference(Factor::Mass).learner_options();
+        let mut scenario = Scenario::reference(Factor::Mass);
+        scenario.learning.rescore = 2; // off by default; on here, so that its deeper path counts
+        let options = scenario.learner_options();
         let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new(options) {
             Ok(l) => l,
             Err(_) => return,
@@ -118,7 +120,7 @@ pub fn markdown() -> String {
     let _ = writeln!(s, "\n| measured stack high-water | bytes |\n| --- | --- |");
     let _ = writeln!(
         s,
-        "| one learner run, every option of the default profile on (learner state outside the stack) | {} |",
+        "| one learner run, every learner option beyond the paper on (learner state outside the stack) | {} |",
         learner_run_stack()
     );
     let _ = writeln!(s, "| one trial `execute` (kinematic rig) | {} |", trial_stack());

@@ -252,7 +252,7 @@ impl Default for LearningConfig {
             first_actions: 40,
             keep_best: true,
             hold_when_uninformative: true,
-            rescore: 2,
+            rescore: 0,
         }
     }
 }

@@ -37,17 +37,18 @@ type L = Learner<3, 50, 16, 20, 20>;
 #[test]
 fn learner_run_allocates_nothing() {
     // Everything is built before counting starts; the learner lives on this thread's stack.
-    // The paper's method, then every option of the default profile on.
+    // The paper's method, then every option beyond it on.
     for options in [LearnerOptions::default(), default_profile(20)] {
         runs_without_allocating(options);
     }
 }
 
-/// The default profile's learner options (the shipped scenario's), with `actions` actions.
+/// The default profile's learner options (the shipped scenario's) and `rescore`, with `actions` actions.
 fn default_profile(actions: usize) -> LearnerOptions {
     let mut s = causal_probe_tests::scenario(causal_probe_sim::scenario::Factor::Mass);
     s.learning.actions = actions;
     s.learning.first_actions = s.learning.first_actions.min(actions);
+    s.learning.rescore = 2; // measured, off by default: on here, so that its path is covered
     let o = s.learner_options();
     assert!(o.keep_best && o.rescore > 0 && o.cem.hold_when_uninformative, "{o:?}");
     o

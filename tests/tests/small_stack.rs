@@ -8,9 +8,10 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 #[test]
 fn learner_runs_in_a_64_kib_thread() {
     let run = || {
-        // Every option of the default profile on (the deepest path), 60 actions.
+        // Every option beyond the paper on (the deepest path), 60 actions.
         let mut s = causal_probe_tests::scenario(causal_probe_sim::scenario::Factor::Mass);
         s.learning.actions = 60;
+        s.learning.rescore = 2; // measured, off by default: on here (its path is deeper)
         let opts: LearnerOptions = s.learner_options();
         assert!(opts.keep_best && opts.rescore > 0 && opts.first_actions > 0);
         let mut learner = Learner::<3, 50, 16, 60, 20>::new(opts).unwrap();
