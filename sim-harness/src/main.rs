@@ -132,6 +132,10 @@ enum Command {
         /// and run only the missing ones: the same numbers as one uninterrupted run.
         #[arg(long)]
         resume: bool,
+        /// Run the default profile with this learner `rescore` (rows and figures are then
+        /// labelled `rescore` instead of `default`; docs/results.md).
+        #[arg(long)]
+        rescore: Option<usize>,
     },
     /// Classify K new random objects with a learned action and its centroids.
     Classify {
@@ -189,7 +193,8 @@ fn main() -> ExitCode {
             profiles,
             iterations,
             resume,
-        } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations, resume),
+            rescore,
+        } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations, resume, rescore),
         Command::Classify {
             results,
             objects,
@@ -403,6 +408,17 @@ fn cmd_run(a: &ScenarioArgs, seeds: u64, out: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// The label of a reproduction's rows and figures: `paper`, `default`, or `rescore` for the
+/// default profile with `--rescore`.
+fn profile_label(profile: Profile, rescore: Option<usize>) -> &'static str {
+    match (profile, rescore) {
+        (Profile::Paper, _) => "paper",
+        (Profile::Default, Some(k)) if k > 0 => "rescore",
+        (Profile::Default, _) => "default",
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn cmd_reproduce(
     seeds: u64,
     out: &Path,
@@ -411,6 +427,7 @@ fn cmd_reproduce(
     profiles: &[Profile],
     iterations: Option<usize>,
     resume: bool,
+    rescore: Option<usize>,
 ) -> Result<(), String> {
     if seeds == 0 {
         return Err("--seeds must be at least 1".into());
@@ -439,19 +456,11 @@ fn cmd_reproduce(
                     keep_best: None,
                     hold_uninformative: None,
                     first_actions: None,
-                    rescore: None,
+                    rescore: if profile == Profile::Paper { None } else { rescore },
                 };
                 let s = load_scenario(&args)?;
-                let label = format!(
-                    "{} {} {m}",
-                    s.case.name,
-                    if profile == Profile::Paper { "paper" } else { "default" }
-                );
-                let sub = out.join(format!(
-                    "{}-{}-{m}",
-                    s.case.name,
-                    if profile == Profile::Paper { "paper" } else { "default" }
-                ));
+                let label = format!("{} {} {m}", s.case.name, profile_label(profile, rescore));
+                let sub = out.join(format!("{}-{}-{m}", s.case.name, profile_label(profile, rescore)));
                 let earlier = if resume {
                     earlier_seeds(&sub.join("results.json"), &s, seeds)?
                 } else {
@@ -476,11 +485,7 @@ fn cmd_reproduce(
             md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
             md.push_str(&report::markdown_table(factor, "causal-probe", &rows));
             md.push('\n');
-            let stem = out.join(format!(
-                "curves-{}-{}",
-                factor.name(),
-                if profile == Profile::Paper { "paper" } else { "default" }
-            ));
+            let stem = out.join(format!("curves-{}-{}", factor.name(), profile_label(profile, rescore)));
             plot::reward_curves(&stem, &format!("{} ({profile_name})", factor.name()), &curves)?;
             md.push_str(&format!(
                 "![{}]({}.png)\n\n",
