@@ -319,7 +319,7 @@ impl Environments for SimBench {
                     }
                 }
                 let this = &*self;
-                let (_, others) = first.split_at_mut(1.min(lead));
+                let (_, others) = first.split_at_mut(1); // lead >= 1
                 let results: Vec<Result<(), BenchError>> = others
                     .par_iter_mut()
                     .chain(rest.par_iter_mut())

@@ -287,12 +287,10 @@ fn run_seeds(s: &Scenario, seeds: u64, label: &str) -> Result<Vec<SeedResult>, S
 /// # Errors
 /// The file is unreadable, not a results file, or was made with another scenario or version.
 fn earlier_seeds(file: &Path, s: &Scenario, seeds: u64) -> Result<Vec<SeedResult>, String> {
-    let text = match std::fs::read_to_string(file) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(format!("{}: cannot read: {e}", file.display())),
-    };
-    let stored: report::ResultsJson = serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", file.display()))?;
+    if !file.exists() {
+        return Ok(Vec::new());
+    }
+    let stored = report::read_results(file)?;
     if stored.version != env!("CARGO_PKG_VERSION") {
         return Err(format!(
             "{}: written by version {}, this is {}: cannot resume (remove it or run without --resume)",
@@ -517,8 +515,7 @@ fn cmd_classify(path: &Path, objects: usize, seed: Option<u64>, draw_seed: u64) 
     if objects == 0 {
         return Err("--objects must be at least 1".into());
     }
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let results: report::ResultsJson = serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", path.display()))?;
+    let results = report::read_results(path)?;
     let mut s = results.scenario.clone();
     s.source = Some(case_file(s.case.factor));
     s.validate().map_err(|e| format!("{}: scenario inside: {e}", path.display()))?;
@@ -692,9 +689,7 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize, learned: &[PathBuf]) -> Result<(
 fn learned_actions(files: &[PathBuf]) -> Result<Vec<SimAction>, String> {
     let mut actions = Vec::new();
     for path in files {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        let results: report::ResultsJson =
-            serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", path.display()))?;
+        let results = report::read_results(path)?;
         for run in &results.runs {
             if let Some(l) = &run.final_best {
                 let l = report::learned_from_json(l).map_err(|e| format!("{}: seed {}: {e}", path.display(), run.seed))?;

@@ -300,6 +300,15 @@ pub fn history_csv(results: &[SeedResult]) -> Result<String, csv::Error> {
     Ok(String::from_utf8_lossy(&bytes).into_owned())
 }
 
+/// Reads a `results.json`, naming the file in the error.
+///
+/// # Errors
+/// The file cannot be read or is not a results file.
+pub fn read_results(path: &Path) -> Result<ResultsJson, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", path.display()))
+}
+
 /// Writes a text file, naming it in the error.
 pub fn write(path: &Path, text: &str) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
