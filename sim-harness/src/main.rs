@@ -95,6 +95,37 @@ struct ScenarioArgs {
     rescore: Option<usize>,
 }
 
+/// Flags of `reproduce`.
+#[derive(clap::Args)]
+struct ReproduceArgs {
+    /// Seeds per row.
+    #[arg(long, default_value_t = 16)]
+    seeds: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/reproduce")]
+    out: PathBuf,
+    /// Cases to run.
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["mass", "friction", "gravity"])]
+    cases: Vec<Case>,
+    /// Actions per iteration, one row each.
+    #[arg(long, value_delimiter = ',', default_values_t = [10usize, 20, 40, 60])]
+    actions: Vec<usize>,
+    /// Profiles to run.
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["default", "paper"])]
+    profiles: Vec<Profile>,
+    /// CEM iterations.
+    #[arg(long)]
+    iterations: Option<usize>,
+    /// Keep the seeds an earlier run already wrote to OUT (same scenario, same version)
+    /// and run only the missing ones: the same numbers as one uninterrupted run.
+    #[arg(long)]
+    resume: bool,
+    /// Run the default profile with this learner `rescore` (rows and figures are then
+    /// labelled `rescore` instead of `default`; docs/results.md).
+    #[arg(long)]
+    rescore: Option<usize>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run S seeds of the learner and report final, last-iteration mean and held-out scores.
@@ -109,34 +140,7 @@ enum Command {
         out: PathBuf,
     },
     /// The paper's Tables 2-4: 3 cases x 10/20/40/60 actions, beside the paper's numbers.
-    Reproduce {
-        /// Seeds per row.
-        #[arg(long, default_value_t = 16)]
-        seeds: u64,
-        /// Output folder.
-        #[arg(long, default_value = "out/reproduce")]
-        out: PathBuf,
-        /// Cases to run.
-        #[arg(long, value_enum, value_delimiter = ',', default_values = ["mass", "friction", "gravity"])]
-        cases: Vec<Case>,
-        /// Actions per iteration, one row each.
-        #[arg(long, value_delimiter = ',', default_values_t = [10usize, 20, 40, 60])]
-        actions: Vec<usize>,
-        /// Profiles to run.
-        #[arg(long, value_enum, value_delimiter = ',', default_values = ["default", "paper"])]
-        profiles: Vec<Profile>,
-        /// CEM iterations.
-        #[arg(long)]
-        iterations: Option<usize>,
-        /// Keep the seeds an earlier run already wrote to OUT (same scenario, same version)
-        /// and run only the missing ones: the same numbers as one uninterrupted run.
-        #[arg(long)]
-        resume: bool,
-        /// Run the default profile with this learner `rescore` (rows and figures are then
-        /// labelled `rescore` instead of `default`; docs/results.md).
-        #[arg(long)]
-        rescore: Option<usize>,
-    },
+    Reproduce(ReproduceArgs),
     /// Classify K new random objects with a learned action and its centroids.
     Classify {
         /// A results.json written by `run`.
@@ -185,16 +189,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { scenario, seeds, out } => cmd_run(&scenario, seeds, &out),
-        Command::Reproduce {
-            seeds,
-            out,
-            cases,
-            actions,
-            profiles,
-            iterations,
-            resume,
-            rescore,
-        } => cmd_reproduce(seeds, &out, &cases, &actions, &profiles, iterations, resume, rescore),
+        Command::Reproduce(args) => cmd_reproduce(&args),
         Command::Classify {
             results,
             objects,
@@ -416,17 +411,17 @@ fn profile_label(profile: Profile, rescore: Option<usize>) -> &'static str {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn cmd_reproduce(
-    seeds: u64,
-    out: &Path,
-    cases: &[Case],
-    actions: &[usize],
-    profiles: &[Profile],
-    iterations: Option<usize>,
-    resume: bool,
-    rescore: Option<usize>,
-) -> Result<(), String> {
+fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
+    let ReproduceArgs {
+        seeds,
+        ref out,
+        ref cases,
+        ref actions,
+        ref profiles,
+        iterations,
+        resume,
+        rescore,
+    } = *args;
     if seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
