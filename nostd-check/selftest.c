@@ -5,9 +5,11 @@
 #include <stdio.h>
 
 int32_t causal_probe_selftest(uint64_t seed);
+int32_t causal_probe_selftest_trial(uint32_t trials, float scale);
 
 int main(void) {
     int32_t r = causal_probe_selftest(1);
-    printf("no_std core selftest: final best reward %.3f\n", r / 1000.0);
-    return r >= 900 ? 0 : 1;
+    int32_t t = causal_probe_selftest_trial(3, 1.0f);
+    printf("no_std core selftest: final best reward %.3f; monitored trial: %d samples\n", r / 1000.0, t);
+    return r >= 900 && t == 50 ? 0 : 1;
 }

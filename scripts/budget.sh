@@ -16,6 +16,7 @@ count() { # what reps symbol
 }
 score=$(count score 20 score_once)
 trial=$(count trial 5 trial_once)
+cap=$(count kmeans-cap 3 kmeans_cap_once)
 tick=$(( trial / 600 ))
 {
   echo "# Resource budget of the core"
@@ -33,13 +34,15 @@ tick=$(( trial / 600 ))
   echo "| one scored action (k-means, 4 restarts + F1 + silhouette, 16 x 50 x 3) | $score |"
   echo "| one trial of 600 control ticks (IK, speed limiter, command, sensor; kinematic rig) | $trial |"
   echo "| one control tick (the trial / 600) | $tick |"
+  echo "| k-means at its work cap (\`kmeans::MAX_LLOYD_WORK\`: 256 Lloyd iterations of 64 x 50 x 3, none stopping early) | $cap |"
   echo
-  awk -v s="$score" -v t="$tick" 'BEGIN {
+  awk -v s="$score" -v t="$tick" -v c="$cap" 'BEGIN {
     printf "**Estimate, not a measurement:** on a 200 MHz rover-class processor retiring about one\n"
     printf "instruction per cycle, one scored action takes about %.1f ms and one control tick about\n", s / 200e3
     printf "%.1f us, i.e. %.2f%% of the 4.17 ms control period at 240 Hz. A learning iteration of 20\n", t / 200, 100 * t / 200 / 4166.7
     printf "actions adds 20 scored actions (about %.0f ms) to the time the arm spends moving. The x86-64\n", 20 * s / 200e3
     printf "count is only a proxy for another instruction set and FPU.\n"
+    printf "The k-means work cap bounds the worst case of one fit at about %.0f ms there.\n", c / 200e3
   }'
   echo
   echo "Zero heap: \`tests/tests/no_heap.rs\` counts allocations during a whole learner run (0). The"

@@ -3,13 +3,15 @@
 //! restarts + F1 + silhouette on 16 series of 50 x 3).
 use causal_probe_core::Vec3;
 use causal_probe_core::arm::ArmModel;
-use causal_probe_core::hal::Environments;
+use causal_probe_core::fault::FaultCounts;
+use causal_probe_core::hal::{Environments, TrialOutcome};
 use causal_probe_core::ik::{self, IkOptions};
 use causal_probe_core::kmeans::{self, Clustering, KMeansOptions};
 use causal_probe_core::score;
 use causal_probe_core::series::Series;
 use causal_probe_core::synthetic::SyntheticBatch;
-use causal_probe_core::trajectory::{self, Action, ExecOptions, KinematicRig, TrialPlan};
+use causal_probe_core::trajectory::{Action, KinematicRig, TrialPlan};
+use causal_probe_core::trial::{ExecOptions, Executor};
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -42,18 +44,10 @@ fn bench_trial(c: &mut Criterion) {
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let mut series = Series::<50>::new();
+    let exec = Executor::new::<3, 50>(arm, plan, ExecOptions::default()).unwrap();
+    let mut faults = FaultCounts::ZERO;
     c.bench_function("trial/600_ticks_kinematic", |b| {
-        b.iter(|| {
-            trajectory::execute(
-                &mut rig,
-                &arm,
-                &plan,
-                &ExecOptions::default(),
-                black_box(&action),
-                &mut rng,
-                &mut series,
-            )
-        })
+        b.iter(|| exec.execute(&mut rig, black_box(&action), &mut rng, &mut series, &mut faults))
     });
 }
 
@@ -65,7 +59,9 @@ fn bench_score(c: &mut Criterion) {
     };
     let mut series = [Series::<50>::new(); 16];
     let mut classes = [None; 16];
-    batch.run(&action, &mut series, &mut classes).unwrap();
+    batch
+        .run(&action, &mut series, &mut classes, &mut [TrialOutcome::default(); 16])
+        .unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
     let mut cl = Clustering::<16, 2, 50>::default();
     c.bench_function("score/kmeans4_f1_silhouette_16x50x3", |b| {
@@ -76,5 +72,29 @@ fn bench_score(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_ik, bench_trial, bench_score);
+/// The worst case the k-means work cap allows (`kmeans::MAX_LLOYD_WORK`): 256 Lloyd iterations
+/// (4 restarts x 64, tolerance 0 so none stops early) on 64 series of 50 x 3.
+fn bench_kmeans_cap(c: &mut Criterion) {
+    let mut batch = SyntheticBatch::<64>::new(1);
+    batch.draw(64).unwrap();
+    let action = Action {
+        steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
+    };
+    let mut series = [Series::<50>::new(); 64];
+    batch
+        .run(&action, &mut series, &mut [None; 64], &mut [TrialOutcome::default(); 64])
+        .unwrap();
+    let options = KMeansOptions {
+        restarts: 4,
+        max_iterations: 64,
+        tolerance: 0.0,
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+    let mut cl = Clustering::<64, 2, 50>::default();
+    c.bench_function("kmeans/worst_case_cap_256_lloyd_64x50x3", |b| {
+        b.iter(|| kmeans::fit(black_box(&series), &options, &mut rng, &mut cl).unwrap())
+    });
+}
+
+criterion_group!(benches, bench_ik, bench_trial, bench_score, bench_kmeans_cap);
 criterion_main!(benches);

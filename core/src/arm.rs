@@ -38,9 +38,16 @@ impl JointLimit {
         angle >= self.lower - tol && angle <= self.upper + tol
     }
 
-    /// `angle` clamped into the range.
+    /// `angle` clamped into the range. Never panics: NaN stays NaN, and an inverted range
+    /// (which [`ArmModel::validate`] refuses) gives `lower`.
     pub fn clamp(&self, angle: f32) -> f32 {
-        angle.clamp(self.lower, self.upper)
+        if angle < self.lower {
+            self.lower
+        } else if angle > self.upper {
+            self.upper
+        } else {
+            angle
+        }
     }
 }
 
@@ -188,6 +195,12 @@ impl ArmModel {
         }
         if (self.upper_arm - self.forearm).abs() < 1e-4 {
             return Err(ArmError::EqualLinks);
+        }
+        if self.min_effector_height() >= self.base_height + self.upper_arm + self.forearm {
+            return Err(ArmError::NotPositive {
+                field: "base_height + upper_arm + forearm - (ground_height + effector_radius): the arm reaches nothing above the ground",
+                value: self.base_height + self.upper_arm + self.forearm - self.min_effector_height(),
+            });
         }
         for (joint, lim) in self.joints.iter().enumerate() {
             for (field, value) in [("lower", lim.lower), ("upper", lim.upper), ("max_torque", lim.max_torque)] {

@@ -94,8 +94,9 @@ impl CemOptions {
     /// [`CemError::Option`] naming the bad option.
     pub fn validate(&self) -> Result<(), CemError> {
         let bad = |field, value| Err(CemError::Option { field, value });
-        if !(self.low.is_finite() && self.high.is_finite() && self.low < self.high) {
-            return bad("low/high", self.high - self.low);
+        let m = crate::trajectory::MAX_DISPLACEMENT;
+        if !(self.low >= -m && self.high <= m && self.low < self.high) {
+            return bad("low/high (within [-10, 10] m, low < high)", self.high - self.low);
         }
         if !(self.elite_fraction > 0.0 && self.elite_fraction <= 1.0) {
             return bad("elite_fraction", self.elite_fraction);
@@ -114,7 +115,9 @@ impl CemOptions {
 
     /// Elites among `m` actions.
     pub fn elites(&self, m: usize) -> usize {
-        ((self.elite_fraction * m as f32) as usize).max(self.min_elites).min(m)
+        crate::num::floor_count(self.elite_fraction * crate::num::count_f32(m))
+            .max(self.min_elites)
+            .min(m)
     }
 }
 
@@ -165,7 +168,7 @@ impl<const W: usize> Cem<W> {
     /// Mean standard deviation over all entries (a convergence indicator).
     pub fn mean_sigma(&self) -> f32 {
         let s = self.sigma.flat();
-        s.iter().sum::<f32>() / s.len().max(1) as f32
+        s.iter().sum::<f32>() / crate::num::count_f32(s.len().max(1))
     }
 
     /// Fills `out` with new actions: uniform in the box before the first update, Gaussian after.
@@ -176,7 +179,7 @@ impl<const W: usize> Cem<W> {
                 *v = if self.updates == 0 {
                     rng::uniform(rng, o.low, o.high)
                 } else {
-                    rng::normal(rng, m, s).clamp(o.low, o.high)
+                    crate::num::clip(rng::normal(rng, m, s), o.low, o.high)
                 };
             }
         }
@@ -209,7 +212,7 @@ impl<const W: usize> Cem<W> {
             }
         }
         let beta = self.options.smoothing;
-        let inv = 1.0 / e as f32;
+        let inv = 1.0 / crate::num::count_f32(e);
         for (d, (m, s)) in self.mean.flat_mut().iter_mut().zip(self.sigma.flat_mut().iter_mut()).enumerate() {
             let value = |i: &usize| actions.get(*i).and_then(|a| a.flat().get(d)).copied().unwrap_or(0.0);
             let elites = || (0..n).filter(|&i| is_elite(i));
@@ -218,7 +221,7 @@ impl<const W: usize> Cem<W> {
             *m = (1.0 - beta) * *m + beta * mu_e;
             *s = ((1.0 - beta) * *s + beta * sqrtf(var_e)).max(self.options.sigma_floor);
         }
-        self.updates += 1;
+        self.updates = self.updates.saturating_add(1);
         Ok(())
     }
 

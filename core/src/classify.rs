@@ -82,7 +82,8 @@ mod tests {
         batch.draw(16).unwrap();
         let mut series = [Series::<50>::new(); 16];
         let mut classes = [None; 16];
-        batch.run(&learned.action, &mut series, &mut classes).unwrap();
+        let mut outcomes = [crate::hal::TrialOutcome::default(); 16];
+        batch.run(&learned.action, &mut series, &mut classes, &mut outcomes).unwrap();
         let correct = series
             .iter()
             .zip(classes.iter())

@@ -4,12 +4,13 @@
 //!
 //! Two levels:
 //! - per trial ([`JointServos`], [`ControlClock`], [`ObjectSensor`], [`TrialSetup`]): what the
-//!   arm control loop of [`crate::trajectory::execute`] runs against, on a rover or a simulator;
+//!   arm control loop of [`crate::trial::Executor::execute`] runs against, on a rover or a simulator;
 //! - per batch ([`Environments`]): "run this action in each of the N environments and fill N
 //!   series (and, where the truth is known, N classes)", what the learner runs against. A
 //!   simulator runs the N environments in parallel; a rover runs them one after the other.
 
 use crate::arm::JointAngles;
+use crate::fault::FaultCounts;
 use crate::series::{Sample, Series};
 use crate::trajectory::Action;
 
@@ -29,12 +30,21 @@ pub enum ErrorKind {
     NonFinite,
     /// Anything else.
     Other,
+    /// A configuration or request is invalid (a bad plan, an unreachable start, a bad option):
+    /// a mistake of the caller, never a hardware fault. Nothing is retried; learning stops.
+    InvalidConfig,
 }
 
 impl ErrorKind {
-    /// True for kinds that spoil one trial but leave the hardware usable.
-    pub const fn is_trial_local(self) -> bool {
-        matches!(self, Self::OutOfRange | Self::NonFinite)
+    /// True for kinds that may be transient hardware faults: such a trial is retried after a
+    /// safe hold, and counts towards the learner's consecutive-failure limit.
+    pub const fn is_fault(self) -> bool {
+        !matches!(self, Self::OutOfRange | Self::InvalidConfig)
+    }
+
+    /// True for a configuration error (never a failed trial).
+    pub const fn is_config(self) -> bool {
+        matches!(self, Self::InvalidConfig)
     }
 }
 
@@ -47,6 +57,7 @@ impl core::fmt::Display for ErrorKind {
             Self::OutOfRange => "out of range",
             Self::NonFinite => "non-finite value",
             Self::Other => "other error",
+            Self::InvalidConfig => "invalid configuration",
         };
         f.write_str(s)
     }
@@ -110,6 +121,12 @@ pub trait ControlClock: ErrorType {
     /// # Errors
     /// [`ErrorKind::Timeout`] when a cycle is missed; a simulator reports a blow-up here.
     fn wait_tick(&mut self) -> Result<(), Self::Error>;
+
+    /// The measured length (s) of the last control period, when this clock measures it (a
+    /// lock-stepped simulator does not: `None`). The fault monitor checks it.
+    fn last_period(&mut self) -> Option<f32> {
+        None
+    }
 }
 
 /// The object's position sensor (true position; the core applies the sensor model).
@@ -130,7 +147,7 @@ pub trait TrialSetup: ErrorType {
     fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), Self::Error>;
 }
 
-/// Everything [`crate::trajectory::execute`] needs from one rig.
+/// Everything [`crate::trial::Executor::execute`] needs from one rig.
 pub trait TrialRig: JointServos + ControlClock + ObjectSensor + TrialSetup {}
 impl<T: JointServos + ControlClock + ObjectSensor + TrialSetup + ?Sized> TrialRig for T {}
 
@@ -147,6 +164,9 @@ impl<T: ControlClock + ?Sized> ControlClock for &mut T {
     fn wait_tick(&mut self) -> Result<(), Self::Error> {
         T::wait_tick(self)
     }
+    fn last_period(&mut self) -> Option<f32> {
+        T::last_period(self)
+    }
 }
 
 impl<T: ObjectSensor + ?Sized> ObjectSensor for &mut T {
@@ -161,6 +181,27 @@ impl<T: TrialSetup + ?Sized> TrialSetup for &mut T {
     }
 }
 
+/// How one trial of a batch ended.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TrialStatus {
+    /// Not run (a batch may stop an action at its first failed trial).
+    #[default]
+    NotRun,
+    /// Its series is good.
+    Ok,
+    /// It failed (after every retry) with this kind; its series must not be used.
+    Failed(ErrorKind),
+}
+
+/// One trial's status and the faults counted while running it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TrialOutcome {
+    /// How it ended.
+    pub status: TrialStatus,
+    /// Faults detected and responses made (bridged samples, retries).
+    pub faults: FaultCounts,
+}
+
 /// The batch interface the learner runs against.
 pub trait Environments: ErrorType {
     /// Draws `count` fresh environments (new causal factors); the learner calls it once per
@@ -170,18 +211,20 @@ pub trait Environments: ErrorType {
     /// [`ErrorKind::OutOfRange`] when `count` is more than the bench can hold.
     fn draw(&mut self, count: usize) -> Result<(), Self::Error>;
 
-    /// Runs `action` once in each current environment `i`, filling `series[i]` and, where the
-    /// true class is known, `classes[i]` (else `None`). Both slices have the length given to
-    /// the last [`Environments::draw`].
+    /// Runs `action` once in each current environment `i`, filling `series[i]`, `outcomes[i]`
+    /// and, where the true class is known, `classes[i]` (else `None`). The slices have the
+    /// length given to the last [`Environments::draw`]. A failed trial is reported in its
+    /// outcome, in environment order, so that the learner can count failures in a row.
     ///
     /// # Errors
-    /// A trial-local kind ([`ErrorKind::is_trial_local`]) for a failed trial; any other kind
-    /// when the hardware cannot go on.
+    /// [`ErrorKind::InvalidConfig`] for a bad request (learning stops). A batch may also
+    /// report a fault as an error of its kind: the learner then counts one failed trial.
     fn run<const W: usize, const T: usize>(
         &mut self,
         action: &Action<W>,
         series: &mut [Series<T>],
         classes: &mut [Option<u8>],
+        outcomes: &mut [TrialOutcome],
     ) -> Result<(), Self::Error>;
 }
 
@@ -194,7 +237,8 @@ impl<E: Environments + ?Sized> Environments for &mut E {
         action: &Action<W>,
         series: &mut [Series<T>],
         classes: &mut [Option<u8>],
+        outcomes: &mut [TrialOutcome],
     ) -> Result<(), Self::Error> {
-        E::run(self, action, series, classes)
+        E::run(self, action, series, classes, outcomes)
     }
 }

@@ -243,6 +243,20 @@ fn planar_nearest(arm: &ArmModel, r: f32, z: f32, tol: f32) -> Option<(f32, f32,
     best
 }
 
+/// `|a - b|` computed in f64 (for targets whose f32 squared distance overflows).
+#[allow(clippy::cast_possible_truncation)] // the f32 result saturates to f32::MAX at worst
+fn distance_f64(a: &Vec3, b: &Vec3) -> f32 {
+    let d2: f64 = a
+        .iter()
+        .zip(b.iter())
+        .map(|(x, y)| {
+            let d = f64::from(*x) - f64::from(*y);
+            d * d
+        })
+        .sum();
+    (libm::sqrt(d2) as f32).min(f32::MAX)
+}
+
 /// Inverse kinematics of `target`, projected onto the reachable set when outside it.
 ///
 /// # Errors
@@ -288,13 +302,20 @@ pub fn solve(arm: &ArmModel, target: &Vec3, options: &IkOptions) -> Result<IkSol
             }
         }
     }
-    // The region is never empty for a valid arm; fall back to the rest pose for safety.
+    // The region is never empty for a valid arm; fall back to the rest pose (inside every
+    // joint range) for safety.
     let angles = match best {
         Some((_, q)) => q,
-        None => [0.0, arm.joints[SHOULDER].upper, arm.joints[ELBOW].lower],
+        None => [az_lim.clamp(0.0), arm.joints[SHOULDER].upper, arm.joints[ELBOW].lower],
     };
     let reached = arm.forward(&angles);
-    let distance = (reached - target).norm();
+    // nalgebra `f32` vector subtraction: float math, it cannot panic.
+    #[allow(clippy::arithmetic_side_effects)]
+    let mut distance = (reached - target).norm();
+    if !distance.is_finite() {
+        // A huge finite target overflows the f32 squared norm: measure it in f64.
+        distance = distance_f64(&reached, target);
+    }
     Ok(IkSolution {
         angles,
         reached,

@@ -32,6 +32,53 @@ impl Default for KMeansOptions {
     }
 }
 
+/// Most k-means++ restarts.
+pub const MAX_RESTARTS: u32 = 64;
+/// Most Lloyd iterations per restart.
+pub const MAX_LLOYD: u32 = 200;
+/// Most work of one fit, in series-samples visited per Lloyd iteration times iterations
+/// (`restarts x max_iterations x series x samples`): 256 Lloyd iterations of
+/// 64 series x 50 samples (the held-out evaluation; 1024 of the learner's 16 series), whose
+/// worst-case time docs/budget.md measures.
+pub const MAX_LLOYD_WORK: u64 = 256 * 64 * 50;
+
+impl KMeansOptions {
+    /// Checks every option against its cap.
+    ///
+    /// # Errors
+    /// [`KMeansError::Option`] naming the option.
+    pub fn validate(&self) -> Result<(), KMeansError> {
+        if self.restarts == 0 || self.restarts > MAX_RESTARTS {
+            return Err(KMeansError::Option { field: "restarts" });
+        }
+        if self.max_iterations == 0 || self.max_iterations > MAX_LLOYD {
+            return Err(KMeansError::Option { field: "max_iterations" });
+        }
+        if !(self.tolerance >= 0.0 && self.tolerance <= 1.0) {
+            return Err(KMeansError::Option { field: "tolerance" });
+        }
+        Ok(())
+    }
+
+    /// Checks the worst-case work of clustering `series` series of `samples` samples against
+    /// [`MAX_LLOYD_WORK`].
+    ///
+    /// # Errors
+    /// [`KMeansError::Option`] naming `restarts x max_iterations`.
+    pub fn check_work(&self, series: usize, samples: usize) -> Result<(), KMeansError> {
+        let size = u64::try_from(series.saturating_mul(samples)).unwrap_or(u64::MAX);
+        let work = u64::from(self.restarts)
+            .saturating_mul(u64::from(self.max_iterations))
+            .saturating_mul(size);
+        if work > MAX_LLOYD_WORK {
+            return Err(KMeansError::Option {
+                field: "restarts x max_iterations",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Why clustering could not run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum KMeansError {
@@ -79,7 +126,10 @@ impl core::fmt::Display for KMeansError {
                 write!(f, "series {index} has {len} samples, expected {expected} (and > 0)")
             }
             Self::NonFinite { index } => write!(f, "series {index} holds a non-finite value"),
-            Self::Option { field } => write!(f, "k-means option `{field}` is out of range"),
+            Self::Option { field } => write!(
+                f,
+                "k-means option `{field}` is out of range (restarts 1..={MAX_RESTARTS}, max_iterations 1..={MAX_LLOYD}, restarts x max_iterations x series x samples <= {MAX_LLOYD_WORK}, tolerance in [0, 1])"
+            ),
         }
     }
 }
@@ -148,15 +198,7 @@ fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o
             capacity: N,
         });
     }
-    if o.restarts == 0 {
-        return Err(KMeansError::Option { field: "restarts" });
-    }
-    if o.max_iterations == 0 {
-        return Err(KMeansError::Option { field: "max_iterations" });
-    }
-    if !(o.tolerance >= 0.0 && o.tolerance.is_finite()) {
-        return Err(KMeansError::Option { field: "tolerance" });
-    }
+    o.validate()?;
     let expected = series.first().map_or(0, Series::len);
     for (index, s) in series.iter().enumerate() {
         if s.len() != expected || expected == 0 {
@@ -170,6 +212,7 @@ fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o
             return Err(KMeansError::NonFinite { index });
         }
     }
+    o.check_work(series.len(), expected)?;
     Ok(expected)
 }
 
@@ -183,7 +226,7 @@ fn seed<R: Rng + ?Sized, const N: usize, const K: usize, const T: usize>(series:
         if let Some(slot) = c.centroids.get_mut(k) {
             *slot = chosen;
         }
-        if k + 1 == K {
+        if k.saturating_add(1) == K {
             break;
         }
         let mut total = 0.0f32;
@@ -195,7 +238,7 @@ fn seed<R: Rng + ?Sized, const N: usize, const K: usize, const T: usize>(series:
         let pick = if total > 0.0 {
             let u = rng::unit(rng) * total;
             let mut acc = 0.0;
-            let mut pick = n - 1;
+            let mut pick = n.saturating_sub(1);
             for (i, d) in d2.iter().take(n).enumerate() {
                 acc += d;
                 if u < acc {
@@ -223,14 +266,14 @@ fn assign<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], 
                 best = (k, d);
             }
         }
-        *label = best.0 as u8;
+        *label = crate::num::label_u8(best.0);
         if let Some(size) = c.sizes.get_mut(best.0) {
-            *size += 1;
+            *size = size.saturating_add(1);
         }
         total += best.1;
     }
     c.len = series.len();
-    total / series.len().max(1) as f32
+    total / crate::num::count_f32(series.len().max(1))
 }
 
 /// Moves each non-empty cluster's centroid to the mean of its members.
@@ -247,7 +290,7 @@ fn update<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], 
     for ((centre, sum), &size) in c.centroids.iter_mut().zip(sums.iter()).zip(c.sizes.iter()) {
         if size > 0 {
             *centre = *sum;
-            centre.scale(1.0 / size as f32);
+            centre.scale(1.0 / crate::num::count_f32(size));
         } // an empty cluster keeps its previous centroid
     }
 }
@@ -269,9 +312,9 @@ pub fn fit<R: Rng + ?Sized, const N: usize, const K: usize, const T: usize>(
     for _ in 0..options.restarts {
         seed(series, rng, &mut work);
         let mut previous = f32::INFINITY;
-        let mut iterations = 0;
+        let mut iterations = 0u32;
         for _ in 0..options.max_iterations {
-            iterations += 1;
+            iterations = iterations.saturating_add(1);
             let inertia = assign(series, &mut work);
             work.inertia = inertia;
             if (previous - inertia).abs() < options.tolerance {

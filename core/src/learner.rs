@@ -8,7 +8,8 @@
 //! other work; [`Learner::run`] runs them all.
 
 use crate::cem::{Cem, CemError, CemOptions};
-use crate::hal::{self, Environments, ErrorKind};
+use crate::fault::{FaultCounts, FaultStop, MAX_RETRIES};
+use crate::hal::{self, Environments, ErrorKind, TrialOutcome, TrialStatus};
 use crate::kmeans::{self, Clustering, KMeansError, KMeansOptions};
 use crate::score::{self, Score};
 use crate::series::Series;
@@ -48,7 +49,16 @@ pub struct LearnerOptions {
     /// taking the best of many noisy scores. The iteration's best is chosen among them. 0 (the
     /// paper's method) is off; at most `M`.
     pub rescore: usize,
+    /// Failed trials in a row (by fault, see [`ErrorKind::is_fault`]) after which the learner
+    /// stops with [`LearnerError::Faults`]. In `1..=`[`MAX_CONSECUTIVE_FAILURES`].
+    pub max_consecutive_failures: u32,
+    /// Times a failed [`Environments::draw`] is tried again before the learner stops with
+    /// [`LearnerError::Faults`]. At most [`MAX_RETRIES`].
+    pub draw_retries: u8,
 }
+
+/// Cap on [`LearnerOptions::max_consecutive_failures`].
+pub const MAX_CONSECUTIVE_FAILURES: u32 = 1024;
 
 impl Default for LearnerOptions {
     /// SCENARIO.md: 20 iterations, 20 actions, 16 environments, alpha 0.3, no target.
@@ -64,6 +74,8 @@ impl Default for LearnerOptions {
             first_actions: 0,
             keep_best: false,
             rescore: 0,
+            max_consecutive_failures: 8,
+            draw_retries: 2,
         }
     }
 }
@@ -82,7 +94,7 @@ impl LearnerOptions {
     /// re-scoring included.
     pub fn evaluations_in(&self, iteration: usize) -> usize {
         let m = self.actions_in(iteration);
-        m + self.rescore.min(m)
+        m.saturating_add(self.rescore.min(m))
     }
 }
 
@@ -103,6 +115,8 @@ pub struct IterationRecord {
     pub mean_sigma: f32,
     /// Actions whose trials failed.
     pub failed: u32,
+    /// Faults counted in this iteration (every action, re-scoring included).
+    pub faults: FaultCounts,
 }
 
 /// A learned action with what is needed to classify new objects with it.
@@ -123,7 +137,7 @@ impl<const W: usize, const T: usize> Learned<W, T> {
     pub fn class_of_cluster(&self, k: usize) -> Option<u8> {
         self.score.f1?;
         let k = u8::from(k != 0);
-        Some(if self.score.swapped { 1 - k } else { k })
+        Some(if self.score.swapped { u8::from(k == 0) } else { k })
     }
 }
 
@@ -172,6 +186,9 @@ pub enum LearnerError<E> {
     Batch(E),
     /// [`Learner::step`] was called after learning finished.
     Finished,
+    /// Too many trials failed in a row, or drawing environments failed after every retry.
+    /// Nothing learned is lost: remove the cause and call [`Learner::step`] again.
+    Faults(FaultStop),
 }
 
 impl LearnerError<Infallible> {
@@ -184,6 +201,7 @@ impl LearnerError<Infallible> {
             Self::KMeans(e) => LearnerError::KMeans(e),
             Self::Batch(never) => match never {},
             Self::Finished => LearnerError::Finished,
+            Self::Faults(f) => LearnerError::Faults(f),
         }
     }
 }
@@ -192,8 +210,9 @@ impl<E: hal::Error> hal::Error for LearnerError<E> {
     fn kind(&self) -> ErrorKind {
         match self {
             Self::Batch(e) => e.kind(),
+            Self::Faults(f) => f.kind,
             Self::KMeans(KMeansError::NonFinite { .. }) => ErrorKind::NonFinite,
-            _ => ErrorKind::OutOfRange,
+            _ => ErrorKind::InvalidConfig,
         }
     }
 }
@@ -207,6 +226,7 @@ impl<E: core::fmt::Debug> core::fmt::Display for LearnerError<E> {
             Self::KMeans(e) => write!(f, "{e}"),
             Self::Batch(e) => write!(f, "batch failed: {e:?}"),
             Self::Finished => write!(f, "learning already finished"),
+            Self::Faults(s) => write!(f, "{s}"),
         }
     }
 }
@@ -221,6 +241,8 @@ pub struct Evaluator<const T: usize, const N: usize> {
     pub classes: [Option<u8>; N],
     /// The last action's clustering.
     pub clustering: Clustering<N, 2, T>,
+    /// The last action's trial outcomes.
+    pub outcomes: [TrialOutcome; N],
 }
 
 impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
@@ -229,6 +251,7 @@ impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
             series: [Series::new(); N],
             classes: [None; N],
             clustering: Clustering::default(),
+            outcomes: [TrialOutcome::default(); N],
         }
     }
 }
@@ -243,10 +266,11 @@ pub enum Scored {
 }
 
 impl<const T: usize, const N: usize> Evaluator<T, N> {
-    /// Runs `action` in the batch's current `n` environments, clusters and scores it.
+    /// Runs `action` in the batch's current `n` environments, clusters and scores it. The
+    /// trials' outcomes are left in [`Evaluator::outcomes`]; a failed trial fails the action.
     ///
     /// # Errors
-    /// [`LearnerError::Batch`] for a batch error that is not trial-local,
+    /// [`LearnerError::Batch`] for a configuration error of the batch,
     /// [`LearnerError::KMeans`] for series that cannot be clustered, `Option` for `n > N`.
     pub fn score<B, R, const W: usize>(
         &mut self,
@@ -260,20 +284,35 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         B: Environments + ?Sized,
         R: Rng + ?Sized,
     {
-        let (Some(series), Some(classes)) = (self.series.get_mut(..n), self.classes.get_mut(..n)) else {
+        let (Some(series), Some(classes), Some(outcomes)) =
+            (self.series.get_mut(..n), self.classes.get_mut(..n), self.outcomes.get_mut(..n))
+        else {
             return Err(LearnerError::Option {
                 field: "environments",
                 value: n,
                 limit: N,
             });
         };
-        if let Err(e) = batch.run(action, series, classes) {
+        outcomes.fill(TrialOutcome::default());
+        if let Err(e) = batch.run(action, series, classes, outcomes) {
             let kind = hal::Error::kind(&e);
-            return if kind.is_trial_local() {
-                Ok(Scored::Failed(kind))
-            } else {
-                Err(LearnerError::Batch(e))
-            };
+            if kind.is_config() {
+                return Err(LearnerError::Batch(e));
+            }
+            // A batch that reports a fault as an error: one failed trial of that kind.
+            outcomes.fill(TrialOutcome::default());
+            if let Some(first) = outcomes.first_mut() {
+                first.status = TrialStatus::Failed(kind);
+                first.faults.record(kind);
+                first.faults.failed_trials = 1;
+            }
+            return Ok(Scored::Failed(kind));
+        }
+        if let Some(kind) = outcomes.iter().find_map(|o| match o.status {
+            TrialStatus::Failed(k) => Some(k),
+            _ => None,
+        }) {
+            return Ok(Scored::Failed(kind));
         }
         kmeans::fit(series, &options.kmeans, rng, &mut self.clustering).map_err(LearnerError::KMeans)?;
         Ok(Scored::Ok(score::score::<N, T>(
@@ -307,8 +346,13 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
                 limit: N,
             });
         }
-        batch.draw(n).map_err(LearnerError::Batch)?;
-        self.score(batch, action, n, options, rng)
+        let (mut drawn, mut total) = (FaultCounts::ZERO, FaultCounts::ZERO);
+        draw(batch, n, options, &mut drawn, &mut total)?;
+        let scored = self.score(batch, action, n, options, rng)?;
+        if let Some(first) = self.outcomes.first_mut() {
+            first.faults.add(&drawn);
+        }
+        Ok(scored)
     }
 
     /// The last scored action's result as a [`Learned`].
@@ -320,6 +364,38 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
             iteration,
         }
     }
+}
+
+/// Draws `n` environments, trying again after a fault up to `options.draw_retries` times;
+/// counts into `faults` (this iteration's) and `total` (the learner's).
+fn draw<B: Environments + ?Sized>(
+    batch: &mut B,
+    n: usize,
+    options: &LearnerOptions,
+    faults: &mut FaultCounts,
+    total: &mut FaultCounts,
+) -> Result<(), LearnerError<B::Error>> {
+    let mut kind = ErrorKind::Other;
+    for attempt in 0..=options.draw_retries {
+        if attempt > 0 {
+            faults.retries = faults.retries.saturating_add(1);
+            total.retries = total.retries.saturating_add(1);
+        }
+        match batch.draw(n) {
+            Ok(()) => return Ok(()),
+            Err(e) if hal::Error::kind(&e).is_config() => return Err(LearnerError::Batch(e)),
+            Err(e) => {
+                kind = hal::Error::kind(&e);
+                faults.record(kind);
+                total.record(kind);
+            }
+        }
+    }
+    Err(LearnerError::Faults(FaultStop {
+        kind,
+        consecutive: u32::from(options.draw_retries).saturating_add(1),
+        counts: *total,
+    }))
 }
 
 /// The learner: CEM state, buffers and history, all of fixed size.
@@ -335,6 +411,8 @@ pub struct Learner<const W: usize, const T: usize, const N: usize, const M: usiz
     last_best: Option<Learned<W, T>>,
     best_ever: Option<Learned<W, T>>,
     stopped: Option<StopReason>,
+    faults: FaultCounts,
+    consecutive: u32,
 }
 
 impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
@@ -352,6 +430,13 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             ("first_actions", o.first_actions, 0, M),
             ("rescore", o.rescore, 0, M),
             ("environments", o.environments, 2, N),
+            (
+                "max_consecutive_failures",
+                crate::num::u32_count(o.max_consecutive_failures),
+                1,
+                crate::num::u32_count(MAX_CONSECUTIVE_FAILURES),
+            ),
+            ("draw_retries", usize::from(o.draw_retries), 0, usize::from(MAX_RETRIES)),
         ] {
             if value > hi {
                 return Err(LearnerError::Option { field, value, limit: hi });
@@ -381,6 +466,8 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                 limit: 1,
             });
         }
+        o.kmeans.validate().map_err(LearnerError::KMeans)?;
+        o.kmeans.check_work(N, T).map_err(LearnerError::KMeans)?;
         let cem = Cem::new(o.cem).map_err(LearnerError::Cem)?;
         Ok(Self {
             options,
@@ -393,7 +480,40 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             last_best: None,
             best_ever: None,
             stopped: None,
+            faults: FaultCounts::ZERO,
+            consecutive: 0,
         })
+    }
+
+    /// Every fault counted so far, in total (iterations cut short by an error included).
+    pub fn faults(&self) -> &FaultCounts {
+        &self.faults
+    }
+
+    /// Adds the last scored action's trial outcomes to the counters, in environment order;
+    /// stops when too many trials failed in a row (and starts counting afresh).
+    fn account<E>(&mut self, n: usize, iteration: &mut FaultCounts) -> Result<(), LearnerError<E>> {
+        for o in self.eval.outcomes.iter().take(n) {
+            iteration.add(&o.faults);
+            self.faults.add(&o.faults);
+            match o.status {
+                TrialStatus::Ok => self.consecutive = 0,
+                TrialStatus::Failed(kind) if kind.is_fault() => {
+                    self.consecutive = self.consecutive.saturating_add(1);
+                    if self.consecutive >= self.options.max_consecutive_failures {
+                        let stop = FaultStop {
+                            kind,
+                            consecutive: self.consecutive,
+                            counts: self.faults,
+                        };
+                        self.consecutive = 0;
+                        return Err(LearnerError::Faults(stop));
+                    }
+                }
+                TrialStatus::Failed(_) | TrialStatus::NotRun => {}
+            }
+        }
+        Ok(())
     }
 
     /// The options.
@@ -445,9 +565,10 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         if self.stopped.is_some() {
             return Err(LearnerError::Finished);
         }
-        let iteration = self.history.len() as u32 + 1;
-        let (m, n) = (self.options.actions_in(iteration as usize), self.options.environments);
-        batch.draw(n).map_err(LearnerError::Batch)?;
+        let iteration = crate::num::count_u32(self.history.len()).saturating_add(1);
+        let (m, n) = (self.options.actions_in(crate::num::u32_count(iteration)), self.options.environments);
+        let mut faults = FaultCounts::ZERO;
+        draw(batch, n, &self.options, &mut faults, &mut self.faults)?;
         let actions = self.actions.get_mut(..m).unwrap_or(&mut []);
         self.cem.sample(rng, actions);
         if let (true, Some(best), Some(last)) = (self.options.keep_best, self.best_ever.as_ref(), actions.last_mut()) {
@@ -456,9 +577,15 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         let mut best: Option<Learned<W, T>> = None;
         let (mut sum_r, mut sum_f, mut sum_s, mut scored, mut failed) = (0.0f32, 0.0f32, 0.0f32, 0u32, 0u32);
         let mut f1_known = true;
-        for ((action, reward), kept) in self.actions.iter().zip(self.rewards.iter_mut()).zip(self.scores.iter_mut()).take(m) {
+        for i in 0..m {
+            let action = self.actions.get(i).copied().unwrap_or_default();
+            let outcome = self.eval.score(batch, &action, n, &self.options, rng)?;
+            self.account(n, &mut faults)?;
+            let (Some(reward), Some(kept)) = (self.rewards.get_mut(i), self.scores.get_mut(i)) else {
+                break;
+            };
             *kept = None;
-            match self.eval.score(batch, action, n, &self.options, rng)? {
+            match outcome {
                 Scored::Ok(s) => {
                     *reward = s.reward;
                     *kept = Some(s);
@@ -467,39 +594,40 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                         Some(f) => sum_f += f,
                         None => f1_known = false,
                     }
-                    scored += 1;
+                    scored = scored.saturating_add(1);
                     if best.as_ref().is_none_or(|b| s.reward > b.score.reward) {
-                        best = Some(self.eval.learned(action, s, iteration));
+                        best = Some(self.eval.learned(&action, s, iteration));
                     }
                 }
                 Scored::Failed(_) => {
                     *reward = FAILED_REWARD;
-                    failed += 1;
+                    failed = failed.saturating_add(1);
                 }
             }
             sum_r += *reward;
         }
         if self.options.rescore > 0 && scored > 0 {
             // (If every re-scored action fails on the second draw, the first pass's best stays.)
-            if let Some(b) = self.rescore(batch, rng, m, n, iteration)? {
+            if let Some(b) = self.rescore(batch, rng, m, n, iteration, &mut faults)? {
                 best = Some(b);
             }
         }
         self.cem
             .update(self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[]))
             .map_err(LearnerError::Cem)?;
-        let per = 1.0 / scored.max(1) as f32;
+        let per = 1.0 / crate::num::u32_f32(scored.max(1));
         let record = IterationRecord {
             iteration,
             best: best.map(|b| b.score).unwrap_or(Score {
                 reward: FAILED_REWARD,
                 ..Score::default()
             }),
-            mean_reward: sum_r / m as f32,
+            mean_reward: sum_r / crate::num::count_f32(m),
             mean_f1: (f1_known && scored > 0).then_some(sum_f * per),
             mean_silhouette: sum_s * per,
             mean_sigma: self.cem.mean_sigma(),
             failed,
+            faults,
         };
         self.history.push(record).map_err(|_| LearnerError::Option {
             field: "iterations",
@@ -533,12 +661,13 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         m: usize,
         n: usize,
         iteration: u32,
+        faults: &mut FaultCounts,
     ) -> Result<Option<Learned<W, T>>, LearnerError<B::Error>>
     where
         B: Environments + ?Sized,
         R: Rng + ?Sized,
     {
-        batch.draw(n).map_err(LearnerError::Batch)?;
+        draw(batch, n, &self.options, faults, &mut self.faults)?;
         let mut done = [false; M];
         let mut best: Option<Learned<W, T>> = None;
         for _ in 0..self.options.rescore.min(m) {
@@ -556,7 +685,9 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                 *d = true;
             }
             let action = self.actions.get(i).copied().unwrap_or_default();
-            let combined = match self.eval.score(batch, &action, n, &self.options, rng)? {
+            let scored = self.eval.score(batch, &action, n, &self.options, rng)?;
+            self.account(n, faults)?;
+            let combined = match scored {
                 Scored::Ok(second) => Some(Score {
                     reward: 0.5 * (first.reward + second.reward),
                     f1: first.f1.zip(second.f1).map(|(a, b)| 0.5 * (a + b)),
@@ -738,6 +869,142 @@ mod tests {
             ..Default::default()
         };
         assert!(matches!(L::new(alpha), Err(LearnerError::RealOption { field: "alpha", .. })));
+    }
+
+    /// The synthetic batch with scripted faults: trial `i` of run `r` fails when `fail(r, i)`.
+    struct Faulty<F: FnMut(u32, usize) -> Option<ErrorKind>> {
+        inner: SyntheticBatch<16>,
+        runs: u32,
+        fail: F,
+        draw_failures: u32,
+    }
+
+    impl<F: FnMut(u32, usize) -> Option<ErrorKind>> hal::ErrorType for Faulty<F> {
+        type Error = ErrorKind;
+    }
+
+    impl<F: FnMut(u32, usize) -> Option<ErrorKind>> Environments for Faulty<F> {
+        fn draw(&mut self, n: usize) -> Result<(), ErrorKind> {
+            if self.draw_failures > 0 {
+                self.draw_failures -= 1;
+                return Err(ErrorKind::Timeout);
+            }
+            self.inner.draw(n)
+        }
+        fn run<const W: usize, const T: usize>(
+            &mut self,
+            a: &Action<W>,
+            s: &mut [Series<T>],
+            c: &mut [Option<u8>],
+            o: &mut [TrialOutcome],
+        ) -> Result<(), ErrorKind> {
+            self.inner.run(a, s, c, o)?;
+            self.runs += 1;
+            for (i, out) in o.iter_mut().enumerate() {
+                if let Some(k) = (self.fail)(self.runs, i) {
+                    out.status = TrialStatus::Failed(k);
+                    out.faults.record(k);
+                    out.faults.failed_trials = 1;
+                }
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn one_failed_trial_of_any_kind_fails_an_action_not_the_run() {
+        for kind in [
+            ErrorKind::SensorLost,
+            ErrorKind::Timeout,
+            ErrorKind::ActuatorFault,
+            ErrorKind::Other,
+        ] {
+            let mut batch = Faulty {
+                inner: SyntheticBatch::new(2),
+                runs: 0,
+                fail: |r, i| (r == 250 / 16 && i == 3).then_some(kind),
+                draw_failures: 1,
+            };
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+            let mut l = L::new(LearnerOptions::default()).unwrap();
+            assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::Iterations, "{kind:?}");
+            assert_eq!(l.history().iter().map(|h| h.failed).sum::<u32>(), 1);
+            let f = l.faults();
+            assert_eq!((f.failed_trials, f.events(), f.retries), (1, 2, 1), "{kind:?}: {f:?}");
+            assert_eq!(l.history().iter().map(|h| h.faults.failed_trials).sum::<u32>(), 1);
+        }
+    }
+
+    #[test]
+    fn consecutive_failures_stop_with_a_typed_error_and_nothing_is_lost() {
+        let repaired = core::cell::Cell::new(false);
+        let mut batch = Faulty {
+            inner: SyntheticBatch::new(3),
+            runs: 0,
+            // The arm dies in the third iteration (runs 41.. are iteration 3).
+            fail: |r, _| (r >= 45 && !repaired.get()).then_some(ErrorKind::ActuatorFault),
+            draw_failures: 0,
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut l = L::new(LearnerOptions::default()).unwrap();
+        l.step(&mut batch, &mut rng).unwrap();
+        l.step(&mut batch, &mut rng).unwrap();
+        let before = (*l.best_ever().unwrap(), l.history().len(), *l.cem());
+        let e = l.step(&mut batch, &mut rng).unwrap_err();
+        let LearnerError::Faults(stop) = e else { panic!("{e:?}") };
+        assert_eq!((stop.kind, stop.consecutive), (ErrorKind::ActuatorFault, 8));
+        assert_eq!(stop.counts.failed_trials, 8, "stopped at the eighth failed trial in a row");
+        assert_eq!(
+            (*l.best_ever().unwrap(), l.history().len(), *l.cem()),
+            before,
+            "nothing learned is lost"
+        );
+        // The cause removed, learning goes on from where it was.
+        repaired.set(true);
+        assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::Iterations);
+        assert_eq!(l.history().len(), 20);
+        assert_eq!(l.faults().failed_trials, 8);
+    }
+
+    #[test]
+    fn out_of_range_trials_fail_actions_but_never_stop_learning() {
+        let mut batch = Faulty {
+            inner: SyntheticBatch::new(4),
+            runs: 0,
+            fail: |r, _| (r % 2 == 0).then_some(ErrorKind::OutOfRange),
+            draw_failures: 0,
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let mut l = L::new(LearnerOptions::default()).unwrap();
+        assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::Iterations);
+        assert!(l.history().iter().all(|h| h.failed == 10), "every other action escaped");
+    }
+
+    #[test]
+    fn failed_draws_are_retried_then_stop() {
+        let mut batch = Faulty {
+            inner: SyntheticBatch::new(5),
+            runs: 0,
+            fail: |_, _| None,
+            draw_failures: 3,
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let mut l = L::new(LearnerOptions::default()).unwrap();
+        let e = l.step(&mut batch, &mut rng).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                LearnerError::Faults(FaultStop {
+                    kind: ErrorKind::Timeout,
+                    consecutive: 3,
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        assert_eq!(l.faults().timeout, 3);
+        l.step(&mut batch, &mut rng).unwrap();
+        assert_eq!(l.history().len(), 1);
     }
 
     #[test]

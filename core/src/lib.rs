@@ -13,7 +13,10 @@
 //! | --- | --- |
 //! | [`arm`] | arm model: geometry, joint and torque limits, forward kinematics |
 //! | [`ik`] | closed-form inverse kinematics with projection onto the reachable set |
-//! | [`trajectory`] | an action, its straight-line targets and [`trajectory::execute`] |
+//! | [`trajectory`] | an action, the trial plan and its straight-line targets |
+//! | [`trial`] | one monitored trial with safe hold and retries ([`trial::Executor`]) |
+//! | [`monitor`] | the per-tick fault checks and the bridging of bad object samples |
+//! | [`fault`] | monitor limits, the response policy, fault counters |
 //! | [`series`] | fixed-size time series of object positions, and the sensor model |
 //! | [`hal`] | the per-trial and batch interfaces, with portable error kinds |
 //! | [`kmeans`] | time-series k-means (Euclidean, k-means++, restarts, Lloyd) |
@@ -25,20 +28,37 @@
 //! | [`synthetic`] | an analytic stand-in for physics, to test the learner without a simulator |
 #![no_std]
 #![forbid(unsafe_code)]
-#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing))]
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing,
+        clippy::arithmetic_side_effects,
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss,
+        clippy::cast_possible_wrap
+    )
+)]
 
 pub mod arm;
 pub mod cem;
 pub mod classify;
+pub mod fault;
 pub mod hal;
 pub mod ik;
 pub mod kmeans;
 pub mod learner;
+pub mod monitor;
+mod num;
 pub mod rng;
 pub mod score;
 pub mod series;
 pub mod synthetic;
 pub mod trajectory;
+pub mod trial;
 
 pub use nalgebra::Vector3;
 

@@ -8,7 +8,7 @@ use rand_core::Rng;
 
 /// Uniform in `[0, 1)` with 24 random bits.
 pub fn unit<R: Rng + ?Sized>(rng: &mut R) -> f32 {
-    (rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+    crate::num::u32_f32(rng.next_u32() >> 8) * (1.0 / 16_777_216.0)
 }
 
 /// Uniform in `[low, high)`.
@@ -18,7 +18,7 @@ pub fn uniform<R: Rng + ?Sized>(rng: &mut R, low: f32, high: f32) -> f32 {
 
 /// Uniform index in `0..n` (`n > 0`), by Lemire's multiply-shift (bias below 2^-32 · n).
 pub fn index<R: Rng + ?Sized>(rng: &mut R, n: usize) -> usize {
-    ((u64::from(rng.next_u32()) * n as u64) >> 32) as usize
+    (u64::from(rng.next_u32()).wrapping_mul(n as u64) >> 32) as usize
 }
 
 /// Standard normal sample by the Box-Muller transform (cosine branch).

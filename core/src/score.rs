@@ -27,14 +27,18 @@ fn f1_mapped(labels: &[u8], classes: impl Iterator<Item = u8>, swapped: bool) ->
     for (&l, c) in labels.iter().zip(classes) {
         let predicted = if swapped { l == 0 } else { l == 1 };
         match (predicted, c == 1) {
-            (true, true) => tp += 1,
-            (true, false) => fp += 1,
-            (false, true) => fneg += 1,
+            (true, true) => tp = tp.saturating_add(1),
+            (true, false) => fp = fp.saturating_add(1),
+            (false, true) => fneg = fneg.saturating_add(1),
             (false, false) => {}
         }
     }
-    let denom = 2 * tp + fp + fneg;
-    if denom == 0 { 0.0 } else { (2 * tp) as f32 / denom as f32 }
+    let denom = tp.saturating_mul(2).saturating_add(fp).saturating_add(fneg);
+    if denom == 0 {
+        0.0
+    } else {
+        crate::num::u32_f32(tp.saturating_mul(2)) / crate::num::u32_f32(denom)
+    }
 }
 
 /// F1 of class 1 under the better of the two cluster-to-class mappings, and whether that
@@ -63,7 +67,7 @@ pub fn silhouette<const N: usize, const K: usize, const T: usize>(series: &[Seri
     let mut sizes = [0usize; K];
     for &l in labels.iter().take(n) {
         if let Some(s) = sizes.get_mut(usize::from(l)) {
-            *s += 1;
+            *s = s.saturating_add(1);
         }
     }
     if sizes.iter().filter(|&&s| s > 0).count() < 2 {
@@ -72,7 +76,7 @@ pub fn silhouette<const N: usize, const K: usize, const T: usize>(series: &[Seri
     // Sum of distances from each sample to each cluster (each pair computed once).
     let mut sums = [[0.0f32; K]; N];
     for (i, (si, &li)) in series.iter().zip(labels).enumerate().take(n) {
-        for (j, (sj, &lj)) in series.iter().zip(labels).enumerate().take(n).skip(i + 1) {
+        for (j, (sj, &lj)) in series.iter().zip(labels).enumerate().take(n).skip(i.saturating_add(1)) {
             let d = distance(si, sj);
             if let Some(s) = sums.get_mut(i).and_then(|r| r.get_mut(usize::from(lj))) {
                 *s += d;
@@ -92,9 +96,9 @@ pub fn silhouette<const N: usize, const K: usize, const T: usize>(series: &[Seri
         let mut b = f32::INFINITY;
         for (k, (&sum, &size)) in row.iter().zip(sizes.iter()).enumerate() {
             if k == usize::from(li) {
-                a = sum / (size - 1) as f32;
+                a = sum / crate::num::count_f32(size.saturating_sub(1));
             } else if size > 0 {
-                b = b.min(sum / size as f32);
+                b = b.min(sum / crate::num::count_f32(size));
             }
         }
         let m = a.max(b);
@@ -102,7 +106,7 @@ pub fn silhouette<const N: usize, const K: usize, const T: usize>(series: &[Seri
             total += (b - a) / m;
         }
     }
-    total / n as f32
+    total / crate::num::count_f32(n)
 }
 
 /// Reward `(1 - alpha) F + alpha S`.

@@ -63,7 +63,7 @@ impl<const T: usize> Series<T> {
     pub fn push(&mut self, sample: Sample) -> Result<(), SeriesFull> {
         let slot = self.samples.get_mut(self.len).ok_or(SeriesFull { capacity: T })?;
         *slot = sample;
-        self.len += 1;
+        self.len = self.len.saturating_add(1);
         Ok(())
     }
 
@@ -81,14 +81,14 @@ impl<const T: usize> Series<T> {
     pub fn fill_from_flat(&mut self, values: impl Iterator<Item = f32>, len: usize) {
         self.len = len.min(T);
         let n = self.len;
-        for (dst, v) in self.samples.as_flattened_mut().iter_mut().take(3 * n).zip(values) {
+        for (dst, v) in self.samples.as_flattened_mut().iter_mut().take(n.saturating_mul(3)).zip(values) {
             *dst = v;
         }
     }
 
     /// Adds `other` value by value (over the common length).
     pub fn add_assign(&mut self, other: &Self) {
-        let n = 3 * self.len.min(other.len);
+        let n = self.len.min(other.len).saturating_mul(3);
         let (a, b) = (self.samples.as_flattened_mut(), other.flat());
         for (x, y) in a.iter_mut().zip(b).take(n) {
             *x += y;
@@ -97,7 +97,7 @@ impl<const T: usize> Series<T> {
 
     /// Multiplies every recorded value by `k`.
     pub fn scale(&mut self, k: f32) {
-        let n = 3 * self.len;
+        let n = self.len.saturating_mul(3);
         for x in self.samples.as_flattened_mut().iter_mut().take(n) {
             *x *= k;
         }
@@ -158,7 +158,11 @@ pub struct SensorError {
 
 impl core::fmt::Display for SensorError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "sensor field `{}` must be finite and >= 0, got {}", self.field, self.value)
+        write!(
+            f,
+            "sensor field `{}` = {}: resolution must be 0 or in [1e-6, 1] m, noise_sigma in [0, 1] m",
+            self.field, self.value
+        )
     }
 }
 
@@ -169,15 +173,28 @@ impl SensorModel {
         noise_sigma: 0.0,
     };
 
-    /// Checks that both fields are finite and non-negative.
+    /// Smallest non-zero resolution (m): finer ones lose precision in `1 / resolution`.
+    pub const MIN_RESOLUTION: f32 = 1e-6;
+    /// Largest resolution and noise (m): coarser than the workspace says nothing.
+    pub const MAX_METRES: f32 = 1.0;
+
+    /// Checks that the resolution is 0 or in `[1e-6, 1]` m and the noise in `[0, 1]` m.
     ///
     /// # Errors
     /// [`SensorError`] naming the bad field.
     pub fn validate(&self) -> Result<(), SensorError> {
-        for (field, value) in [("resolution", self.resolution), ("noise_sigma", self.noise_sigma)] {
-            if !value.is_finite() || value < 0.0 {
-                return Err(SensorError { field, value });
-            }
+        let r = self.resolution;
+        if !(r == 0.0 || (Self::MIN_RESOLUTION..=Self::MAX_METRES).contains(&r)) {
+            return Err(SensorError {
+                field: "resolution",
+                value: r,
+            });
+        }
+        if !(0.0..=Self::MAX_METRES).contains(&self.noise_sigma) {
+            return Err(SensorError {
+                field: "noise_sigma",
+                value: self.noise_sigma,
+            });
         }
         Ok(())
     }

@@ -7,7 +7,7 @@
 //! object by an amount set by the nuisance, which clusters the environments wrongly. Readings
 //! pass through the 1 mm sensor, so a tiny push leaves every series identical.
 
-use crate::hal::{Environments, ErrorKind, ErrorType};
+use crate::hal::{Environments, ErrorKind, ErrorType, TrialOutcome, TrialStatus};
 use crate::rng;
 use crate::series::{SensorModel, Series};
 use crate::trajectory::Action;
@@ -50,7 +50,7 @@ impl<const N: usize> ErrorType for SyntheticBatch<N> {
 impl<const N: usize> Environments for SyntheticBatch<N> {
     fn draw(&mut self, count: usize) -> Result<(), Self::Error> {
         if count > N || count < 2 {
-            return Err(ErrorKind::OutOfRange);
+            return Err(ErrorKind::InvalidConfig);
         }
         self.count = count;
         let half = count / 2;
@@ -75,11 +75,12 @@ impl<const N: usize> Environments for SyntheticBatch<N> {
         action: &Action<W>,
         series: &mut [Series<T>],
         classes: &mut [Option<u8>],
+        outcomes: &mut [TrialOutcome],
     ) -> Result<(), Self::Error> {
-        if series.len() != self.count || classes.len() != self.count {
-            return Err(ErrorKind::OutOfRange);
+        if series.len() != self.count || classes.len() != self.count || outcomes.len() != self.count {
+            return Err(ErrorKind::InvalidConfig);
         }
-        action.validate().map_err(|_| ErrorKind::NonFinite)?;
+        action.validate().map_err(|_| ErrorKind::InvalidConfig)?;
         let first = action.steps.first().copied().unwrap_or([0.0; 3]);
         let second = action.steps.get(1).copied().unwrap_or([0.0; 3]);
         let push = 4.0 * first[0].max(0.0) * (-first[2]).max(0.0);
@@ -93,14 +94,17 @@ impl<const N: usize> Environments for SyntheticBatch<N> {
         {
             s.clear();
             for t in 1..=samples {
-                let progress = t as f32 / samples as f32;
+                let progress = crate::num::count_f32(t) / crate::num::count_f32(samples);
                 let x = 1.4 + push / f * progress;
                 let y = 0.2 * second[1] * u * progress;
                 let p = sensor.measure([x, y, 0.125], &mut self.rng);
-                s.push(p).map_err(|_| ErrorKind::OutOfRange)?;
+                s.push(p).map_err(|_| ErrorKind::InvalidConfig)?;
             }
             *c = Some(k);
-            self.rollouts += 1;
+            self.rollouts = self.rollouts.saturating_add(1);
+        }
+        for o in outcomes.iter_mut() {
+            o.status = TrialStatus::Ok;
         }
         Ok(())
     }

@@ -1,14 +1,25 @@
-//! Proof that `causal-probe-core` needs neither std nor alloc: a `#![no_std]` static library
-//! with its own panic handler that links the core and runs the whole learner on the synthetic
-//! batch. If the core (or a dependency) pulled in std, the two panic handlers would collide
-//! and this crate would not build; if it needed a heap, linking would need an allocator.
+//! Proof that `causal-probe-core` needs neither std nor alloc, and cannot panic: a `#![no_std]`
+//! static library with its own panic handler that links the core and runs the whole learner on
+//! the synthetic batch and a monitored trial on the kinematic rig. If the core (or a
+//! dependency) pulled in std, the two panic handlers would collide and this crate would not
+//! build; if it needed a heap, linking would need an allocator.
+//!
+//! Panic-free: the panic handler calls `causal_probe_panic_path_is_linked`, a symbol defined
+//! nowhere. The C program links with `--gc-sections`, so the link succeeds only if the
+//! optimiser removed every path to a panic from the code the C program calls (the technique of
+//! the `no-panic` crate, applied to the whole linked flight code).
 //!
 //! Build it on its own (so workspace feature unification cannot switch std on):
 //! `cargo build -p causal-probe-nostd-check --profile nostd`.
 #![no_std]
 
+use causal_probe_core::arm::ArmModel;
+use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::learner::{Learner, LearnerOptions};
+use causal_probe_core::series::Series;
 use causal_probe_core::synthetic::SyntheticBatch;
+use causal_probe_core::trajectory::{Action, KinematicRig, TrialPlan};
+use causal_probe_core::trial::{ExecOptions, Executor};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -30,7 +41,41 @@ pub extern "C" fn causal_probe_selftest(seed: u64) -> i32 {
     learner.last_best().map_or(-1, |b| (b.score.reward * 1000.0) as i32)
 }
 
+/// Runs `trials` monitored trials (with retries) on the kinematic rig, the action scaled by
+/// `scale`; returns the samples recorded in the last one (or -1 on error).
+#[allow(unsafe_code)] // `no_mangle` only: an exported C symbol, no unsafe operation.
+#[unsafe(no_mangle)]
+pub extern "C" fn causal_probe_selftest_trial(trials: u32, scale: f32) -> i32 {
+    let Ok(exec) = Executor::new::<3, 50>(ArmModel::default(), TrialPlan::default(), ExecOptions::default()) else {
+        return -1;
+    };
+    let action = Action {
+        steps: [[0.3 * scale, 0.1, -0.4], [0.2, -0.4 * scale, 0.1], [-0.5, 0.2, 0.4 * scale]],
+    };
+    let mut rig = KinematicRig {
+        object: [1.4, 0.0, 0.125],
+        ..KinematicRig::default()
+    };
+    let noise = Xoshiro256PlusPlus::seed_from_u64(u64::from(trials));
+    let mut series = Series::<50>::new();
+    let mut faults = FaultCounts::ZERO;
+    let mut len = -1;
+    for _ in 0..trials.min(1000) {
+        len = match exec.run_trial(&mut rig, &action, &noise, &mut series, &mut faults) {
+            Ok(_) => i32::try_from(series.len()).unwrap_or(-1),
+            Err(_) => -1,
+        };
+    }
+    len
+}
+
+#[allow(unsafe_code)] // declaring the undefined symbol; calling it is safe (it never runs).
+unsafe extern "C" {
+    /// Defined nowhere: referenced only if a panic path survives optimisation.
+    safe fn causal_probe_panic_path_is_linked() -> !;
+}
+
 #[panic_handler]
 fn panic(_info: &core::panic::PanicInfo<'_>) -> ! {
-    loop {}
+    causal_probe_panic_path_is_linked()
 }

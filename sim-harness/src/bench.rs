@@ -6,13 +6,17 @@
 //! own noise generator, seeded from the environment and the rollout count, so results do not
 //! depend on thread scheduling: the same seed gives the same bits.
 
+use crate::inject::{FaultsConfig, FaultyRig};
 use crate::scenario::{Factor, Scenario};
 use crate::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
+use crate::{SAMPLES, WAYPOINTS};
 use causal_probe_core::arm::ArmModel;
-use causal_probe_core::hal::{self, ControlClock, Environments, ErrorKind, ObjectSensor, TrialSetup};
+use causal_probe_core::fault::FaultCounts;
+use causal_probe_core::hal::{self, ControlClock, Environments, ErrorKind, ObjectSensor, TrialOutcome, TrialSetup, TrialStatus};
 use causal_probe_core::rng;
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::{self, Action, ExecOptions, TrialError, TrialPlan, TrialReport};
+use causal_probe_core::trajectory::{Action, TrialPlan};
+use causal_probe_core::trial::{Executor, TrialError, TrialReport};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
@@ -68,12 +72,17 @@ fn request(msg: String) -> BenchError {
     }
 }
 
+/// One rollout's result, whether the arm touched the cube, and the faults counted.
+type Rolled = (Result<TrialReport, TrialError<SimError>>, bool, FaultCounts);
+
+/// The validated trial configuration.
+pub type SimExecutor = Executor;
+
 /// The simulated bench.
 pub struct SimBench {
     spec: WorldSpec,
-    arm: ArmModel,
-    plan: TrialPlan,
-    exec: ExecOptions,
+    exec: SimExecutor,
+    faults: FaultsConfig,
     rng: Xoshiro256PlusPlus,
     envs: Vec<Environment>,
     runs: u64,
@@ -82,51 +91,60 @@ pub struct SimBench {
     resting: Vec<Option<Vec<[f32; 3]>>>,
     /// Rollouts answered from `resting` instead of a full simulation.
     shared: Arc<AtomicU64>,
+    /// The latest failed trial, with its reason (for reports).
+    last_failure: Option<BenchError>,
 }
 
 impl SimBench {
     /// A bench for `scenario`, drawing environments from `seed`.
     ///
     /// # Errors
-    /// [`SimError::Asset`] when the arm asset cannot be loaded.
+    /// [`SimError::Asset`] when the arm asset cannot be loaded, [`SimError::Request`] for a
+    /// trial configuration the core refuses.
     pub fn new(scenario: &Scenario, seed: u64) -> Result<Self, SimError> {
         let asset = Arc::new(ArmAsset::load(&scenario.urdf_path(), scenario.world.arm_friction as f32)?);
-        Ok(Self::with_asset(scenario, asset, seed))
+        Self::with_asset(scenario, asset, seed)
     }
 
     /// A bench sharing an already loaded asset.
-    pub fn with_asset(scenario: &Scenario, asset: Arc<ArmAsset>, seed: u64) -> Self {
+    ///
+    /// # Errors
+    /// [`SimError::Request`] for a trial configuration the core refuses (arm, plan, sensor,
+    /// monitor limits, fault policy, an unreachable start).
+    pub fn with_asset(scenario: &Scenario, asset: Arc<ArmAsset>, seed: u64) -> Result<Self, SimError> {
         let arm = scenario.with_speed(asset.arm);
-        Self {
+        let exec = SimExecutor::new::<WAYPOINTS, SAMPLES>(arm, scenario.plan(), scenario.exec_options())
+            .map_err(|e| SimError::Request(format!("trial configuration refused by the core: {e}")))?;
+        Ok(Self {
             spec: WorldSpec {
                 asset,
                 scenario: Arc::new(scenario.clone()),
             },
-            arm,
-            plan: scenario.plan(),
-            exec: scenario.exec_options(),
+            exec,
+            faults: scenario.faults.clone(),
             rng: Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x5EED_BE4C_0000_0000),
             envs: Vec::new(),
             runs: 0,
             rollouts: Arc::new(AtomicU64::new(0)),
             resting: Vec::new(),
             shared: Arc::new(AtomicU64::new(0)),
-        }
+            last_failure: None,
+        })
     }
 
     /// The arm model the core uses (from the URDF, with the scenario's speed limit).
     pub fn arm(&self) -> ArmModel {
-        self.arm
+        *self.exec.arm()
     }
 
     /// The trial plan.
     pub fn plan(&self) -> TrialPlan {
-        self.plan
+        *self.exec.plan()
     }
 
-    /// Execution options.
-    pub fn exec(&self) -> ExecOptions {
-        self.exec
+    /// The validated trial configuration.
+    pub fn executor(&self) -> &SimExecutor {
+        &self.exec
     }
 
     /// The world spec (asset and scenario).
@@ -145,6 +163,11 @@ impl SimBench {
         self.envs = envs;
     }
 
+    /// The latest failed trial and its reason, if any.
+    pub fn last_failure(&self) -> Option<&BenchError> {
+        self.last_failure.as_ref()
+    }
+
     /// Rollouts answered by the untouched-cube shortcut so far.
     pub fn shared_counter(&self) -> Arc<AtomicU64> {
         Arc::clone(&self.shared)
@@ -154,7 +177,7 @@ impl SimBench {
     /// the cube (mass or friction), and the shortcut is on.
     fn can_share(&self) -> bool {
         let s = &self.spec.scenario;
-        s.world.share_untouched && s.case.factor != Factor::Gravity
+        s.world.share_untouched && s.case.factor != Factor::Gravity && !self.faults.enabled()
     }
 
     /// Rollouts run so far (shared counter, for progress and throughput).
@@ -202,30 +225,40 @@ impl SimBench {
         Xoshiro256PlusPlus::seed_from_u64(env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
-    /// A full rollout, and whether the arm ever touched the cube (not counted: the caller counts
-    /// the rollouts it uses).
+    /// A full rollout (retried after faults, with injected faults when configured), whether
+    /// the arm ever touched the cube, and the faults counted (not counted as a rollout: the
+    /// caller counts the rollouts it uses).
     fn rollout_tracked<const W: usize, const T: usize>(
         &self,
         env: &Environment,
         action: &Action<W>,
         run: u64,
         out: &mut Series<T>,
-    ) -> (Result<TrialReport, TrialError<SimError>>, bool) {
-        let mut world = World::new(self.spec.clone(), env.params);
-        let mut noise = Self::noise(env, run);
-        let r = trajectory::execute(&mut world, &self.arm, &self.plan, &self.exec, action, &mut noise, out);
-        (r, world.touched)
+    ) -> Rolled {
+        let world = World::new(self.spec.clone(), env.params);
+        let noise = Self::noise(env, run);
+        let mut faults = FaultCounts::ZERO;
+        if !self.faults.enabled() {
+            let mut world = world;
+            let r = self.exec.run_trial(&mut world, action, &noise, out, &mut faults);
+            return (r, world.touched, faults);
+        }
+        let (ticks, dt) = (self.exec.ticks(), self.plan().dt);
+        let mut rig = FaultyRig::new(world, &self.faults, env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15), ticks, dt);
+        let r = self.exec.run_trial(&mut rig, action, &noise, out, &mut faults);
+        (r, rig.inner.touched, faults)
     }
 
     /// True positions of an untouched cube at every sample tick, simulated without the arm.
     fn resting_positions(&self, env: &Environment) -> Result<Vec<[f32; 3]>, TrialError<SimError>> {
         let mut world = World::without_arm(self.spec.clone(), env.params);
         world.start_trial(&[0.0; 3]).map_err(TrialError::Hal)?;
-        let ticks = self.plan.total_ticks(crate::WAYPOINTS) as u32;
-        let mut out = Vec::with_capacity(self.plan.samples);
+        let plan = self.plan();
+        let ticks = plan.total_ticks(crate::WAYPOINTS) as u32;
+        let mut out = Vec::with_capacity(plan.samples);
         for tick in 1..=ticks {
             world.wait_tick().map_err(TrialError::Hal)?;
-            if tick % self.plan.sample_every == 0 && out.len() < self.plan.samples {
+            if tick % plan.sample_every == 0 && out.len() < plan.samples {
                 out.push(world.object_position().map_err(TrialError::Hal)?);
             }
         }
@@ -244,7 +277,7 @@ impl SimBench {
         let mut noise = Self::noise(env, run);
         out.clear();
         for &p in resting {
-            out.push(self.exec.sensor.measure(p, &mut noise))
+            out.push(self.exec.options().sensor.measure(p, &mut noise))
                 .map_err(|_| TrialError::Hal(SimError::Request("series capacity".into())))?;
         }
         self.rollouts.fetch_add(1, Ordering::Relaxed);
@@ -255,6 +288,93 @@ impl SimBench {
 
 impl hal::ErrorType for SimBench {
     type Error = BenchError;
+}
+
+impl SimBench {
+    /// Every environment's rollout of `action`, in environment order. Shortcut: the first
+    /// environment runs in full; if its arm never touched the cube, the arm moved identically
+    /// in every environment (they differ only in the cube), so every other cube simply rests:
+    /// its series comes from a cube-only world (exact, tested). The first environments run
+    /// together, one per thread, so that no core idles while the first one decides; when the
+    /// shortcut applies, the others' full series are replaced by the shortcut's (the same
+    /// bits, tested), so the answer never depends on the number of threads.
+    fn run_all<const W: usize, const T: usize>(&mut self, action: &Action<W>, series: &mut [Series<T>], run: u64) -> Vec<Rolled> {
+        let mut done: Vec<Rolled> = Vec::with_capacity(series.len());
+        if self.can_share() && !series.is_empty() {
+            let lead = rayon::current_num_threads().clamp(1, series.len());
+            let (first, rest) = series.split_at_mut(lead);
+            let this = &*self;
+            let led: Vec<Rolled> = first
+                .par_iter_mut()
+                .zip(this.envs[..lead].par_iter())
+                .map(|(s, env)| this.rollout_tracked(env, action, run, s))
+                .collect();
+            self.rollouts.fetch_add(1, Ordering::Relaxed);
+            if led[0].0.is_ok() && !led[0].1 {
+                done.push(
+                    led.into_iter()
+                        .next()
+                        .unwrap_or((Ok(TrialReport::default()), false, FaultCounts::ZERO)),
+                );
+                let (_, others) = first.split_at_mut(1); // lead >= 1
+                self.shortcut(others, rest, run, &mut done);
+                return done;
+            }
+            self.rollouts.fetch_add(lead as u64 - 1, Ordering::Relaxed);
+            done.extend(led);
+            let this = &*self;
+            let more: Vec<Rolled> = rest
+                .par_iter_mut()
+                .zip(this.envs[lead..].par_iter())
+                .map(|(s, env)| {
+                    this.rollouts.fetch_add(1, Ordering::Relaxed);
+                    this.rollout_tracked(env, action, run, s)
+                })
+                .collect();
+            done.extend(more);
+            return done;
+        }
+        let this = &*self;
+        series
+            .par_iter_mut()
+            .zip(this.envs.par_iter())
+            .map(|(s, env)| {
+                this.rollouts.fetch_add(1, Ordering::Relaxed);
+                this.rollout_tracked(env, action, run, s)
+            })
+            .collect()
+    }
+
+    /// The shortcut's series for environments 1.. (`others` then `rest`), pushed onto `done`.
+    fn shortcut<const T: usize>(&mut self, others: &mut [Series<T>], rest: &mut [Series<T>], run: u64, done: &mut Vec<Rolled>) {
+        let mut failed: Vec<Option<TrialError<SimError>>> = vec![None; self.envs.len()];
+        for (i, slot) in failed.iter_mut().enumerate().skip(1) {
+            if self.resting[i].is_none() {
+                match self.resting_positions(&self.envs[i]) {
+                    Ok(p) => self.resting[i] = Some(p),
+                    Err(e) => *slot = Some(e),
+                }
+            }
+        }
+        let this = &*self;
+        let results: Vec<Rolled> = others
+            .par_iter_mut()
+            .chain(rest.par_iter_mut())
+            .enumerate()
+            .map(|(k, s)| {
+                let i = k + 1;
+                if let Some(e) = &failed[i] {
+                    return (Err(e.clone()), false, FaultCounts::ZERO);
+                }
+                let resting = this.resting[i].as_deref().unwrap_or(&[]);
+                let r = this
+                    .untouched_series(&this.envs[i], resting, run, s)
+                    .map(|()| TrialReport::default());
+                (r, false, FaultCounts::ZERO)
+            })
+            .collect();
+        done.extend(results);
+    }
 }
 
 impl Environments for SimBench {
@@ -273,73 +393,30 @@ impl Environments for SimBench {
         action: &Action<W>,
         series: &mut [Series<T>],
         classes: &mut [Option<u8>],
+        outcomes: &mut [TrialOutcome],
     ) -> Result<(), BenchError> {
-        if series.len() != self.envs.len() || classes.len() != self.envs.len() {
-            return Err(request(format!("{} series for {} environments", series.len(), self.envs.len())));
+        let n = self.envs.len();
+        if series.len() != n || classes.len() != n || outcomes.len() != n {
+            return Err(request(format!("{} series for {n} environments", series.len())));
         }
         self.runs += 1;
         let run = self.runs;
         for (c, env) in classes.iter_mut().zip(self.envs.iter()) {
             *c = Some(env.class);
         }
-        let fail = |i: usize| move |error| BenchError { env: Some(i), error };
-        // Shortcut: run the first environment in full; if its arm never touched the cube, the
-        // arm moved identically in every environment (they differ only in the cube), so every
-        // other cube simply rests: its series comes from a cube-only world (exact, tested).
-        // The first environments run together, one per thread, so that no core idles while
-        // the first one decides; when the shortcut applies, the others' full series are
-        // replaced by the shortcut's (the same bits, tested), so the answer never depends on
-        // the number of threads.
-        let mut start = 0;
-        if self.can_share() && !series.is_empty() {
-            let lead = rayon::current_num_threads().clamp(1, series.len());
-            let (first, rest) = series.split_at_mut(lead);
-            let this = &*self;
-            let led: Vec<(Result<TrialReport, TrialError<SimError>>, bool)> = first
-                .par_iter_mut()
-                .zip(this.envs[..lead].par_iter())
-                .map(|(s, env)| this.rollout_tracked(env, action, run, s))
-                .collect();
-            let mut touched = false;
-            for (i, (r, t)) in led.into_iter().enumerate() {
-                if i == 0 {
-                    r.map_err(fail(0))?;
-                    touched = t;
-                } else if touched {
-                    r.map_err(fail(i))?;
-                    self.rollouts.fetch_add(1, Ordering::Relaxed);
+        let results = self.run_all(action, series, run);
+        for (i, ((r, _, faults), o)) in results.into_iter().zip(outcomes.iter_mut()).enumerate() {
+            o.faults = faults;
+            o.status = match r {
+                Ok(_) => TrialStatus::Ok,
+                Err(e) if hal::Error::kind(&e).is_config() => return Err(BenchError { env: Some(i), error: e }),
+                Err(e) => {
+                    let kind = hal::Error::kind(&e);
+                    self.last_failure = Some(BenchError { env: Some(i), error: e });
+                    TrialStatus::Failed(kind)
                 }
-            }
-            self.rollouts.fetch_add(1, Ordering::Relaxed);
-            start = lead;
-            if !touched {
-                for i in 1..self.envs.len() {
-                    if self.resting[i].is_none() {
-                        self.resting[i] = Some(self.resting_positions(&self.envs[i]).map_err(fail(i))?);
-                    }
-                }
-                let this = &*self;
-                let (_, others) = first.split_at_mut(1); // lead >= 1
-                let results: Vec<Result<(), BenchError>> = others
-                    .par_iter_mut()
-                    .chain(rest.par_iter_mut())
-                    .enumerate()
-                    .map(|(k, s)| {
-                        let i = k + 1;
-                        let resting = this.resting[i].as_deref().unwrap_or(&[]);
-                        this.untouched_series(&this.envs[i], resting, run, s).map_err(fail(i))
-                    })
-                    .collect();
-                return results.into_iter().collect();
-            }
+            };
         }
-        let this = &*self;
-        let results: Vec<Result<(), BenchError>> = series[start..]
-            .par_iter_mut()
-            .zip(this.envs[start..].par_iter())
-            .enumerate()
-            .map(|(k, (s, env))| this.rollout(env, action, run, s).map(|_| ()).map_err(fail(k + start)))
-            .collect();
-        results.into_iter().collect()
+        Ok(())
     }
 }

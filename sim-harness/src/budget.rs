@@ -4,12 +4,14 @@
 use crate::scenario::{Factor, Scenario};
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::cem::Cem;
+use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::kmeans::Clustering;
 use causal_probe_core::learner::{Evaluator, IterationRecord, Learned, Learner, LearnerOptions};
 use causal_probe_core::reference::{ACTIONS, CLUSTERS, ENVIRONMENTS, ITERATIONS, SAMPLES, WAYPOINTS};
 use causal_probe_core::series::Series;
 use causal_probe_core::synthetic::SyntheticBatch;
-use causal_probe_core::trajectory::{self, Action, ExecOptions, KinematicRig, TrialPlan};
+use causal_probe_core::trajectory::{Action, KinematicRig, TrialPlan};
+use causal_probe_core::trial::{ExecOptions, Executor};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::hint::black_box;
@@ -170,7 +172,8 @@ pub mod workload {
         };
         let mut series = [Series::<SAMPLES>::new(); ENVIRONMENTS];
         let mut classes = [None; ENVIRONMENTS];
-        let _ = batch.run(&action, &mut series, &mut classes);
+        let mut outcomes = [causal_probe_core::hal::TrialOutcome::default(); ENVIRONMENTS];
+        let _ = batch.run(&action, &mut series, &mut classes, &mut outcomes);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         let mut cl = Clustering::<ENVIRONMENTS, CLUSTERS, SAMPLES>::default();
         let mut total = 0.0;
@@ -190,6 +193,40 @@ pub mod workload {
     ) -> f32 {
         let _ = kmeans::fit(series, &KMeansOptions::default(), rng, cl);
         score::score::<ENVIRONMENTS, SAMPLES>(series, cl.labels(), classes, 0.3).reward
+    }
+
+    /// The worst case the k-means work cap allows (`kmeans::MAX_LLOYD_WORK`): 256 Lloyd
+    /// iterations (4 restarts x 64, tolerance 0, so none stops early) on 64 series of 50 x 3,
+    /// `reps` times.
+    #[inline(never)]
+    pub fn kmeans_cap(reps: u32) -> f32 {
+        let mut batch = SyntheticBatch::<64>::new(1);
+        let _ = batch.draw(64);
+        let action = Action {
+            steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
+        };
+        let mut series = [Series::<SAMPLES>::new(); 64];
+        let mut outcomes = [causal_probe_core::hal::TrialOutcome::default(); 64];
+        let _ = batch.run(&action, &mut series, &mut [None; 64], &mut outcomes);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let mut cl = Clustering::<64, CLUSTERS, SAMPLES>::default();
+        let mut total = 0.0;
+        for _ in 0..reps {
+            total += kmeans_cap_once(&series, &mut rng, &mut cl);
+        }
+        total
+    }
+
+    /// The measured unit of [`kmeans_cap`]: one fit at the work cap.
+    #[inline(never)]
+    pub fn kmeans_cap_once(series: &[Series<SAMPLES>], rng: &mut Xoshiro256PlusPlus, cl: &mut Clustering<64, CLUSTERS, SAMPLES>) -> f32 {
+        let options = KMeansOptions {
+            restarts: 4,
+            max_iterations: 64,
+            tolerance: 0.0,
+        };
+        let _ = kmeans::fit(series, &options, rng, cl);
+        cl.inertia
     }
 
     /// `reps` trials of 600 control ticks against the kinematic rig.
@@ -219,7 +256,10 @@ pub mod workload {
         rng: &mut Xoshiro256PlusPlus,
     ) -> usize {
         let mut series = Series::<SAMPLES>::new();
-        let _ = trajectory::execute(rig, arm, plan, &ExecOptions::default(), action, rng, &mut series);
+        let Ok(exec) = Executor::new::<WAYPOINTS, SAMPLES>(*arm, *plan, ExecOptions::default()) else {
+            return 0;
+        };
+        let _ = exec.execute(rig, action, rng, &mut series, &mut FaultCounts::default());
         series.len()
     }
 }

@@ -7,6 +7,7 @@
 //! | module | what it holds |
 //! | --- | --- |
 //! | [`scenario`] | scenario files -> validated configuration |
+//! | [`inject`] | deterministic fault injection around a rig |
 //! | [`world`] | one rapier world (arm from the URDF, cube, ground, rover) as a per-trial rig |
 //! | [`bench`](mod@bench) | the batch interface over many worlds: factor sampling, parallel rollouts |
 //! | [`runner`] | seeds of the learner, held-out scoring, results |
@@ -17,6 +18,7 @@
 
 pub mod bench;
 pub mod budget;
+pub mod inject;
 pub mod phases;
 pub mod plot;
 pub mod report;

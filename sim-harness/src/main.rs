@@ -3,7 +3,8 @@
 //! resource budget and the bench's speed.
 
 use causal_probe_core::classify::classify;
-use causal_probe_core::hal::Environments;
+use causal_probe_core::fault::FaultCounts;
+use causal_probe_core::hal::{Environments, TrialOutcome};
 use causal_probe_core::kmeans::{self, Clustering, KMeansOptions};
 use causal_probe_core::rng;
 use causal_probe_core::score;
@@ -93,6 +94,10 @@ struct ScenarioArgs {
     /// Score the best K actions of each iteration again on fresh environments (0 = off).
     #[arg(long)]
     rescore: Option<usize>,
+    /// Inject faults: NAME=VALUE, repeatable, over the scenario's `[faults]` (for example
+    /// `--fault sensor_dropout=0.02 --fault timeout=0.005`; docs/faults.md lists the names).
+    #[arg(long = "fault", value_name = "NAME=VALUE")]
+    faults: Vec<String>,
 }
 
 /// Flags of `reproduce`.
@@ -211,7 +216,11 @@ fn main() -> ExitCode {
                 println!("{}", budget::workload::trials(reps));
                 Ok(())
             }
-            other => Err(format!("workload `{other}`: expected `score` or `trial`")),
+            "kmeans-cap" => {
+                println!("{}", budget::workload::kmeans_cap(reps));
+                Ok(())
+            }
+            other => Err(format!("workload `{other}`: expected `score`, `trial` or `kmeans-cap`")),
         },
     };
     match result {
@@ -252,6 +261,9 @@ fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
     }
     if a.profile == Profile::Paper {
         s.paper_faithful();
+    }
+    for f in &a.faults {
+        s.faults.set(f)?;
     }
     // Flags override the file: validate again, naming the flag's field.
     s.validate().map_err(|e| format!("{e} (after command-line flags)"))?;
@@ -450,6 +462,7 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
                     hold_uninformative: None,
                     first_actions: None,
                     rescore: if profile == Profile::Paper { None } else { rescore },
+                    faults: Vec::new(),
                 };
                 let s = load_scenario(&args)?;
                 let label = format!("{} {} {m}", s.case.name, profile_label(profile, rescore));
@@ -605,7 +618,7 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize, learned: &[PathBuf]) -> Result<(
     bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
     let envs = bench.environments().to_vec();
     // Single thread: full simulations, per-core rollouts/s and the physics share.
-    let (arm, plan, exec) = (bench.arm(), bench.plan(), bench.exec());
+    let exec = *bench.executor();
     let mut physics = std::time::Duration::ZERO;
     let mut ticks = 0u64;
     let started = Instant::now();
@@ -614,7 +627,7 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize, learned: &[PathBuf]) -> Result<(
         let mut world = World::new(bench.spec().clone(), env.params);
         let mut noise = Xoshiro256PlusPlus::seed_from_u64(i as u64);
         let mut out = SimSeries::new();
-        if let Err(e) = causal_probe_core::trajectory::execute(&mut world, &arm, &plan, &exec, act, &mut noise, &mut out) {
+        if let Err(e) = exec.execute(&mut world, act, &mut noise, &mut out, &mut FaultCounts::default()) {
             println!("rollout {i} failed: {e}");
         }
         physics += world.physics_time;
@@ -630,12 +643,13 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize, learned: &[PathBuf]) -> Result<(
     let batches = rollouts.div_ceil(ENVIRONMENTS).max(1);
     let mut series = [vec![SimSeries::new(); ENVIRONMENTS], vec![SimSeries::new(); ENVIRONMENTS]];
     let mut classes = vec![None; ENVIRONMENTS];
+    let mut outcomes = vec![TrialOutcome::default(); ENVIRONMENTS];
     let mut parallel = [0.0f64; 2];
     let mut mismatches = 0;
     for act in actions.iter().take(batches) {
         for (k, b) in [&mut bench, &mut plain_bench].into_iter().enumerate() {
             let started = Instant::now();
-            b.run(act, &mut series[k], &mut classes).map_err(|e| e.to_string())?;
+            b.run(act, &mut series[k], &mut classes, &mut outcomes).map_err(|e| e.to_string())?;
             parallel[k] += started.elapsed().as_secs_f64();
         }
         mismatches += usize::from(series[0] != series[1]);
@@ -700,7 +714,7 @@ fn learned_actions(files: &[PathBuf]) -> Result<Vec<SimAction>, String> {
 
 /// `bench --learned`: full rollouts of stored learned actions, their time by trial phase.
 fn bench_phases(bench: &SimBench, actions: &[SimAction]) -> Result<(), String> {
-    let (arm, plan, exec) = (bench.arm(), bench.plan(), bench.exec());
+    let (plan, exec) = (bench.plan(), *bench.executor());
     let hold_from = (plan.total_ticks(WAYPOINTS) - u64::from(plan.hold_ticks)) as u32;
     let mut times = PhaseTimes::default();
     let mut touches = Vec::new();
@@ -711,7 +725,7 @@ fn bench_phases(bench: &SimBench, actions: &[SimAction]) -> Result<(), String> {
             let mut timer = PhaseTimer::new(&mut world, hold_from);
             let mut noise = Xoshiro256PlusPlus::seed_from_u64(env.seed);
             let mut out = SimSeries::new();
-            if let Err(e) = causal_probe_core::trajectory::execute(&mut timer, &arm, &plan, &exec, act, &mut noise, &mut out) {
+            if let Err(e) = exec.execute(&mut timer, act, &mut noise, &mut out, &mut FaultCounts::default()) {
                 println!("  a learned action failed: {e}");
             }
             times.add(&timer.times);

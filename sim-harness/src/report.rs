@@ -5,6 +5,7 @@
 use crate::runner::{HeldOut, SeedResult, mean_final, mean_heldout, mean_last_iteration};
 use crate::scenario::{Factor, Scenario};
 use crate::{SimAction, SimLearned, SimSeries};
+use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::learner::{IterationRecord, Learned, StopReason};
 use causal_probe_core::score::Score;
 use causal_probe_core::series::Series;
@@ -65,6 +66,15 @@ pub struct IterationJson {
     pub mean_sigma: f32,
     /// Failed actions.
     pub failed: u32,
+    /// Faults counted in the iteration (absent in files written before fault handling).
+    #[serde(default)]
+    pub faults: FaultCounts,
+}
+
+/// The fault counters as `name count` pairs, the non-zero ones only ("none" when all are 0).
+pub fn faults_line(f: &FaultCounts) -> String {
+    let parts: Vec<String> = f.named().iter().filter(|(_, v)| *v > 0).map(|(n, v)| format!("{n} {v}")).collect();
+    if parts.is_empty() { "none".into() } else { parts.join(", ") }
 }
 
 impl From<&IterationRecord> for IterationJson {
@@ -77,6 +87,7 @@ impl From<&IterationRecord> for IterationJson {
             mean_silhouette: r.mean_silhouette,
             mean_sigma: r.mean_sigma,
             failed: r.failed,
+            faults: r.faults,
         }
     }
 }
@@ -157,6 +168,10 @@ pub struct SeedJson {
     pub rollouts: u64,
     /// Wall time (s).
     pub seconds: f64,
+    /// Every fault counted in learning and the held-out evaluation (absent in files written
+    /// before fault handling).
+    #[serde(default)]
+    pub faults: FaultCounts,
 }
 
 impl From<&IterationJson> for IterationRecord {
@@ -169,6 +184,7 @@ impl From<&IterationJson> for IterationRecord {
             mean_silhouette: j.mean_silhouette,
             mean_sigma: j.mean_sigma,
             failed: j.failed,
+            faults: j.faults,
         }
     }
 }
@@ -200,6 +216,7 @@ pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, String> {
         },
         rollouts: j.rollouts,
         seconds: j.seconds,
+        faults: j.faults,
     })
 }
 
@@ -247,6 +264,7 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             stop: format!("{:?}", r.stop),
             rollouts: r.rollouts,
             seconds: r.seconds,
+            faults: r.faults,
         })
         .collect();
     ResultsJson {
@@ -267,33 +285,41 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
 /// `history.csv`: one row per seed and iteration.
 pub fn history_csv(results: &[SeedResult]) -> Result<String, csv::Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record([
-        "seed",
-        "iteration",
-        "best_r",
-        "best_f",
-        "best_s",
-        "mean_r",
-        "mean_f",
-        "mean_s",
-        "mean_sigma",
-        "failed",
-    ])?;
+    w.write_record(
+        [
+            "seed",
+            "iteration",
+            "best_r",
+            "best_f",
+            "best_s",
+            "mean_r",
+            "mean_f",
+            "mean_s",
+            "mean_sigma",
+            "failed",
+        ]
+        .into_iter()
+        .chain(FaultCounts::NAMES),
+    )?;
     for r in results {
         for h in &r.history {
             let f = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
-            w.write_record([
-                r.seed.to_string(),
-                h.iteration.to_string(),
-                h.best.reward.to_string(),
-                f(h.best.f1),
-                h.best.silhouette.to_string(),
-                h.mean_reward.to_string(),
-                f(h.mean_f1),
-                h.mean_silhouette.to_string(),
-                h.mean_sigma.to_string(),
-                h.failed.to_string(),
-            ])?;
+            w.write_record(
+                [
+                    r.seed.to_string(),
+                    h.iteration.to_string(),
+                    h.best.reward.to_string(),
+                    f(h.best.f1),
+                    h.best.silhouette.to_string(),
+                    h.mean_reward.to_string(),
+                    f(h.mean_f1),
+                    h.mean_silhouette.to_string(),
+                    h.mean_sigma.to_string(),
+                    h.failed.to_string(),
+                ]
+                .into_iter()
+                .chain(h.faults.named().iter().map(|(_, v)| v.to_string())),
+            )?;
         }
     }
     let bytes = w.into_inner().map_err(|e| e.into_error())?;
@@ -408,6 +434,9 @@ pub fn seeds_table(results: &[SeedResult]) -> String {
     let [mr, _, _] = mean_last_iteration(results);
     let [hr, hf, hs] = mean_heldout(results);
     let _ = writeln!(s, "mean | {fr:.3} {ff:.3} {fs:.3} | {mr:16.3} | {hr:>6.3} {hf:>5.3} {hs:>5.3} |");
+    for r in results {
+        let _ = writeln!(s, "seed {} faults: {}", r.seed, faults_line(&r.faults));
+    }
     s
 }
 

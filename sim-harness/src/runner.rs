@@ -5,6 +5,7 @@ use crate::bench::{BenchError, Environment, SimBench};
 use crate::scenario::Scenario;
 use crate::world::{ArmAsset, SimError};
 use crate::{HELDOUT, SAMPLES, SimLearned, SimLearner, SimSeries};
+use causal_probe_core::fault::{FaultCounts, FaultStop};
 use causal_probe_core::learner::{Evaluator, IterationRecord, LearnerError, Progress, Scored, StopReason};
 use causal_probe_core::score::Score;
 use rand_core::SeedableRng;
@@ -18,8 +19,24 @@ use std::time::Instant;
 pub enum RunError {
     /// The arm asset could not be loaded.
     Sim(SimError),
-    /// The learner failed (bad options or a fatal bench error).
+    /// The learner failed (bad options, a fatal bench error, or too many faults).
     Learner(LearnerError<BenchError>),
+    /// The learner stopped on faults (too many failed trials in a row).
+    Faults {
+        /// What the learner counted.
+        stop: FaultStop,
+        /// The latest failed trial's reason.
+        last: Option<String>,
+    },
+    /// Learning ended without a single scored action.
+    NothingLearned {
+        /// Failed actions.
+        failed: u32,
+        /// The faults counted.
+        faults: FaultCounts,
+        /// The latest failed trial's reason.
+        last: Option<String>,
+    },
 }
 
 impl fmt::Display for RunError {
@@ -28,6 +45,13 @@ impl fmt::Display for RunError {
             Self::Sim(e) => write!(f, "{e}"),
             Self::Learner(LearnerError::Batch(e)) => write!(f, "bench failed: {e}"),
             Self::Learner(e) => write!(f, "{e}"),
+            Self::Faults { stop, last } => write!(f, "{stop}; last failure: {}", last.as_deref().unwrap_or("none")),
+            Self::NothingLearned { failed, faults, last } => write!(
+                f,
+                "no action could be scored: {failed} actions failed (faults: {}; last failure: {})",
+                crate::report::faults_line(faults),
+                last.as_deref().unwrap_or("none")
+            ),
         }
     }
 }
@@ -75,6 +99,8 @@ pub struct SeedResult {
     pub rollouts: u64,
     /// Wall time (s).
     pub seconds: f64,
+    /// Every fault counted, learning and held-out evaluation together.
+    pub faults: FaultCounts,
 }
 
 impl SeedResult {
@@ -105,13 +131,22 @@ pub fn run_seed(
     mut on_iteration: impl FnMut(&IterationRecord),
 ) -> Result<SeedResult, RunError> {
     let started = Instant::now();
-    let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed);
+    let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed).map_err(RunError::Sim)?;
     let counter = bench.rollout_counter();
     let options = scenario.learner_options();
     let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options).map_err(LearnerError::widen)?);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let stop = loop {
-        let progress = learner.step(&mut bench, &mut rng)?;
+        let progress = match learner.step(&mut bench, &mut rng) {
+            Ok(p) => p,
+            Err(LearnerError::Faults(stop)) => {
+                return Err(RunError::Faults {
+                    stop,
+                    last: bench.last_failure().map(ToString::to_string),
+                });
+            }
+            Err(e) => return Err(e.into()),
+        };
         if let Some(r) = learner.history().last() {
             on_iteration(r);
         }
@@ -120,8 +155,16 @@ pub fn run_seed(
         }
     };
     let final_best = learner.last_best().copied();
+    let mut faults = *learner.faults();
     let heldout = match &final_best {
-        Some(b) => evaluate_heldout(&mut bench, b, scenario, &mut rng)?,
+        Some(b) => evaluate_heldout(&mut bench, b, scenario, &mut rng, &mut faults)?,
+        None if learner.best_ever().is_none() => {
+            return Err(RunError::NothingLearned {
+                failed: learner.history().iter().map(|h| h.failed).sum(),
+                faults,
+                last: bench.last_failure().map(ToString::to_string),
+            });
+        }
         None => HeldOut {
             score: None,
             environments: Vec::new(),
@@ -139,10 +182,12 @@ pub fn run_seed(
         heldout,
         rollouts: counter.load(std::sync::atomic::Ordering::Relaxed),
         seconds: started.elapsed().as_secs_f64(),
+        faults,
     })
 }
 
-/// Scores `learned.action` on the scenario's number of fresh held-out environments.
+/// Scores `learned.action` on the scenario's number of fresh held-out environments, adding
+/// the faults of its trials to `faults`.
 ///
 /// # Errors
 /// [`RunError::Learner`] for a fatal bench error.
@@ -151,10 +196,14 @@ pub fn evaluate_heldout(
     learned: &SimLearned,
     scenario: &Scenario,
     rng: &mut Xoshiro256PlusPlus,
+    faults: &mut FaultCounts,
 ) -> Result<HeldOut, RunError> {
     let n = scenario.learning.heldout_environments;
     let mut eval: Box<Evaluator<SAMPLES, HELDOUT>> = Box::default();
     let scored = eval.evaluate(bench, &learned.action, n, &scenario.learner_options(), rng)?;
+    for o in &eval.outcomes[..n] {
+        faults.add(&o.faults);
+    }
     Ok(HeldOut {
         score: match scored {
             Scored::Ok(s) => Some(s),

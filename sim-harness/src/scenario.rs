@@ -4,12 +4,15 @@
 //! numbers, so a file only has to name what it changes. Unknown fields are rejected, and
 //! every bad value is reported with the file, the field and the value.
 
+use crate::inject::FaultsConfig;
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::cem::CemOptions;
+use causal_probe_core::fault::{FaultPolicy, MonitorLimits};
 use causal_probe_core::kmeans::KMeansOptions;
 use causal_probe_core::learner::LearnerOptions;
 use causal_probe_core::series::SensorModel;
-use causal_probe_core::trajectory::{ExecOptions, TrialPlan};
+use causal_probe_core::trajectory::TrialPlan;
+use causal_probe_core::trial::ExecOptions;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -257,6 +260,82 @@ impl Default for LearningConfig {
     }
 }
 
+/// The fault monitor's limits (`[monitor]`; the core's documented defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MonitorConfig {
+    /// Largest |commanded - measured| joint angle (rad) of a tick on track.
+    pub max_tracking_error: f64,
+    /// Ticks in a row off track before a joint counts as failed.
+    pub stall_ticks: u32,
+    /// A joint is frozen in a tick when more than this (rad) off its command ...
+    pub frozen_error: f64,
+    /// ... it moved less than this (rad) since the last tick.
+    pub frozen_motion: f64,
+    /// Ticks in a row frozen before a joint counts as stuck (0 = off).
+    pub frozen_ticks: u32,
+    /// Tracking is judged only while the arm is farther than this (m) from the object.
+    pub contact_clearance: f64,
+    /// How far (rad) a measured angle may lie outside its range.
+    pub joint_margin: f64,
+    /// Largest measured joint rate (rad/s).
+    pub max_joint_rate: f64,
+    /// Lower corner of the plausible object box (m).
+    pub workspace_min: [f64; 3],
+    /// Upper corner of the plausible object box (m).
+    pub workspace_max: [f64; 3],
+    /// Largest plausible object speed between readings (m/s).
+    pub max_object_speed: f64,
+    /// Largest measured control period, as a multiple of the plan's.
+    pub max_period_ratio: f64,
+}
+
+impl Default for MonitorConfig {
+    fn default() -> Self {
+        let m = MonitorLimits::default();
+        Self {
+            max_tracking_error: f64::from(m.max_tracking_error),
+            stall_ticks: m.stall_ticks,
+            frozen_error: f64::from(m.frozen_error),
+            frozen_motion: f64::from(m.frozen_motion),
+            frozen_ticks: m.frozen_ticks,
+            contact_clearance: f64::from(m.contact_clearance),
+            joint_margin: f64::from(m.joint_margin),
+            max_joint_rate: f64::from(m.max_joint_rate),
+            workspace_min: m.workspace_min.map(f64::from),
+            workspace_max: m.workspace_max.map(f64::from),
+            max_object_speed: f64::from(m.max_object_speed),
+            max_period_ratio: f64::from(m.max_period_ratio),
+        }
+    }
+}
+
+/// The bounded responses to faults (`[response]`; the core's documented defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResponseConfig {
+    /// Bad object samples in a row bridged with the last good one (D).
+    pub bridge_samples: u8,
+    /// Retries of a failed trial (K).
+    pub trial_retries: u8,
+    /// Failed trials in a row that stop the learner (F).
+    pub max_consecutive_failures: u32,
+    /// Retries of a failed draw of environments.
+    pub draw_retries: u8,
+}
+
+impl Default for ResponseConfig {
+    fn default() -> Self {
+        let (p, l) = (FaultPolicy::default(), LearnerOptions::default());
+        Self {
+            bridge_samples: p.bridge,
+            trial_retries: p.retries,
+            max_consecutive_failures: l.max_consecutive_failures,
+            draw_retries: l.draw_retries,
+        }
+    }
+}
+
 /// A whole scenario file.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -271,6 +350,15 @@ pub struct Scenario {
     pub sensor: SensorConfig,
     /// Learning.
     pub learning: LearningConfig,
+    /// Fault detection limits.
+    #[serde(default)]
+    pub monitor: MonitorConfig,
+    /// Fault responses.
+    #[serde(default)]
+    pub response: ResponseConfig,
+    /// Fault injection (off by default).
+    #[serde(default)]
+    pub faults: FaultsConfig,
     /// Where the file was read from (not in the file).
     #[serde(skip)]
     pub source: Option<PathBuf>,
@@ -388,25 +476,27 @@ impl Scenario {
     /// # Errors
     /// The first bad field.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        // Every real goes to the core as f32: finite there too, and not lost to underflow.
+        let f32_ok = |v: f64| v.is_finite() && v.abs() <= f64::from(f32::MAX) && (v == 0.0 || v.abs() >= 1e-30);
         let pos = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+            if f32_ok(v) && v > 0.0 {
                 Ok(())
             } else {
-                Err(self.err(field, v, "must be finite and > 0"))
+                Err(self.err(field, v, "must be finite and > 0 (within f32 range)"))
             }
         };
         let nonneg = |field: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
+            if f32_ok(v) && v >= 0.0 {
                 Ok(())
             } else {
-                Err(self.err(field, v, "must be finite and >= 0"))
+                Err(self.err(field, v, "must be finite and >= 0 (within f32 range)"))
             }
         };
         let finite3 = |field: &str, v: [f64; 3]| {
-            if v.iter().all(|x| x.is_finite()) {
+            if v.iter().all(|x| f32_ok(*x)) {
                 Ok(())
             } else {
-                Err(self.err(field, v, "must be finite"))
+                Err(self.err(field, v, "must be finite (within f32 range)"))
             }
         };
         let c = &self.case;
@@ -527,13 +617,64 @@ impl Scenario {
             ));
         }
         self.arm_speed_check()?;
+        self.fault_check()?;
         self.plan()
             .validate::<{ crate::WAYPOINTS }, { crate::SAMPLES }>()
             .map_err(|e| self.err("trial", "", &e.to_string()))?;
-        self.learner_options()
-            .cem
+        let learner = self.learner_options();
+        learner.cem.validate().map_err(|e| self.err("learning", "", &e.to_string()))?;
+        learner
+            .kmeans
             .validate()
-            .map_err(|e| self.err("learning", "", &e.to_string()))?;
+            .and_then(|()| learner.kmeans.check_work(crate::HELDOUT, crate::SAMPLES))
+            .map_err(|e| self.err("learning.kmeans_restarts", l.kmeans_restarts, &e.to_string()))?;
+        for (field, v) in [("learning.kmeans_tolerance", l.kmeans_tolerance), ("learning.alpha", l.alpha)] {
+            if !(v.is_finite() && v.abs() <= 1.0) {
+                return Err(self.err(field, v, "must be finite and in [0, 1]"));
+            }
+        }
+        let r = &self.response;
+        if r.max_consecutive_failures == 0 || r.max_consecutive_failures > causal_probe_core::learner::MAX_CONSECUTIVE_FAILURES {
+            return Err(self.err(
+                "response.max_consecutive_failures",
+                r.max_consecutive_failures,
+                &format!("must be in 1..={}", causal_probe_core::learner::MAX_CONSECUTIVE_FAILURES),
+            ));
+        }
+        if r.draw_retries > causal_probe_core::fault::MAX_RETRIES {
+            return Err(self.err("response.draw_retries", r.draw_retries, "must be in 0..=8"));
+        }
+        Ok(())
+    }
+
+    fn fault_check(&self) -> Result<(), ScenarioError> {
+        let o = self.exec_options();
+        o.monitor
+            .validate()
+            .map_err(|e| self.err(&format!("monitor.{}", e.field), e.value, &e.to_string()))?;
+        o.policy.validate().map_err(|e| self.err("response", e.value, &e.to_string()))?;
+        let m = &self.monitor;
+        for (i, (lo, hi)) in m.workspace_min.iter().zip(m.workspace_max.iter()).enumerate() {
+            if !(lo.is_finite() && hi.is_finite()) {
+                return Err(self.err(&format!("monitor.workspace[{i}]"), (lo, hi), "must be finite"));
+            }
+        }
+        for (field, p) in self.faults.rates() {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(self.err(&format!("faults.{field}"), p, "must be a probability in [0, 1]"));
+            }
+        }
+        let f = &self.faults;
+        if !(f.outlier_gain.is_finite() && f.outlier_gain.abs() <= 1e30) {
+            return Err(self.err("faults.outlier_gain", f.outlier_gain, "must be finite, |gain| <= 1e30"));
+        }
+        if !(f.encoder_offset_rad.is_finite() && f.encoder_offset_rad.abs() <= 1e30) {
+            return Err(self.err(
+                "faults.encoder_offset_rad",
+                f.encoder_offset_rad,
+                "must be finite, |offset| <= 1e30",
+            ));
+        }
         Ok(())
     }
 
@@ -564,12 +705,31 @@ impl Scenario {
         }
     }
 
-    /// Execution options (IK defaults, the sensor).
+    /// Execution options (IK defaults, the sensor, the monitor, the trial responses).
     pub fn exec_options(&self) -> ExecOptions {
+        let m = &self.monitor;
         ExecOptions {
             sensor: SensorModel {
                 resolution: self.sensor.resolution as f32,
                 noise_sigma: self.sensor.noise_sigma as f32,
+            },
+            monitor: MonitorLimits {
+                max_tracking_error: m.max_tracking_error as f32,
+                stall_ticks: m.stall_ticks,
+                frozen_error: m.frozen_error as f32,
+                frozen_motion: m.frozen_motion as f32,
+                frozen_ticks: m.frozen_ticks,
+                contact_clearance: m.contact_clearance as f32,
+                joint_margin: m.joint_margin as f32,
+                max_joint_rate: m.max_joint_rate as f32,
+                workspace_min: m.workspace_min.map(|v| v as f32),
+                workspace_max: m.workspace_max.map(|v| v as f32),
+                max_object_speed: m.max_object_speed as f32,
+                max_period_ratio: m.max_period_ratio as f32,
+            },
+            policy: FaultPolicy {
+                bridge: self.response.bridge_samples,
+                retries: self.response.trial_retries,
             },
             ..ExecOptions::default()
         }
@@ -601,6 +761,8 @@ impl Scenario {
             first_actions: l.first_actions,
             keep_best: l.keep_best,
             rescore: l.rescore,
+            max_consecutive_failures: self.response.max_consecutive_failures,
+            draw_retries: self.response.draw_retries,
         }
     }
 
@@ -655,5 +817,29 @@ mod tests {
         assert_eq!(Scenario::load(&p).unwrap_err().field, "world.friction");
         std::fs::write(&p, "[trial]\nsample_hz = 7\n").unwrap();
         assert_eq!(Scenario::load(&p).unwrap_err().field, "trial.sample_hz");
+    }
+
+    /// Regression: values the core used to accept (issue "flight-grade fault handling") are now
+    /// refused at load time, naming the field.
+    #[test]
+    fn regression_unbounded_and_non_finite_options_are_refused() {
+        let dir = std::env::temp_dir().join(format!("cp-scn-f-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("bad.toml");
+        for (text, field) in [
+            ("[learning]\nkmeans_restarts = 4000000000\n", "learning.kmeans_restarts"),
+            ("[sensor]\nresolution = 1001.0\n", "sensor"),
+            ("[sensor]\nresolution = 1e-39\n", "sensor.resolution"),
+            ("[trial]\nmax_speed = inf\n", "trial.max_speed"),
+            ("[trial]\nmax_speed = nan\n", "trial.max_speed"),
+            ("[world]\nmass = 1e300\n", "world.mass"),
+            ("[faults]\nsensor_dropout = 2.0\n", "faults.sensor_dropout"),
+            ("[monitor]\nmax_object_speed = inf\n", "monitor.max_object_speed"),
+            ("[response]\nmax_consecutive_failures = 0\n", "response.max_consecutive_failures"),
+        ] {
+            std::fs::write(&p, text).unwrap();
+            let e = Scenario::load(&p).unwrap_err();
+            assert_eq!(e.field, field, "{text}: {e}");
+        }
     }
 }

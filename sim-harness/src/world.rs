@@ -41,6 +41,13 @@ pub enum SimError {
     },
     /// A request the bench cannot serve.
     Request(String),
+    /// A fault injected by [`crate::inject::FaultyRig`].
+    Injected {
+        /// Its kind.
+        kind: ErrorKind,
+        /// The tick.
+        tick: u32,
+    },
 }
 
 impl fmt::Display for SimError {
@@ -50,6 +57,7 @@ impl fmt::Display for SimError {
             Self::NonFinite { body, tick } => write!(f, "failed trial: {body} state is not finite at tick {tick}"),
             Self::Asset { file, reason } => write!(f, "{file}: {reason}"),
             Self::Request(r) => write!(f, "{r}"),
+            Self::Injected { kind, tick } => write!(f, "injected fault: {kind} at tick {tick}"),
         }
     }
 }
@@ -61,8 +69,8 @@ impl hal::Error for SimError {
         match self {
             Self::Escaped { .. } => ErrorKind::OutOfRange,
             Self::NonFinite { .. } => ErrorKind::NonFinite,
-            Self::Asset { .. } => ErrorKind::Other,
-            Self::Request(_) => ErrorKind::OutOfRange,
+            Self::Asset { .. } | Self::Request(_) => ErrorKind::InvalidConfig,
+            Self::Injected { kind, .. } => *kind,
         }
     }
 }

@@ -100,3 +100,28 @@ impl TrialSetup for Recorder {
         self.record()
     }
 }
+
+/// Runs one trial attempt with a freshly validated executor (the shape of the core's former
+/// free `execute`, for tests that vary the arm, the plan or the options per trial).
+///
+/// # Errors
+/// The trial's error; a configuration the core refuses is a panic here (a broken test).
+pub fn execute<R, N>(
+    rig: &mut R,
+    arm: &causal_probe_core::arm::ArmModel,
+    plan: &causal_probe_core::trajectory::TrialPlan,
+    options: &causal_probe_core::trial::ExecOptions,
+    action: &causal_probe_core::trajectory::Action<3>,
+    noise: &mut N,
+    out: &mut causal_probe_core::series::Series<50>,
+) -> Result<causal_probe_core::trial::TrialReport, causal_probe_core::trial::TrialError<R::Error>>
+where
+    R: causal_probe_core::hal::TrialRig,
+    N: rand_core::Rng,
+{
+    let exec = match causal_probe_core::trial::Executor::new::<3, 50>(*arm, *plan, *options) {
+        Ok(e) => e,
+        Err(e) => panic!("test configuration refused: {e}"),
+    };
+    exec.execute(rig, action, noise, out, &mut causal_probe_core::fault::FaultCounts::default())
+}

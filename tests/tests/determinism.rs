@@ -67,7 +67,8 @@ fn same_seed_same_bits() {
     let act = random_action(&mut Xoshiro256PlusPlus::seed_from_u64(1));
     let mut par = [Series::<50>::new(); 8];
     let mut classes = [None; 8];
-    bench.run(&act, &mut par, &mut classes).unwrap();
+    let mut outcomes = vec![causal_probe_core::hal::TrialOutcome::default(); classes.len()];
+    bench.run(&act, &mut par, &mut classes, &mut outcomes).unwrap();
     for (i, env) in bench.environments().iter().enumerate() {
         let mut one = Series::<50>::new();
         bench.rollout(env, &act, 1, &mut one).unwrap();

@@ -3,7 +3,7 @@
 //! with torque-limited servos), and that it settles within 5 mm of the segment's end.
 use causal_probe_core::rng;
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::{self, Action, TrialPlan};
+use causal_probe_core::trajectory::{Action, TrialPlan};
 use causal_probe_sim::scenario::Factor;
 use causal_probe_sim::world::EnvParams;
 use causal_probe_tests::{Recorder, scenario, spec};
@@ -46,7 +46,7 @@ fn starts_at_the_start_and_follows_straight_segments() {
             },
         );
         let mut series = Series::<50>::new();
-        let report = trajectory::execute(&mut rec, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
+        let report = causal_probe_tests::execute(&mut rec, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
         assert_eq!(report.projected_ticks, 0, "{action:?} should stay reachable");
         let start = rec.log[0].effector;
         assert!(dist(start, [1.0, 0.0, 0.3]) < 0.005, "start {start:?}");

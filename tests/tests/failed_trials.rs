@@ -1,6 +1,6 @@
 //! Checks that a physics blow-up or an escaping object becomes a failed trial with its reason
-//! (a trial-local error the learner scores as a failed action), not a crash.
-use causal_probe_core::hal::{Environments, ErrorKind};
+//! (a failed trial the learner scores as a failed action, never retried), not a crash.
+use causal_probe_core::hal::{Environments, ErrorKind, TrialOutcome, TrialStatus};
 use causal_probe_core::learner::{Evaluator, FAILED_REWARD, Learner, Scored};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
@@ -21,8 +21,14 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
     };
     let mut series = [Series::<50>::new(); 4];
     let mut classes = [None; 4];
-    let err = bench.run(&strike, &mut series, &mut classes).unwrap_err();
-    assert_eq!(causal_probe_core::hal::Error::kind(&err), ErrorKind::OutOfRange);
+    let mut outcomes = [TrialOutcome::default(); 4];
+    bench.run(&strike, &mut series, &mut classes, &mut outcomes).unwrap();
+    assert!(
+        outcomes.iter().all(|o| o.status == TrialStatus::Failed(ErrorKind::OutOfRange)),
+        "{outcomes:?}"
+    );
+    assert!(outcomes.iter().all(|o| o.faults.retries == 0), "an escape is not retried");
+    let err = bench.last_failure().unwrap();
     assert!(err.to_string().contains("escaped"), "{err}");
     // The learner scores it as a failed action and goes on.
     let mut eval: Box<Evaluator<50, 4>> = Box::default();
@@ -49,11 +55,12 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
             _: &Action<W>,
             s: &mut [Series<T>],
             c: &mut [Option<u8>],
+            o: &mut [TrialOutcome],
         ) -> Result<(), Self::Error> {
             let strike = Action {
                 steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
             };
-            self.0.run(&strike, s, c)
+            self.0.run(&strike, s, c, o)
         }
     }
     let mut striker = Striker(bench);

@@ -54,7 +54,7 @@ fn sliding_cube_decelerates_at_mu_g() {
 
 #[test]
 fn arm_cube_friction_is_half_whatever_mu() {
-    use causal_probe_core::trajectory::{self, Action, TrialPlan};
+    use causal_probe_core::trajectory::{Action, TrialPlan};
     let s = scenario(Factor::Friction);
     let spec = spec(&s);
     let arm = spec.asset.arm;
@@ -74,7 +74,7 @@ fn arm_cube_friction_is_half_whatever_mu() {
         };
         let mut series = causal_probe_core::series::Series::<50>::new();
         let mut rng = <rand_xoshiro::Xoshiro256PlusPlus as rand_core::SeedableRng>::seed_from_u64(0);
-        trajectory::execute(&mut w, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
+        causal_probe_tests::execute(&mut w, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
         let frictions = w.contact_frictions().unwrap();
         let arm_cube: Vec<f32> = frictions.iter().filter(|(n, _)| n == "arm-cube").map(|f| f.1).collect();
         assert!(!arm_cube.is_empty(), "no arm-cube contact at the end: {frictions:?}");

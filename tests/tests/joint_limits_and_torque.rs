@@ -2,7 +2,7 @@
 //! 0.5 degrees and the servo torque never exceeds the joint's limit.
 use causal_probe_core::rng;
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::{self, Action, TrialPlan};
+use causal_probe_core::trajectory::{Action, TrialPlan};
 use causal_probe_sim::scenario::Factor;
 use causal_probe_sim::world::EnvParams;
 use causal_probe_tests::{Recorder, scenario, spec};
@@ -33,7 +33,7 @@ fn random_actions_respect_ranges_and_torque_limits() {
             },
         );
         let mut series = Series::<50>::new();
-        trajectory::execute(&mut rec, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
+        causal_probe_tests::execute(&mut rec, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
         for (tick, t) in rec.log.iter().enumerate() {
             for j in 0..3 {
                 let lim = arm.joints[j];

@@ -1,6 +1,6 @@
 //! Checks that with one fixed striking action a 25 kg cube ends farther than a 50 kg one.
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::{self, Action, TrialPlan};
+use causal_probe_core::trajectory::{Action, TrialPlan};
 use causal_probe_sim::scenario::Factor;
 use causal_probe_sim::world::{EnvParams, World};
 use causal_probe_tests::{scenario, spec};
@@ -28,7 +28,7 @@ fn lighter_cube_travels_farther() {
         );
         let mut series = Series::<50>::new();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        trajectory::execute(
+        causal_probe_tests::execute(
             &mut w,
             &arm,
             &TrialPlan::default(),

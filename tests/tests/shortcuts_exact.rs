@@ -1,7 +1,7 @@
 //! Checks that the speed shortcut (answering the environments of an action that never touches
 //! the cube from a cube-only world) gives exactly the series of the full simulation, over many
 //! random actions, with the 1 mm sensor and with exact positions, in the mass and friction cases.
-use causal_probe_core::hal::Environments;
+use causal_probe_core::hal::{Environments, TrialOutcome};
 use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
@@ -38,8 +38,8 @@ fn shortcuts_give_the_full_simulations_series() {
                 let (mut sa, mut sb) = ([Series::<50>::new(); 16], [Series::<50>::new(); 16]);
                 let (mut ca, mut cb) = ([None; 16], [None; 16]);
                 let shared_before = a.shared_counter().load(Ordering::Relaxed);
-                a.run(&action, &mut sa, &mut ca).unwrap();
-                b.run(&action, &mut sb, &mut cb).unwrap();
+                a.run(&action, &mut sa, &mut ca, &mut [TrialOutcome::default(); 16]).unwrap();
+                b.run(&action, &mut sb, &mut cb, &mut [TrialOutcome::default(); 16]).unwrap();
                 if a.shared_counter().load(Ordering::Relaxed) == shared_before {
                     touched += 1;
                 }

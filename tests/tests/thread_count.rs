@@ -21,7 +21,8 @@ fn batches(factor: Factor, actions: &[Action<3>], threads: usize) -> Vec<[Series
             .map(|a| {
                 let mut series = [Series::<50>::new(); 16];
                 let mut classes = [None; 16];
-                bench.run(a, &mut series, &mut classes).unwrap();
+                let mut outcomes = vec![causal_probe_core::hal::TrialOutcome::default(); classes.len()];
+                bench.run(a, &mut series, &mut classes, &mut outcomes).unwrap();
                 series
             })
             .collect()

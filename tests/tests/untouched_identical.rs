@@ -19,7 +19,8 @@ fn untouched_cubes_read_the_same_in_all_environments() {
         bench.draw(16).unwrap();
         let mut series = [Series::<50>::new(); 16];
         let mut classes = [None; 16];
-        bench.run(&action, &mut series, &mut classes).unwrap();
+        let mut outcomes = vec![causal_probe_core::hal::TrialOutcome::default(); classes.len()];
+        bench.run(&action, &mut series, &mut classes, &mut outcomes).unwrap();
         assert_eq!(classes.iter().filter(|c| **c == Some(1)).count(), 8);
         for (i, x) in series.iter().enumerate() {
             assert_eq!(x.len(), 50);

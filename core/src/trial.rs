@@ -1,0 +1,706 @@
+//! One trial: an action executed on a rig, monitored every tick, with bounded responses.
+//!
+//! [`Executor::new`] checks the arm, the plan and every option once, at the entry point, so a
+//! trial can only fail by the rig or by the action, never by its configuration.
+//! [`Executor::execute`] runs one attempt: the end-effector target moves in a straight line
+//! over each segment, then is held; IK runs every tick (projecting unreachable targets); the
+//! joint command is rate-limited to the arm's speed limit; the [`Monitor`] checks every tick;
+//! the object is sampled through the sensor model, bad samples bridged. On any error after the
+//! trial started it commands a safe hold. [`Executor::run_trial`] retries a failed attempt.
+
+use crate::Vec3;
+use crate::arm::{ArmError, ArmModel, JOINT_NAMES, JointAngles};
+use crate::fault::{FaultCounts, FaultPolicy, LimitError, MonitorLimits, check_range};
+use crate::hal::{self, ErrorKind, TrialRig};
+use crate::ik::{self, IkError, IkOptions, IkSolution};
+use crate::monitor::{Monitor, MonitorFault, Reading};
+use crate::series::{SensorError, SensorModel, Series};
+use crate::trajectory::{Action, ActionError, PlanError, TrialPlan};
+use rand_core::Rng;
+
+/// Bisection steps of the speed limiter.
+const LIMITER_STEPS: u32 = 24;
+
+/// Options of trial execution.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ExecOptions {
+    /// IK options.
+    pub ik: IkOptions,
+    /// The sensor model applied to object readings.
+    pub sensor: SensorModel,
+    /// What the monitor checks every tick.
+    pub monitor: MonitorLimits,
+    /// Bridging and retries.
+    pub policy: FaultPolicy,
+}
+
+/// A configuration the [`Executor`] refuses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConfigError {
+    /// The arm model.
+    Arm(ArmError),
+    /// The trial plan.
+    Plan(PlanError),
+    /// The sensor model.
+    Sensor(SensorError),
+    /// A monitor limit or a policy count.
+    Limit(LimitError),
+    /// The start point cannot be reached without projection.
+    StartUnreachable {
+        /// How far the nearest reachable point is (m).
+        distance: f32,
+    },
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Arm(e) => write!(f, "{e}"),
+            Self::Plan(e) => write!(f, "{e}"),
+            Self::Sensor(e) => write!(f, "{e}"),
+            Self::Limit(e) => write!(f, "{e}"),
+            Self::StartUnreachable { distance } => write!(f, "trial start is {distance} m outside the reachable set"),
+        }
+    }
+}
+
+impl hal::Error for ConfigError {
+    fn kind(&self) -> ErrorKind {
+        ErrorKind::InvalidConfig
+    }
+}
+
+/// Which piece of telemetry was not finite.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Telemetry {
+    /// A joint angle (index into `[azimuth, shoulder, elbow]`).
+    JointAngle(usize),
+    /// A joint rate.
+    JointRate(usize),
+}
+
+/// Why a trial attempt failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TrialError<E> {
+    /// The rig reported an error.
+    Hal(E),
+    /// The action has a non-finite entry (a caller's mistake).
+    Action(ActionError),
+    /// IK refused a target (a non-finite sum of finite displacements).
+    Ik(IkError),
+    /// Joint telemetry came back NaN or infinite.
+    NonFiniteTelemetry {
+        /// What was read.
+        what: Telemetry,
+        /// The tick it was read at.
+        tick: u32,
+        /// Its value.
+        value: f32,
+    },
+    /// The monitor detected a fault.
+    Monitor(MonitorFault),
+    /// The action or series sizes differ from those the executor's plan was checked for.
+    Sizes {
+        /// Displacement vectors of the action.
+        waypoints: usize,
+        /// Capacity of the series.
+        capacity: usize,
+    },
+}
+
+impl<E: hal::Error> hal::Error for TrialError<E> {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            Self::Hal(e) => e.kind(),
+            Self::Action(_) | Self::Ik(_) | Self::Sizes { .. } => ErrorKind::InvalidConfig,
+            Self::NonFiniteTelemetry { .. } => ErrorKind::NonFinite,
+            Self::Monitor(m) => m.check.kind(),
+        }
+    }
+}
+
+impl<E: core::fmt::Debug> core::fmt::Display for TrialError<E> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Hal(e) => write!(f, "rig error: {e:?}"),
+            Self::Action(a) => write!(
+                f,
+                "action step {} axis {} = {} is not finite or larger than 10 m",
+                a.step, a.axis, a.value
+            ),
+            Self::Ik(e) => write!(f, "{e}"),
+            Self::NonFiniteTelemetry { what, tick, value } => {
+                let (Telemetry::JointAngle(j) | Telemetry::JointRate(j)) = what;
+                let name = JOINT_NAMES.get(*j).copied().unwrap_or("?");
+                write!(f, "non-finite telemetry {what:?} ({name}) = {value} at tick {tick}")
+            }
+            Self::Monitor(m) => write!(f, "{m}"),
+            Self::Sizes { waypoints, capacity } => {
+                write!(
+                    f,
+                    "the plan does not fit {waypoints} displacement vectors and series of {capacity} samples"
+                )
+            }
+        }
+    }
+}
+
+/// What happened during a successful trial.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrialReport {
+    /// Ticks whose target was outside the reachable set.
+    pub projected_ticks: u32,
+    /// Largest projection distance (m).
+    pub max_projection: f32,
+    /// Ticks whose command the speed limiter shortened.
+    pub limited_ticks: u32,
+    /// Largest difference between a commanded and a read-back joint angle (rad), at each tick.
+    pub max_tracking_error: f32,
+    /// Largest measured joint rate (rad/s).
+    pub max_joint_rate: f32,
+    /// Ticks run.
+    pub ticks: u32,
+}
+
+/// A validated trial configuration: the only way to run a trial.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Executor {
+    arm: ArmModel,
+    plan: TrialPlan,
+    options: ExecOptions,
+    start: IkSolution,
+    ticks: u32,
+}
+
+impl Executor {
+    /// Checks the arm, the plan (for `W` segments and series of capacity `T`, the sizes this
+    /// executor is first used with; [`Executor::execute`] checks the sizes of every call), the
+    /// sensor, the IK tolerance, the monitor limits and the policy, and that the start is
+    /// reachable.
+    ///
+    /// # Errors
+    /// [`ConfigError`] naming the first bad part.
+    pub fn new<const W: usize, const T: usize>(arm: ArmModel, plan: TrialPlan, options: ExecOptions) -> Result<Self, ConfigError> {
+        arm.validate().map_err(ConfigError::Arm)?;
+        let ticks = plan.validate::<W, T>().map_err(ConfigError::Plan)?;
+        options.sensor.validate().map_err(ConfigError::Sensor)?;
+        check_range("ik.tolerance", options.ik.tolerance, 0.0, 1e-2, "[0, 0.01] m").map_err(ConfigError::Limit)?;
+        options.monitor.validate().map_err(ConfigError::Limit)?;
+        options.policy.validate().map_err(ConfigError::Limit)?;
+        let start =
+            ik::solve(&arm, &Vec3::from(plan.start), &options.ik).map_err(|_| ConfigError::StartUnreachable { distance: f32::INFINITY })?;
+        if start.projected {
+            return Err(ConfigError::StartUnreachable { distance: start.distance });
+        }
+        Ok(Self {
+            arm,
+            plan,
+            options,
+            start,
+            ticks,
+        })
+    }
+
+    /// The arm model.
+    pub fn arm(&self) -> &ArmModel {
+        &self.arm
+    }
+
+    /// The trial plan.
+    pub fn plan(&self) -> &TrialPlan {
+        &self.plan
+    }
+
+    /// The options.
+    pub fn options(&self) -> &ExecOptions {
+        &self.options
+    }
+
+    /// Control ticks of one trial.
+    pub fn ticks(&self) -> u32 {
+        self.ticks
+    }
+
+    /// Joint angles of the trial's start.
+    pub fn start_angles(&self) -> JointAngles {
+        self.start.angles
+    }
+
+    /// Runs one attempt of `action` on `rig` and records the object's series into `out`;
+    /// `noise` drives the sensor noise, `faults` counts what the monitor saw.
+    ///
+    /// # Errors
+    /// [`TrialError`]: a non-finite action, non-finite telemetry, a monitor fault, or the
+    /// rig's own error. The rig was commanded to hold its last good measured angles.
+    pub fn execute<R, N, const W: usize, const T: usize>(
+        &self,
+        rig: &mut R,
+        action: &Action<W>,
+        noise: &mut N,
+        out: &mut Series<T>,
+        faults: &mut FaultCounts,
+    ) -> Result<TrialReport, TrialError<R::Error>>
+    where
+        R: TrialRig + ?Sized,
+        N: Rng + ?Sized,
+    {
+        action.validate().map_err(TrialError::Action)?;
+        if self.plan.validate::<W, T>() != Ok(self.ticks) {
+            return Err(TrialError::Sizes { waypoints: W, capacity: T });
+        }
+        out.clear();
+        let mut held = self.start.angles;
+        let result = match rig.start_trial(&self.start.angles) {
+            Ok(()) => self.tick_loop(rig, action, noise, out, faults, &mut held),
+            Err(e) => Err(TrialError::Hal(e)),
+        };
+        if result.is_err() {
+            // Safe hold: the last measured angles that passed the monitor. A failing hold
+            // command cannot be answered any better here; the original error is returned.
+            let _ = rig.command_angles(&held);
+        }
+        result
+    }
+
+    /// Runs `action` and, after a failed attempt of a fault kind, runs it again (each
+    /// attempt starting with the same `noise`), at most [`FaultPolicy::retries`] times.
+    ///
+    /// # Errors
+    /// The last attempt's [`TrialError`]; counted in `faults.failed_trials` unless it is a
+    /// configuration error.
+    pub fn run_trial<R, N, const W: usize, const T: usize>(
+        &self,
+        rig: &mut R,
+        action: &Action<W>,
+        noise: &N,
+        out: &mut Series<T>,
+        faults: &mut FaultCounts,
+    ) -> Result<TrialReport, TrialError<R::Error>>
+    where
+        R: TrialRig + ?Sized,
+        N: Rng + Clone,
+    {
+        let attempt = |rig: &mut R, out: &mut Series<T>, faults: &mut FaultCounts| {
+            let r = self.execute(rig, action, &mut noise.clone(), out, faults);
+            if let Err(e) = &r {
+                faults.record(hal::Error::kind(e));
+            }
+            r
+        };
+        let mut result = attempt(rig, out, faults);
+        for _ in 0..self.options.policy.retries {
+            match &result {
+                Err(e) if hal::Error::kind(e).is_fault() => {
+                    faults.retries = faults.retries.saturating_add(1);
+                    result = attempt(rig, out, faults);
+                }
+                _ => break,
+            }
+        }
+        if let Err(e) = &result {
+            if !hal::Error::kind(e).is_config() {
+                faults.failed_trials = faults.failed_trials.saturating_add(1);
+            }
+        }
+        result
+    }
+
+    /// The tick loop of [`Executor::execute`]; `held` tracks the safe-hold angles.
+    fn tick_loop<R, N, const W: usize, const T: usize>(
+        &self,
+        rig: &mut R,
+        action: &Action<W>,
+        noise: &mut N,
+        out: &mut Series<T>,
+        faults: &mut FaultCounts,
+        held: &mut JointAngles,
+    ) -> Result<TrialReport, TrialError<R::Error>>
+    where
+        R: TrialRig + ?Sized,
+        N: Rng + ?Sized,
+    {
+        let (arm, plan) = (&self.arm, &self.plan);
+        let mut monitor = Monitor::new(self.options.monitor, self.options.policy, plan.dt);
+        let mut report = TrialReport::default();
+        let mut cmd = self.start.angles;
+        let mut cmd_p = self.start.reached;
+        let max_step = arm.max_effector_speed * plan.dt;
+        for tick in 1..=self.ticks {
+            let target = plan.target(action, tick);
+            let sol = ik::solve(arm, &target, &self.options.ik).map_err(TrialError::Ik)?;
+            if sol.projected {
+                report.projected_ticks = report.projected_ticks.saturating_add(1);
+                report.max_projection = report.max_projection.max(sol.distance);
+            }
+            // nalgebra `f32` vector subtraction: float math, it cannot panic.
+            #[allow(clippy::arithmetic_side_effects)]
+            let step = (sol.reached - cmd_p).norm();
+            if step > max_step {
+                cmd = limit_step(arm, &cmd, &cmd_p, &sol.angles, max_step);
+                cmd_p = arm.forward(&cmd);
+                report.limited_ticks = report.limited_ticks.saturating_add(1);
+            } else {
+                cmd = sol.angles;
+                cmd_p = sol.reached;
+            }
+            rig.command_angles(&cmd).map_err(TrialError::Hal)?;
+            rig.wait_tick().map_err(TrialError::Hal)?;
+            monitor.period(rig.last_period(), tick).map_err(TrialError::Monitor)?;
+            let state = rig.joint_state().map_err(TrialError::Hal)?;
+            check_finite(&state, tick)?;
+            if arm.within_limits(&state.angles, self.options.monitor.joint_margin) {
+                *held = state.angles;
+            }
+            let tracking = monitor.joints(arm, &state, &cmd, tick).map_err(TrialError::Monitor)?;
+            report.max_tracking_error = report.max_tracking_error.max(tracking);
+            report.max_joint_rate = state.rates.iter().fold(report.max_joint_rate, |m, r| m.max(r.abs()));
+            if tick.checked_rem(plan.sample_every) == Some(0) && out.len() < plan.samples {
+                self.sample(rig, &mut monitor, tick, noise, out, faults)?;
+            }
+            report.ticks = tick;
+        }
+        Ok(report)
+    }
+
+    /// Reads, judges and records one object sample (or bridges it).
+    fn sample<R, N, const T: usize>(
+        &self,
+        rig: &mut R,
+        monitor: &mut Monitor,
+        tick: u32,
+        noise: &mut N,
+        out: &mut Series<T>,
+        faults: &mut FaultCounts,
+    ) -> Result<(), TrialError<R::Error>>
+    where
+        R: TrialRig + ?Sized,
+        N: Rng + ?Sized,
+    {
+        let reading = match rig.object_position() {
+            Ok(p) => Ok(p),
+            Err(e) if hal::Error::kind(&e).is_config() => return Err(TrialError::Hal(e)),
+            Err(e) => Err(hal::Error::kind(&e)),
+        };
+        let sample = match monitor.object(reading, tick, faults).map_err(TrialError::Monitor)? {
+            Reading::Good(p) => self.options.sensor.measure(p, noise),
+            // The monitor bridges only after a good sample, so the series is not empty.
+            Reading::Bridged => out.samples().last().copied().unwrap_or_default(),
+        };
+        // Capacity was checked by validate: a full series cannot happen here.
+        let _ = out.push(sample);
+        Ok(())
+    }
+}
+
+/// `Err` for the first NaN or infinite joint angle or rate.
+fn check_finite<E>(state: &hal::JointState, tick: u32) -> Result<(), TrialError<E>> {
+    for (j, (&a, &r)) in state.angles.iter().zip(state.rates.iter()).enumerate() {
+        if !a.is_finite() {
+            return Err(TrialError::NonFiniteTelemetry {
+                what: Telemetry::JointAngle(j),
+                tick,
+                value: a,
+            });
+        }
+        if !r.is_finite() {
+            return Err(TrialError::NonFiniteTelemetry {
+                what: Telemetry::JointRate(j),
+                tick,
+                value: r,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Joint command at most `max_step` (m) of end-effector travel from `from` towards `to`.
+fn limit_step(arm: &ArmModel, from: &JointAngles, from_p: &Vec3, to: &JointAngles, max_step: f32) -> JointAngles {
+    let lerp = |s: f32| -> JointAngles {
+        let mut q = *from;
+        for (qj, &tj) in q.iter_mut().zip(to.iter()) {
+            *qj += s * (tj - *qj);
+        }
+        q
+    };
+    let (mut lo, mut hi) = (0.0f32, 1.0f32);
+    for _ in 0..LIMITER_STEPS {
+        let mid = 0.5 * (lo + hi);
+        // nalgebra `f32` vector subtraction: float math, it cannot panic.
+        #[allow(clippy::arithmetic_side_effects)]
+        let step = (arm.forward(&lerp(mid)) - from_p).norm();
+        if step <= max_step {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lerp(lo)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hal::{ControlClock, JointServos, ObjectSensor, TrialSetup};
+    use crate::monitor::Check;
+    use crate::trajectory::KinematicRig;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    type Exec = Executor;
+
+    /// The reference executor with the frozen-joint check on (the kinematic rig tracks exactly).
+    fn exec() -> Exec {
+        let options = ExecOptions {
+            monitor: MonitorLimits {
+                frozen_ticks: 24,
+                ..MonitorLimits::default()
+            },
+            ..ExecOptions::default()
+        };
+        Exec::new::<3, 50>(ArmModel::default(), TrialPlan::default(), options).unwrap()
+    }
+
+    /// A kinematic rig that records the end-effector path and can be told to misbehave.
+    struct Scripted {
+        rig: KinematicRig,
+        arm: ArmModel,
+        path: [Vec3; 601],
+        n: usize,
+        /// Joint that does not move, from tick 1.
+        stuck: Option<usize>,
+        /// Fail `command_angles` at this tick with an actuator fault (`u32::MAX`: never).
+        fail_at: u32,
+        /// Object readings that are lost, by sample index.
+        lost: [bool; 50],
+        samples: usize,
+        /// Every command received.
+        last_command: JointAngles,
+        starts: u32,
+    }
+
+    impl hal::ErrorType for Scripted {
+        type Error = ErrorKind;
+    }
+    impl JointServos for Scripted {
+        fn joint_state(&mut self) -> Result<hal::JointState, ErrorKind> {
+            Ok(self.rig.joint_state().unwrap_or_default())
+        }
+        fn command_angles(&mut self, a: &JointAngles) -> Result<(), ErrorKind> {
+            self.last_command = *a;
+            if self.rig.ticks + 1 == self.fail_at {
+                return Err(ErrorKind::ActuatorFault);
+            }
+            let mut a = *a;
+            if let Some(j) = self.stuck {
+                a[j] = self.rig.angles[j];
+            }
+            let _ = self.rig.command_angles(&a);
+            Ok(())
+        }
+    }
+    impl ControlClock for Scripted {
+        fn wait_tick(&mut self) -> Result<(), ErrorKind> {
+            let _ = self.rig.wait_tick();
+            if let Some(p) = self.path.get_mut(self.n) {
+                *p = self.arm.forward(&self.rig.angles);
+            }
+            self.n += 1;
+            Ok(())
+        }
+    }
+    impl ObjectSensor for Scripted {
+        fn object_position(&mut self) -> Result<[f32; 3], ErrorKind> {
+            let i = self.samples;
+            self.samples += 1;
+            if self.lost.get(i).copied().unwrap_or(false) {
+                return Err(ErrorKind::SensorLost);
+            }
+            Ok(self.rig.object)
+        }
+    }
+    impl TrialSetup for Scripted {
+        fn start_trial(&mut self, a: &JointAngles) -> Result<(), ErrorKind> {
+            let _ = self.rig.start_trial(a);
+            self.path[0] = self.arm.forward(a);
+            self.n = 1;
+            self.samples = 0;
+            self.starts += 1;
+            Ok(())
+        }
+    }
+
+    fn scripted() -> Scripted {
+        Scripted {
+            rig: KinematicRig {
+                object: [1.4, 0.0, 0.125],
+                ..Default::default()
+            },
+            arm: ArmModel::default(),
+            path: [Vec3::zeros(); 601],
+            n: 0,
+            stuck: None,
+            fail_at: u32::MAX,
+            lost: [false; 50],
+            samples: 0,
+            last_command: [0.0; 3],
+            starts: 0,
+        }
+    }
+
+    fn action() -> Action<3> {
+        Action {
+            steps: [[0.2, 0.1, 0.1], [-0.1, -0.2, 0.2], [0.3, 0.0, -0.1]],
+        }
+    }
+
+    fn run(rig: &mut Scripted, a: &Action<3>, f: &mut FaultCounts) -> Result<TrialReport, TrialError<ErrorKind>> {
+        let rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        let mut series = Series::<50>::new();
+        exec().run_trial(rig, a, &rng, &mut series, f)
+    }
+
+    #[test]
+    fn follows_straight_lines_with_exact_sample_count() {
+        let mut rec = scripted();
+        let plan = TrialPlan::default();
+        let mut series = Series::<50>::new();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        let mut f = FaultCounts::ZERO;
+        let rep = exec().execute(&mut rec, &action(), &mut rng, &mut series, &mut f).unwrap();
+        assert_eq!(
+            (series.len(), rep.ticks, rep.projected_ticks, rep.limited_ticks, rec.n),
+            (50, 600, 0, 0, 601)
+        );
+        for (tick, p) in rec.path.iter().enumerate() {
+            let want = plan.target(&action(), tick as u32);
+            assert!((p - want).norm() < 2e-5, "tick {tick}: {p:?} vs {want:?}");
+        }
+        assert!(series.samples().iter().all(|s| *s == [1.4, 0.0, 0.125]));
+        assert_eq!(f, FaultCounts::ZERO);
+    }
+
+    #[test]
+    fn never_exceeds_speed_limit_on_random_actions() {
+        let arm = ArmModel::default();
+        let plan = TrialPlan::default();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut limited = 0;
+        for _ in 0..200 {
+            let mut a = Action::<3>::default();
+            for v in a.flat_mut() {
+                *v = crate::rng::uniform(&mut rng, -0.5, 0.5);
+            }
+            let mut rec = scripted();
+            let mut f = FaultCounts::ZERO;
+            let rep = run(&mut rec, &a, &mut f).unwrap();
+            limited += rep.limited_ticks;
+            for w in rec.path[..rec.n].windows(2) {
+                let speed = (w[1] - w[0]).norm() / plan.dt;
+                assert!(speed <= arm.max_effector_speed * 1.0001, "speed {speed} in {a:?}");
+            }
+        }
+        // Projection jumps do happen on random actions, and the limiter handles them.
+        assert!(limited > 0);
+    }
+
+    #[test]
+    fn configuration_errors_are_refused_at_the_entry_point() {
+        let e = Executor::new::<3, 10>(ArmModel::default(), TrialPlan::default(), ExecOptions::default());
+        assert!(matches!(
+            e,
+            Err(ConfigError::Plan(PlanError::Capacity { samples: 50, capacity: 10 }))
+        ));
+        let far = TrialPlan {
+            start: [5.0, 0.0, 0.3],
+            ..TrialPlan::default()
+        };
+        let e = Exec::new::<3, 50>(ArmModel::default(), far, ExecOptions::default());
+        assert!(matches!(e, Err(ConfigError::StartUnreachable { .. })));
+        let fast = ArmModel {
+            max_effector_speed: f32::INFINITY,
+            ..ArmModel::default()
+        };
+        assert!(matches!(
+            Exec::new::<3, 50>(fast, TrialPlan::default(), ExecOptions::default()),
+            Err(ConfigError::Arm(_))
+        ));
+        let mut inverted = ArmModel::default();
+        inverted.joints[0].lower = 2.0;
+        assert!(matches!(
+            Exec::new::<3, 50>(inverted, TrialPlan::default(), ExecOptions::default()),
+            Err(ConfigError::Arm(_))
+        ));
+        let sensor = ExecOptions {
+            sensor: SensorModel {
+                resolution: 1001.0,
+                noise_sigma: 0.0,
+            },
+            ..ExecOptions::default()
+        };
+        assert!(matches!(
+            Exec::new::<3, 50>(ArmModel::default(), TrialPlan::default(), sensor),
+            Err(ConfigError::Sensor(_))
+        ));
+        let mut bad = action();
+        bad.steps[1][2] = f32::INFINITY;
+        let mut f = FaultCounts::ZERO;
+        let e = run(&mut scripted(), &bad, &mut f).unwrap_err();
+        assert!(matches!(e, TrialError::Action(ActionError { step: 1, axis: 2, .. })));
+        assert_eq!(hal::Error::kind(&e), ErrorKind::InvalidConfig);
+        assert_eq!((f.retries, f.failed_trials), (0, 0), "a configuration error is not a failed trial");
+    }
+
+    #[test]
+    fn a_stalled_joint_is_detected_and_the_arm_is_held_where_it_was_measured() {
+        let mut rig = scripted();
+        rig.stuck = Some(1);
+        let mut f = FaultCounts::ZERO;
+        let e = run(&mut rig, &action(), &mut f).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TrialError::Monitor(MonitorFault {
+                    check: Check::Stuck(1),
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        assert_eq!((rig.starts, f.retries, f.failed_trials, f.actuator_fault), (3, 2, 1, 3));
+        // Safe hold: the last command is the last measured angles.
+        assert_eq!(rig.last_command, rig.rig.angles);
+    }
+
+    #[test]
+    fn a_transient_actuator_fault_is_retried_and_held() {
+        let mut rig = scripted();
+        rig.fail_at = 100;
+        let mut series = Series::<50>::new();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        let mut f = FaultCounts::ZERO;
+        let e = exec().execute(&mut rig, &action(), &mut rng, &mut series, &mut f).unwrap_err();
+        assert_eq!(e, TrialError::Hal(ErrorKind::ActuatorFault));
+        assert_eq!(rig.last_command, rig.rig.angles, "held at the last measured angles");
+        assert_ne!(rig.rig.angles, exec().start_angles(), "the arm had moved");
+        // Retried: the fault happens at tick 100 of every attempt here, so all three fail.
+        let mut f = FaultCounts::ZERO;
+        assert!(run(&mut rig, &action(), &mut f).is_err());
+        assert_eq!((f.actuator_fault, f.retries, f.failed_trials), (3, 2, 1));
+    }
+
+    #[test]
+    fn lost_samples_are_bridged_up_to_the_policy() {
+        let mut rig = scripted();
+        rig.lost[3] = true;
+        rig.lost[4] = true;
+        rig.lost[10] = true;
+        let mut f = FaultCounts::ZERO;
+        run(&mut rig, &action(), &mut f).unwrap();
+        assert_eq!((f.sensor_lost, f.bridged, f.retries), (3, 3, 0));
+        rig.lost[5] = true;
+        let mut f = FaultCounts::ZERO;
+        let e = run(&mut rig, &action(), &mut f).unwrap_err();
+        assert_eq!(hal::Error::kind(&e), ErrorKind::SensorLost);
+        assert_eq!(f.failed_trials, 1);
+    }
+}

@@ -1,0 +1,300 @@
+//! Deterministic fault injection: a rig wrapper that makes a simulated trial misbehave the
+//! way rover hardware does (sensor dropout, NaN telemetry, outliers, control-period overruns,
+//! transient actuator faults, a joint stuck for a whole trial, an encoder offset).
+//!
+//! Its random stream is its own (seeded from the scenario's `[faults] seed`, the environment
+//! and the rollout), separate from the learner's, the bench's and the sensor noise, so a
+//! retried trial is the same trial with fresh faults, and the faults do not depend on the
+//! thread count. Every draw happens whatever the outcome, so the stream never shifts.
+
+use crate::world::SimError;
+use causal_probe_core::arm::JointAngles;
+use causal_probe_core::hal::{self, ControlClock, ErrorKind, JointServos, JointState, ObjectSensor, TrialSetup};
+use causal_probe_core::rng;
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+/// The scenario's `[faults]` section: injection rates, all 0 (off) by default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultsConfig {
+    /// Seed of the injection stream.
+    pub seed: u64,
+    /// Probability per object sample that the sensor answers "lost".
+    pub sensor_dropout: f64,
+    /// Probability per object sample of an outlier: half scaled by `outlier_gain`, half 1e30.
+    pub outlier: f64,
+    /// Gain error of a scaled outlier.
+    pub outlier_gain: f64,
+    /// Probability per trial of one NaN reading (a joint angle or an object sample, at random).
+    pub nan_telemetry: f64,
+    /// Probability per trial of one control-period overrun (3 periods) at a random tick.
+    pub timeout: f64,
+    /// Probability per trial of one rejected joint command at a random tick.
+    pub actuator_fault: f64,
+    /// Probability per trial that one joint (shoulder or elbow) is stuck at its start angle
+    /// for the whole trial.
+    pub stuck_joint: f64,
+    /// Probability per trial of an encoder offset on one joint.
+    pub encoder_offset: f64,
+    /// Size of that offset (rad).
+    pub encoder_offset_rad: f64,
+}
+
+impl Default for FaultsConfig {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            sensor_dropout: 0.0,
+            outlier: 0.0,
+            outlier_gain: 1.5,
+            nan_telemetry: 0.0,
+            timeout: 0.0,
+            actuator_fault: 0.0,
+            stuck_joint: 0.0,
+            encoder_offset: 0.0,
+            encoder_offset_rad: 0.5,
+        }
+    }
+}
+
+impl FaultsConfig {
+    /// The probabilities with their field names, for validation and reports.
+    pub fn rates(&self) -> [(&'static str, f64); 7] {
+        [
+            ("sensor_dropout", self.sensor_dropout),
+            ("outlier", self.outlier),
+            ("nan_telemetry", self.nan_telemetry),
+            ("timeout", self.timeout),
+            ("actuator_fault", self.actuator_fault),
+            ("stuck_joint", self.stuck_joint),
+            ("encoder_offset", self.encoder_offset),
+        ]
+    }
+
+    /// True when any fault is injected.
+    pub fn enabled(&self) -> bool {
+        self.rates().iter().any(|(_, p)| *p > 0.0)
+    }
+
+    /// Sets one field from `name=value` (the `--fault` flag).
+    ///
+    /// # Errors
+    /// The flag's text, naming the unknown field or the bad value.
+    pub fn set(&mut self, assignment: &str) -> Result<(), String> {
+        let (name, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| format!("--fault {assignment}: expected NAME=VALUE"))?;
+        let bad = |e: &dyn std::fmt::Display| format!("--fault {assignment}: {e}");
+        if name == "seed" {
+            self.seed = value.parse().map_err(|e| bad(&e))?;
+            return Ok(());
+        }
+        let v: f64 = value.parse().map_err(|e| bad(&e))?;
+        let slot = match name {
+            "sensor_dropout" => &mut self.sensor_dropout,
+            "outlier" => &mut self.outlier,
+            "outlier_gain" => &mut self.outlier_gain,
+            "nan_telemetry" => &mut self.nan_telemetry,
+            "timeout" => &mut self.timeout,
+            "actuator_fault" => &mut self.actuator_fault,
+            "stuck_joint" => &mut self.stuck_joint,
+            "encoder_offset" => &mut self.encoder_offset,
+            "encoder_offset_rad" => &mut self.encoder_offset_rad,
+            _ => return Err(bad(&format!("unknown fault `{name}`"))),
+        };
+        *slot = v;
+        Ok(())
+    }
+}
+
+/// The faults of one trial attempt, drawn at its start.
+#[derive(Clone, Copy, Debug, Default)]
+struct TrialFaults {
+    nan_at: Option<u32>,
+    nan_in_object: bool,
+    timeout_at: Option<u32>,
+    actuator_at: Option<u32>,
+    stuck: Option<usize>,
+    offset: Option<(usize, f32)>,
+}
+
+/// What was injected, by kind (the ground truth that tests compare detection with).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Injected {
+    /// Trial attempts with a stuck joint.
+    pub stuck: u32,
+    /// Trial attempts with an encoder offset.
+    pub offset: u32,
+    /// Trial attempts with a NaN reading planned.
+    pub nan: u32,
+    /// Trial attempts with an overrun planned.
+    pub timeout: u32,
+    /// Trial attempts with a rejected command planned.
+    pub actuator: u32,
+    /// Object samples dropped.
+    pub dropout: u32,
+    /// Object samples replaced by outliers.
+    pub outlier: u32,
+}
+
+/// A rig that injects the faults of a [`FaultsConfig`] into another rig's answers.
+pub struct FaultyRig<'a, R> {
+    /// The wrapped rig.
+    pub inner: R,
+    cfg: &'a FaultsConfig,
+    rng: Xoshiro256PlusPlus,
+    ticks: u32,
+    dt: f32,
+    tick: u32,
+    start: JointAngles,
+    trial: TrialFaults,
+    nan_pending: bool,
+    /// What was injected so far.
+    pub injected: Injected,
+}
+
+impl<'a, R> FaultyRig<'a, R> {
+    /// Wraps `inner` for trials of `ticks` ticks of `dt` seconds; `seed` selects this
+    /// rollout's stream (mixed with the configuration's seed).
+    pub fn new(inner: R, cfg: &'a FaultsConfig, seed: u64, ticks: u32, dt: f32) -> Self {
+        Self {
+            inner,
+            cfg,
+            rng: Xoshiro256PlusPlus::seed_from_u64(cfg.seed ^ seed.wrapping_mul(0xD1B5_4A32_D192_ED03)),
+            ticks: ticks.max(1),
+            dt,
+            tick: 0,
+            start: [0.0; 3],
+            trial: TrialFaults::default(),
+            nan_pending: false,
+            injected: Injected::default(),
+        }
+    }
+
+    fn chance(&mut self, p: f64) -> bool {
+        f64::from(rng::unit(&mut self.rng)) < p
+    }
+
+    /// A tick in `1..=ticks`, drawn whether or not it is used.
+    fn some_tick(&mut self, happens: bool) -> Option<u32> {
+        let t = 1 + (rng::index(&mut self.rng, self.ticks as usize) as u32);
+        happens.then_some(t)
+    }
+
+    fn draw_trial(&mut self) {
+        let c = self.cfg;
+        let nan = self.chance(c.nan_telemetry);
+        let nan_at = self.some_tick(nan);
+        let nan_in_object = self.chance(0.5);
+        let timeout = self.chance(c.timeout);
+        let timeout_at = self.some_tick(timeout);
+        let actuator = self.chance(c.actuator_fault);
+        let actuator_at = self.some_tick(actuator);
+        let stuck = self.chance(c.stuck_joint);
+        let stuck_joint = 1 + rng::index(&mut self.rng, 2);
+        let offset = self.chance(c.encoder_offset);
+        let offset_joint = rng::index(&mut self.rng, 3);
+        let sign = if self.chance(0.5) { 1.0 } else { -1.0 };
+        self.trial = TrialFaults {
+            nan_at,
+            nan_in_object,
+            timeout_at,
+            actuator_at,
+            stuck: stuck.then_some(stuck_joint),
+            offset: offset.then_some((offset_joint, sign * c.encoder_offset_rad as f32)),
+        };
+        let i = &mut self.injected;
+        i.nan += u32::from(nan);
+        i.timeout += u32::from(timeout);
+        i.actuator += u32::from(actuator);
+        i.stuck += u32::from(stuck);
+        i.offset += u32::from(offset);
+        self.nan_pending = false;
+    }
+}
+
+impl<R: hal::ErrorType<Error = SimError>> hal::ErrorType for FaultyRig<'_, R> {
+    type Error = SimError;
+}
+
+impl<R: TrialSetup + hal::ErrorType<Error = SimError>> TrialSetup for FaultyRig<'_, R> {
+    fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), SimError> {
+        self.draw_trial();
+        self.tick = 0;
+        self.start = *arm_angles;
+        self.inner.start_trial(arm_angles)
+    }
+}
+
+impl<R: JointServos + hal::ErrorType<Error = SimError>> JointServos for FaultyRig<'_, R> {
+    fn joint_state(&mut self) -> Result<JointState, SimError> {
+        let mut s = self.inner.joint_state()?;
+        if let Some((j, o)) = self.trial.offset {
+            s.angles[j] += o;
+        }
+        if self.trial.nan_at == Some(self.tick) {
+            if self.trial.nan_in_object {
+                self.nan_pending = true;
+            } else {
+                s.angles[0] = f32::NAN;
+            }
+        }
+        Ok(s)
+    }
+
+    fn command_angles(&mut self, angles: &JointAngles) -> Result<(), SimError> {
+        if self.trial.actuator_at == Some(self.tick + 1) {
+            return Err(SimError::Injected {
+                kind: ErrorKind::ActuatorFault,
+                tick: self.tick + 1,
+            });
+        }
+        let mut a = *angles;
+        if let Some(j) = self.trial.stuck {
+            a[j] = self.start[j];
+        }
+        self.inner.command_angles(&a)
+    }
+}
+
+impl<R: ControlClock + hal::ErrorType<Error = SimError>> ControlClock for FaultyRig<'_, R> {
+    fn wait_tick(&mut self) -> Result<(), SimError> {
+        self.inner.wait_tick()?;
+        self.tick += 1;
+        Ok(())
+    }
+
+    fn last_period(&mut self) -> Option<f32> {
+        if self.trial.timeout_at == Some(self.tick) {
+            return Some(3.0 * self.dt);
+        }
+        self.inner.last_period()
+    }
+}
+
+impl<R: ObjectSensor + hal::ErrorType<Error = SimError>> ObjectSensor for FaultyRig<'_, R> {
+    fn object_position(&mut self) -> Result<[f32; 3], SimError> {
+        let dropped = self.chance(self.cfg.sensor_dropout);
+        let outlier = self.chance(self.cfg.outlier);
+        let scaled = self.chance(0.5);
+        let mut p = self.inner.object_position()?;
+        if dropped {
+            self.injected.dropout += 1;
+            return Err(SimError::Injected {
+                kind: ErrorKind::SensorLost,
+                tick: self.tick,
+            });
+        }
+        if outlier {
+            self.injected.outlier += 1;
+            let gain = if scaled { self.cfg.outlier_gain as f32 } else { 1e30 };
+            p = p.map(|v| v * gain);
+        }
+        if std::mem::take(&mut self.nan_pending) {
+            p[0] = f32::NAN;
+        }
+        Ok(p)
+    }
+}
