@@ -1,10 +1,11 @@
 <?xml version="1.0"?>
-<!-- causal-probe reference arm (SCENARIO.md, "The arm"): a 3-DOF azimuth-shoulder-elbow arm
-     analogous to Curiosity's. z up; the base link sits on the ground under the azimuth axis.
-     Angles: azimuth about +z; shoulder = elevation of the upper arm above horizontal (axis -y,
-     so positive raises the arm); elbow = forearm relative to upper arm, 0 straight, negative
-     folds it downwards. Each joint's effort is its servo torque limit (N m); the harness reads
-     it from here. Inertias are those of uniform rods along the links and of the sphere. -->
+<!-- causal-probe reference arm (the reference scenario, docs/scenario.md, "The arm"): a 3-DOF
+     azimuth-shoulder-elbow arm analogous to Curiosity's. z up; the base link sits on the
+     ground under the azimuth axis. Angles: azimuth about +z; shoulder = elevation of the upper
+     arm above horizontal (axis -y, so positive raises the arm); elbow = forearm relative to
+     upper arm, 0 straight, negative folds it downwards. Each joint's effort is its servo torque
+     limit (N m); the harness reads it from here. Inertias are those of uniform rods along the
+     links and of the sphere. -->
 <robot name="causal_probe_arm">
   <link name="base_link">
     <inertial>

@@ -13,9 +13,11 @@ fi
 run() {
   local name=$1; shift
   echo "== $name"
+  local kb=--no-keep-best hu=--no-hold-uninformative
+  [ "${KB:-false}" = true ] && kb=--keep-best
+  [ "${HU:-false}" = true ] && hu=--hold-uninformative
   "$BIN" run --case "$case" --actions "$actions" --seeds "$seeds" --out "out/ablation/$case-$actions-$name" \
-    --keep-best "${KB:-false}" --hold-uninformative "${HU:-false}" --first-actions "${FA:-0}" \
-    --rescore "${RS:-0}" | grep -E "^mean|rollouts in"
+    "$kb" "$hu" --first-actions "${FA:-0}" --rescore "${RS:-0}" | grep -E "^mean|rollouts in"
 }
 [ "${SKIP_PAPER:-0}" = 1 ] || run paper
 KB=true run keep-best

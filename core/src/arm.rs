@@ -1,5 +1,5 @@
 //! Arm model: the geometry, joint ranges and torque limits of the azimuth-shoulder-elbow arm
-//! (SCENARIO.md, "The arm"), and its forward kinematics.
+//! (docs/scenario.md, "The arm"), and its forward kinematics.
 //!
 //! Frame: right-handed, z up, origin on the ground under the azimuth axis, +x forward. The
 //! azimuth joint turns about +z; the shoulder and elbow turn about the horizontal axis normal
@@ -75,7 +75,7 @@ pub struct ArmModel {
 const DEG: f32 = core::f32::consts::PI / 180.0;
 
 impl Default for ArmModel {
-    /// The reference arm of SCENARIO.md.
+    /// The reference arm of docs/scenario.md.
     fn default() -> Self {
         Self {
             base_height: 0.80,

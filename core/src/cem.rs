@@ -1,4 +1,4 @@
-//! The cross-entropy method with smoothing (SCENARIO.md, "Learning"; the paper's eq. 3).
+//! The cross-entropy method with smoothing (docs/scenario.md, "Learning"; the paper's eq. 3).
 //!
 //! Iteration 1 draws actions uniformly in the box; later ones from a diagonal Gaussian,
 //! clipped to the box. After each iteration the best `max(min_elites, elite_fraction * M)`
@@ -32,7 +32,7 @@ pub struct CemOptions {
 }
 
 impl Default for CemOptions {
-    /// SCENARIO.md: box [-0.5, 0.5] m, 20% elites (at least 2), beta 0.7, floor 1e-3.
+    /// docs/scenario.md: box [-0.5, 0.5] m, 20% elites (at least 2), beta 0.7, floor 1e-3.
     fn default() -> Self {
         Self {
             low: -0.5,

@@ -39,7 +39,7 @@ pub struct FaultCounts {
     pub other: u32,
     /// Object samples replaced by the last good one.
     pub bridged: u32,
-    /// Trial executions repeated after a failed attempt.
+    /// Trial executions (and draws of environments) repeated after a failed attempt.
     pub retries: u32,
     /// Trials given up after every retry.
     pub failed_trials: u32,
@@ -318,7 +318,7 @@ impl FaultPolicy {
 pub struct FaultStop {
     /// Kind of the last failed trial (or failed draw).
     pub kind: ErrorKind,
-    /// Failed trials in a row when it stopped.
+    /// Failed trials in a row when it stopped (or failed draws in a row).
     pub consecutive: u32,
     /// Every fault counted by the learner so far.
     pub counts: FaultCounts,
@@ -328,7 +328,7 @@ impl core::fmt::Display for FaultStop {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(
             f,
-            "stopped after {} failed trials in a row, the last by {} (faults so far:",
+            "stopped after {} failed trials (or draws) in a row, the last by {} (faults so far:",
             self.consecutive, self.kind
         )?;
         for (name, value) in self.counts.named() {

@@ -22,7 +22,7 @@ pub struct KMeansOptions {
 }
 
 impl Default for KMeansOptions {
-    /// SCENARIO.md: 4 restarts, at most 50 iterations, tolerance 1e-6.
+    /// docs/scenario.md: 4 restarts, at most 50 iterations, tolerance 1e-6.
     fn default() -> Self {
         Self {
             restarts: 4,

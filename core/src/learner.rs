@@ -61,7 +61,7 @@ pub struct LearnerOptions {
 pub const MAX_CONSECUTIVE_FAILURES: u32 = 1024;
 
 impl Default for LearnerOptions {
-    /// SCENARIO.md: 20 iterations, 20 actions, 16 environments, alpha 0.3, no target.
+    /// docs/scenario.md: 20 iterations, 20 actions, 16 environments, alpha 0.3, no target.
     fn default() -> Self {
         Self {
             iterations: 20,
@@ -81,10 +81,11 @@ impl Default for LearnerOptions {
 }
 
 impl LearnerOptions {
-    /// Actions in iteration `iteration` (from 1).
+    /// Actions in iteration `iteration` (from 1): in the first, the larger of `first_actions`
+    /// and `actions`.
     pub fn actions_in(&self, iteration: usize) -> usize {
-        if iteration == 1 && self.first_actions > 0 {
-            self.first_actions
+        if iteration == 1 {
+            self.first_actions.max(self.actions)
         } else {
             self.actions
         }
@@ -1005,6 +1006,27 @@ mod tests {
         assert_eq!(l.faults().timeout, 3);
         l.step(&mut batch, &mut rng).unwrap();
         assert_eq!(l.history().len(), 1);
+    }
+
+    /// Regression: `first_actions` smaller than `actions` used to shrink the first iteration
+    /// (with `--actions 60` and the default 40, iteration 1 ran 40 actions), against its
+    /// documentation ("the larger of this and `actions`").
+    #[test]
+    fn regression_first_actions_smaller_than_actions_runs_the_larger() {
+        let opts = LearnerOptions {
+            actions: 20,
+            first_actions: 10,
+            iterations: 2,
+            ..Default::default()
+        };
+        assert_eq!((opts.actions_in(1), opts.actions_in(2)), (20, 20));
+        let mut batch = SyntheticBatch::<16>::new(9);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let mut l = L::new(opts).unwrap();
+        l.step(&mut batch, &mut rng).unwrap();
+        assert_eq!(batch.rollouts, 20 * 16, "the first iteration runs the larger count");
+        let larger = LearnerOptions { first_actions: 30, ..opts };
+        assert_eq!(larger.actions_in(1), 30);
     }
 
     #[test]

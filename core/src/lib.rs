@@ -65,7 +65,7 @@ pub use nalgebra::Vector3;
 /// A point or displacement in the arm's frame (metres, z up).
 pub type Vec3 = Vector3<f32>;
 
-/// Capacities of the reference scenario (SCENARIO.md), for users who want the defaults.
+/// Capacities of the reference scenario (docs/scenario.md), for users who want the defaults.
 pub mod reference {
     /// Displacement vectors per action (W).
     pub const WAYPOINTS: usize = 3;

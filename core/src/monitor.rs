@@ -84,9 +84,10 @@ pub struct Monitor {
     dt: f32,
     off_track: u32,
     frozen: [u32; 3],
-    previous: Option<([f32; 3], [f32; 3])>,
+    previous: Option<[f32; 3]>,
     bad_in_row: u8,
     last_good: Option<(Sample, u32)>,
+    recorded: bool,
 }
 
 impl Monitor {
@@ -101,6 +102,15 @@ impl Monitor {
             previous: None,
             bad_in_row: 0,
             last_good: None,
+            recorded: false,
+        }
+    }
+
+    /// Takes the object's position at the start of the trial (tick 0) as the first good
+    /// reading, when it is plausible; it is not a sample.
+    pub fn starting_object(&mut self, p: Sample) {
+        if p.iter().all(|v| v.is_finite()) && self.limits.in_workspace(&p) {
+            self.last_good = Some((p, 0));
         }
     }
 
@@ -154,7 +164,9 @@ impl Monitor {
         // while the arm is clear of the object.
         let clear = self.arm_clear(arm, &state.angles);
         self.frozen_check(state, command, tick, clear)?;
-        if clear && worst.1 > l.max_tracking_error {
+        if !clear {
+            // Near the object the count pauses.
+        } else if worst.1 > l.max_tracking_error {
             self.off_track = self.off_track.saturating_add(1);
             if self.off_track >= l.stall_ticks {
                 return Err(fault(Check::Stall(worst.0), worst.1, l.max_tracking_error));
@@ -165,27 +177,30 @@ impl Monitor {
         Ok(worst.1)
     }
 
-    /// Counts, per joint, the ticks in a row it stayed still while its command moved and it
-    /// was off its command (a joint pressed against an obstacle under a held command is not
-    /// stuck: the command does not move).
+    /// Counts, per joint, the ticks in a row it stayed still while off its command and clear
+    /// of the object (near it, a joint may be pressed against it: the count pauses).
     fn frozen_check(&mut self, state: &JointState, command: &[f32; 3], tick: u32, clear: bool) -> Result<(), MonitorFault> {
         let l = self.limits;
-        let previous = self.previous.replace((state.angles, *command));
+        let previous = self.previous.replace(state.angles);
         if l.frozen_ticks == 0 {
             return Ok(());
         }
-        let Some((previous, previous_cmd)) = previous else { return Ok(()) };
-        for (j, ((((&a, &p), &c), &pc), n)) in state
+        let Some(previous) = previous else { return Ok(()) };
+        for (j, (((&a, &p), &c), n)) in state
             .angles
             .iter()
             .zip(previous.iter())
             .zip(command.iter())
-            .zip(previous_cmd.iter())
             .zip(self.frozen.iter_mut())
             .enumerate()
         {
-            let still = clear && (a - p).abs() < l.frozen_motion && (c - pc).abs() > l.frozen_motion && (a - c).abs() > l.frozen_error;
-            *n = if still { n.saturating_add(1) } else { 0 };
+            // Near the object the count pauses (neither grows nor restarts).
+            let still = (a - p).abs() < l.frozen_motion && (a - c).abs() > l.frozen_error;
+            *n = match (clear, still) {
+                (false, _) => *n,
+                (true, true) => n.saturating_add(1),
+                (true, false) => 0,
+            };
             if *n >= l.frozen_ticks {
                 return Err(MonitorFault {
                     check: Check::Stuck(j),
@@ -216,7 +231,7 @@ impl Monitor {
     ///
     /// # Errors
     /// [`Check::ObjectLost`] when one more bad sample than the policy bridges came in a row,
-    /// or the first reading of the trial is bad (nothing to bridge with).
+    /// or the first sample of the trial is bad (nothing recorded to bridge with).
     pub fn object(&mut self, reading: Result<Sample, ErrorKind>, tick: u32, faults: &mut FaultCounts) -> Result<Reading, MonitorFault> {
         let problem = match reading {
             Err(kind) => Some(kind),
@@ -228,12 +243,13 @@ impl Monitor {
             (None, Ok(p)) => {
                 self.bad_in_row = 0;
                 self.last_good = Some((p, tick));
+                self.recorded = true;
                 Ok(Reading::Good(p))
             }
             (kind, _) => {
                 faults.record(kind.unwrap_or(ErrorKind::Other));
                 self.bad_in_row = self.bad_in_row.saturating_add(1);
-                if self.bad_in_row > self.policy.bridge || self.last_good.is_none() {
+                if self.bad_in_row > self.policy.bridge || !self.recorded {
                     return Err(MonitorFault {
                         check: Check::ObjectLost,
                         tick,
@@ -336,16 +352,20 @@ mod tests {
         };
         let e = m.joints(&arm, &state, &cmd, 120).unwrap_err();
         assert_eq!(e.check, Check::Stall(1));
-        // A joint that does not move at all while its command moves away is stuck after 24
-        // ticks; under a held command it is only pressed against something.
+        // A joint that does not move at all while 0.06 rad off its command, clear of the
+        // object, is stuck after 24 ticks; one that moves is not.
         let mut m = clear_monitor();
+        let wobbling = |t: u32| JointState {
+            angles: [0.0, 0.5 + 0.001 * (t % 2) as f32, -1.0],
+            rates: [0.0; 3],
+        };
         let held = [0.0, 0.56, -1.0];
-        assert!((1..=100).all(|t| m.joints(&arm, &state, &held, t).is_ok()));
+        assert!((1..=100).all(|t| m.joints(&arm, &wobbling(t), &held, t).is_ok()));
         let mut m = clear_monitor();
         let moving = |t: u32| [0.0, 0.56 + 0.001 * t as f32, -1.0];
         let stuck = (1..=41).find(|&t| m.joints(&arm, &state, &moving(t), t).is_err());
         assert_eq!(stuck, Some(25), "24 ticks frozen after the first reading");
-        // Next to the object, the same joint may be pushing it: not judged.
+        // Next to the object, the same joint may be pushing it: the count pauses there.
         let mut m = monitor();
         m.object(Ok(arm.forward(&state.angles).into()), 0, &mut FaultCounts::ZERO.clone())
             .unwrap();

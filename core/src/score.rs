@@ -1,4 +1,4 @@
-//! Scoring a clustering (SCENARIO.md, "Learning"): binary F1 of class 1 under the better of
+//! Scoring a clustering (docs/scenario.md, "Learning"): binary F1 of class 1 under the better of
 //! the two cluster-to-class mappings, the silhouette, and the reward
 //! `R = (1 - alpha) F + alpha S`.
 //!

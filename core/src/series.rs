@@ -138,7 +138,7 @@ pub struct SensorModel {
 }
 
 impl Default for SensorModel {
-    /// SCENARIO.md's sensor: 1 mm resolution, no noise.
+    /// docs/scenario.md's sensor: 1 mm resolution, no noise.
     fn default() -> Self {
         Self {
             resolution: 1e-3,

@@ -62,7 +62,7 @@ impl<const W: usize> Action<W> {
     }
 }
 
-/// Timing and start of a trial (SCENARIO.md, "An action and a trial").
+/// Timing and start of a trial (docs/scenario.md, "An action and a trial").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrialPlan {
     /// End-effector start (m).

@@ -321,6 +321,14 @@ impl Executor {
     {
         let (arm, plan) = (&self.arm, &self.plan);
         let mut monitor = Monitor::new(self.options.monitor, self.options.policy, plan.dt);
+        // Where the object stands at the start: for the monitor only (not a sample), so that
+        // tracking is judged from the first tick. A missing or implausible answer is no fault
+        // here; the samples will tell.
+        match rig.object_position() {
+            Ok(p) => monitor.starting_object(p),
+            Err(e) if hal::Error::kind(&e).is_config() => return Err(TrialError::Hal(e)),
+            Err(_) => {}
+        }
         let mut report = TrialReport::default();
         let mut cmd = self.start.angles;
         let mut cmd_p = self.start.reached;

@@ -48,7 +48,7 @@ use std::time::{Duration, Instant};
 /// the core is bounded; this is generous for a debug build on a loaded 2-core machine.
 const DEADLINE: Duration = Duration::from_secs(20);
 
-/// The executor (checked for the reference sizes of SCENARIO.md by [`new_exec`]).
+/// The executor (checked for the reference sizes of docs/scenario.md by [`new_exec`]).
 type Exec = Executor;
 /// The reference learner type.
 type RefLearner = Learner<3, 50, 16, 20, 20>;

@@ -6,7 +6,7 @@
 //! own noise generator, seeded from the environment and the rollout count, so results do not
 //! depend on thread scheduling: the same seed gives the same bits.
 
-use crate::inject::{FaultsConfig, FaultyRig};
+use crate::inject::{FaultsConfig, FaultyRig, Injected};
 use crate::scenario::{Factor, Scenario};
 use crate::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
 use crate::{SAMPLES, WAYPOINTS};
@@ -22,6 +22,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use std::fmt;
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// One environment: its parameters, its true class and its factor value.
@@ -93,6 +94,8 @@ pub struct SimBench {
     shared: Arc<AtomicU64>,
     /// The latest failed trial, with its reason (for reports).
     last_failure: Option<BenchError>,
+    /// Faults injected so far (the ground truth of injection; zero when it is off).
+    injected: Arc<Mutex<Injected>>,
 }
 
 impl SimBench {
@@ -129,6 +132,7 @@ impl SimBench {
             resting: Vec::new(),
             shared: Arc::new(AtomicU64::new(0)),
             last_failure: None,
+            injected: Arc::new(Mutex::new(Injected::default())),
         })
     }
 
@@ -161,6 +165,11 @@ impl SimBench {
     pub fn set_environments(&mut self, envs: Vec<Environment>) {
         self.resting = vec![None; envs.len()];
         self.envs = envs;
+    }
+
+    /// Faults injected so far (all zero when injection is off).
+    pub fn injected(&self) -> Injected {
+        self.injected.lock().map(|i| *i).unwrap_or_default()
     }
 
     /// The latest failed trial and its reason, if any.
@@ -246,6 +255,9 @@ impl SimBench {
         let (ticks, dt) = (self.exec.ticks(), self.plan().dt);
         let mut rig = FaultyRig::new(world, &self.faults, env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15), ticks, dt);
         let r = self.exec.run_trial(&mut rig, action, &noise, out, &mut faults);
+        if let Ok(mut total) = self.injected.lock() {
+            total.add(&rig.injected);
+        }
         (r, rig.inner.touched, faults)
     }
 

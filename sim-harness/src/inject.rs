@@ -121,7 +121,8 @@ struct TrialFaults {
 }
 
 /// What was injected, by kind (the ground truth that tests compare detection with).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Injected {
     /// Trial attempts with a stuck joint.
     pub stuck: u32,
@@ -153,6 +154,34 @@ pub struct FaultyRig<'a, R> {
     nan_pending: bool,
     /// What was injected so far.
     pub injected: Injected,
+}
+
+impl Injected {
+    /// Adds `other`, field by field.
+    pub fn add(&mut self, o: &Self) {
+        self.stuck += o.stuck;
+        self.offset += o.offset;
+        self.nan += o.nan;
+        self.timeout += o.timeout;
+        self.actuator += o.actuator;
+        self.dropout += o.dropout;
+        self.outlier += o.outlier;
+    }
+
+    /// `name count` pairs of the non-zero fields ("none" when nothing was injected).
+    pub fn line(&self) -> String {
+        let all = [
+            ("stuck_joint", self.stuck),
+            ("encoder_offset", self.offset),
+            ("nan_telemetry", self.nan),
+            ("timeout", self.timeout),
+            ("actuator_fault", self.actuator),
+            ("sensor_dropout", self.dropout),
+            ("outlier", self.outlier),
+        ];
+        let parts: Vec<String> = all.iter().filter(|(_, v)| *v > 0).map(|(n, v)| format!("{n} {v}")).collect();
+        if parts.is_empty() { "none".into() } else { parts.join(", ") }
+    }
 }
 
 impl<'a, R> FaultyRig<'a, R> {

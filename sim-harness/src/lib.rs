@@ -7,10 +7,12 @@
 //! | module | what it holds |
 //! | --- | --- |
 //! | [`scenario`] | scenario files -> validated configuration |
+//! | [`checkpoint`] | results.json after every seed; `--resume` refuses edited files |
 //! | [`inject`] | deterministic fault injection around a rig |
 //! | [`world`] | one rapier world (arm from the URDF, cube, ground, rover) as a per-trial rig |
 //! | [`bench`](mod@bench) | the batch interface over many worlds: factor sampling, parallel rollouts |
 //! | [`runner`] | seeds of the learner, held-out scoring, results |
+//! | [`output`] | atomic file writes, the output folder check |
 //! | [`report`] | tables, JSON, CSV |
 //! | [`phases`] | where a rollout's time goes, tick by tick, by phase of the trial |
 //! | [`plot`] | reward curves and clustered series as PNG and SVG |
@@ -18,7 +20,9 @@
 
 pub mod bench;
 pub mod budget;
+pub mod checkpoint;
 pub mod inject;
+pub mod output;
 pub mod phases;
 pub mod plot;
 pub mod report;

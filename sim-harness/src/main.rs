@@ -15,6 +15,7 @@ use causal_probe_sim::runner::{self, SeedResult};
 use causal_probe_sim::scenario::{Factor, Scenario, case_file};
 use causal_probe_sim::world::World;
 use causal_probe_sim::{ENVIRONMENTS, SAMPLES, SimAction, SimSeries, WAYPOINTS, budget, plot};
+use causal_probe_sim::{checkpoint, output};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand_core::SeedableRng;
@@ -55,7 +56,7 @@ impl From<Case> for Factor {
 enum Profile {
     /// 1 mm sensor and the measured best learner options (the scenario file as it is).
     Default,
-    /// Exact positions and the paper's method as SCENARIO.md fixes it (no options beyond it).
+    /// Exact positions and the paper's method as docs/scenario.md fixes it (no options beyond it).
     Paper,
 }
 
@@ -82,13 +83,19 @@ struct ScenarioArgs {
     /// Turn off the exact speed shortcut (untouched rollouts answered from a cube-only world).
     #[arg(long)]
     no_shortcuts: bool,
-    /// Carry the best action so far into every iteration.
+    /// Carry the best action so far into every iteration (default profile: on).
+    #[arg(long, overrides_with = "no_keep_best")]
+    keep_best: bool,
+    /// Do not carry the best action so far into later iterations.
     #[arg(long)]
-    keep_best: Option<bool>,
-    /// No CEM update after an iteration where every action tied.
+    no_keep_best: bool,
+    /// No CEM update after an iteration where every action tied (default profile: on).
+    #[arg(long, overrides_with = "no_hold_uninformative")]
+    hold_uninformative: bool,
+    /// Update the CEM after every iteration, even when every action tied.
     #[arg(long)]
-    hold_uninformative: Option<bool>,
-    /// Actions in the first iteration (0 = --actions).
+    no_hold_uninformative: bool,
+    /// Actions in the first iteration (the larger of this and --actions; 0 = --actions).
     #[arg(long)]
     first_actions: Option<usize>,
     /// Score the best K actions of each iteration again on fresh environments (0 = off).
@@ -143,6 +150,10 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out/run")]
         out: PathBuf,
+        /// Keep the seeds an earlier run wrote to --out (results.json is rewritten after every
+        /// seed) and run only the missing ones.
+        #[arg(long)]
+        resume: bool,
     },
     /// The paper's Tables 2-4: 3 cases x 10/20/40/60 actions, beside the paper's numbers.
     Reproduce(ReproduceArgs),
@@ -190,10 +201,37 @@ enum Command {
     },
 }
 
+/// On SIGINT or SIGTERM: wait for the file being written, say how to go on, exit 130.
+fn exit_cleanly_on_signals() {
+    let handler = || {
+        let _no_more_writes = output::hold_writes();
+        eprintln!(
+            "interrupted: every file written is complete; results.json holds the finished seeds. Run the same command with --resume to go on."
+        );
+        std::process::exit(130);
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        eprintln!("warning: cannot install the signal handler: {e}");
+    }
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    exit_cleanly_on_signals();
+    // Exit codes: 0 done, 1 any error (bad flag, bad scenario, failed run), 130 interrupted.
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::FAILURE } else { ExitCode::SUCCESS };
+        }
+    };
     let result = match cli.command {
-        Command::Run { scenario, seeds, out } => cmd_run(&scenario, seeds, &out),
+        Command::Run {
+            scenario,
+            seeds,
+            out,
+            resume,
+        } => cmd_run(&scenario, seeds, &out, resume),
         Command::Reproduce(args) => cmd_reproduce(&args),
         Command::Classify {
             results,
@@ -232,6 +270,20 @@ fn main() -> ExitCode {
     }
 }
 
+/// `n thing` or `n things`.
+fn plural(n: u64, thing: &str) -> String {
+    if n == 1 { format!("1 {thing}") } else { format!("{n} {thing}s") }
+}
+
+/// A `--flag` / `--no-flag` pair: `Some(true)`, `Some(false)`, or `None` (the file decides).
+fn switch(yes: bool, no: bool) -> Option<bool> {
+    match (yes, no) {
+        (true, _) => Some(true),
+        (_, true) => Some(false),
+        _ => None,
+    }
+}
+
 fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
     let path = a.scenario.clone().unwrap_or_else(|| case_file(a.case.into()));
     let mut s = Scenario::load(&path).map_err(|e| e.to_string())?;
@@ -247,10 +299,10 @@ fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
     if a.no_shortcuts {
         s.world.share_untouched = false;
     }
-    if let Some(v) = a.keep_best {
+    if let Some(v) = switch(a.keep_best, a.no_keep_best) {
         s.learning.keep_best = v;
     }
-    if let Some(v) = a.hold_uninformative {
+    if let Some(v) = switch(a.hold_uninformative, a.no_hold_uninformative) {
         s.learning.hold_when_uninformative = v;
     }
     if let Some(v) = a.first_actions {
@@ -270,7 +322,16 @@ fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
     Ok(s)
 }
 
+/// A progress bar on a terminal; elsewhere (a log, CI) a line every 10 s: done, total, ETA.
 fn progress(total: u64, what: &str) -> ProgressBar {
+    use std::io::IsTerminal as _;
+    if !std::io::stderr().is_terminal() {
+        let pb = ProgressBar::hidden();
+        pb.set_length(total);
+        let (bar, what) = (pb.clone(), what.to_string());
+        std::thread::spawn(move || progress_lines(&bar, &what));
+        return pb;
+    }
     let pb = ProgressBar::new(total);
     if let Ok(style) = ProgressStyle::with_template("{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} rollouts, eta {eta}") {
         pb.set_style(style);
@@ -279,51 +340,36 @@ fn progress(total: u64, what: &str) -> ProgressBar {
     pb
 }
 
-fn mkdir(dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))
+/// Prints `bar`'s progress every 10 s until it finishes (for output that is not a terminal).
+fn progress_lines(bar: &ProgressBar, what: &str) {
+    let started = Instant::now();
+    loop {
+        for _ in 0..100 {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+            if bar.is_finished() {
+                return;
+            }
+        }
+        let (done, total) = (bar.position(), bar.length().unwrap_or(0));
+        let secs = started.elapsed().as_secs_f64();
+        let eta = if done > 0 {
+            secs * (total.saturating_sub(done)) as f64 / done as f64
+        } else {
+            f64::NAN
+        };
+        eprintln!("{what}: {done}/{total} rollouts, {secs:.0} s elapsed, eta {eta:.0} s");
+    }
 }
 
-/// Runs `seeds` seeds of a scenario with a progress bar.
-fn run_seeds(s: &Scenario, seeds: u64, label: &str) -> Result<Vec<SeedResult>, String> {
-    run_seeds_after(s, seeds, label, Vec::new())
-}
-
-/// The seeds below `seeds` that `file` (an earlier `results.json` of the same row) holds, for
-/// `reproduce --resume`; none when the file does not exist.
-///
-/// # Errors
-/// The file is unreadable, not a results file, or was made with another scenario or version.
-fn earlier_seeds(file: &Path, s: &Scenario, seeds: u64) -> Result<Vec<SeedResult>, String> {
-    if !file.exists() {
-        return Ok(Vec::new());
-    }
-    let stored = report::read_results(file)?;
-    if stored.version != env!("CARGO_PKG_VERSION") {
-        return Err(format!(
-            "{}: written by version {}, this is {}: cannot resume (remove it or run without --resume)",
-            file.display(),
-            stored.version,
-            env!("CARGO_PKG_VERSION")
-        ));
-    }
-    let mut stored_scenario = stored.scenario.clone();
-    stored_scenario.source.clone_from(&s.source); // the file it came from is not stored
-    if &stored_scenario != s {
-        return Err(format!(
-            "{}: made with a different scenario than this run's: cannot resume (remove it or run without --resume)",
-            file.display()
-        ));
-    }
-    stored
-        .runs
-        .iter()
-        .filter(|r| r.seed < seeds)
-        .map(|r| report::seed_from_json(r).map_err(|e| format!("{}: {e}", file.display())))
-        .collect()
-}
-
-/// Runs seeds `0..seeds`, reusing the results in `earlier` for the seeds it holds.
-fn run_seeds_after(s: &Scenario, seeds: u64, label: &str, earlier: Vec<SeedResult>) -> Result<Vec<SeedResult>, String> {
+/// Runs seeds `0..seeds`, reusing the results in `earlier` for the seeds it holds; with a
+/// `checkpoint` folder, rewrites its results.json after every new seed.
+fn run_seeds_after(
+    s: &Scenario,
+    seeds: u64,
+    label: &str,
+    earlier: Vec<SeedResult>,
+    checkpoint: Option<&Path>,
+) -> Result<Vec<SeedResult>, String> {
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
     let l = &s.learning;
     let o = s.learner_options();
@@ -342,6 +388,9 @@ fn run_seeds_after(s: &Scenario, seeds: u64, label: &str, earlier: Vec<SeedResul
         let r = runner::run_seed(s, &asset, seed, on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
         pb.inc(l.heldout_environments as u64);
         results.push(r);
+        if let Some(dir) = checkpoint {
+            checkpoint::write(dir, s, &results)?;
+        }
     }
     pb.finish_and_clear();
     Ok(results)
@@ -352,9 +401,8 @@ fn dt_sample(s: &Scenario) -> f64 {
 }
 
 fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &str) -> Result<(), String> {
-    mkdir(out)?;
-    let json = serde_json::to_string_pretty(&report::results_json(s, results)).map_err(|e| format!("results.json: {e}"))?;
-    report::write(&out.join("results.json"), &json)?;
+    output::prepare_dir(out)?;
+    checkpoint::write(out, s, results)?;
     report::write(
         &out.join("history.csv"),
         &report::history_csv(results).map_err(|e| format!("history.csv: {e}"))?,
@@ -383,25 +431,39 @@ fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &s
     Ok(())
 }
 
-fn cmd_run(a: &ScenarioArgs, seeds: u64, out: &Path) -> Result<(), String> {
+fn cmd_run(a: &ScenarioArgs, seeds: u64, out: &Path, resume: bool) -> Result<(), String> {
     if seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
     let s = load_scenario(a)?;
+    output::prepare_dir(out)?;
+    let earlier = if resume {
+        checkpoint::earlier_seeds(&out.join("results.json"), &s, seeds)?
+    } else {
+        Vec::new()
+    };
     let started = Instant::now();
     println!(
-        "causal-probe run: case {} ({}), {} actions x {} iterations x {} environments, sensor resolution {} m, {} seeds",
+        "causal-probe run: case {} ({}), {} actions x {} iterations x {} environments, sensor resolution {} m, {}",
         s.case.name,
         s.source.as_ref().map_or("built-in".into(), |p| p.display().to_string()),
         s.learning.actions,
         s.learning.iterations,
         s.learning.environments,
         s.sensor.resolution,
-        seeds
+        plural(seeds, "seed")
     );
-    let results = run_seeds(&s, seeds, &format!("{} {}", s.case.name, s.learning.actions))?;
+    if s.faults.enabled() {
+        println!("injecting faults: {:?}", s.faults);
+    }
+    let results = run_seeds_after(&s, seeds, &format!("{} {}", s.case.name, s.learning.actions), earlier, Some(out))?;
     print!("{}", report::seeds_table(&results));
-    let title = format!("{}: {} actions per iteration, {} seeds", s.case.name, s.learning.actions, seeds);
+    let title = format!(
+        "{}: {} actions per iteration, {}",
+        s.case.name,
+        s.learning.actions,
+        plural(seeds, "seed")
+    );
     write_run_outputs(&s, &results, out, &title)?;
     let rollouts: u64 = results.iter().map(|r| r.rollouts).sum();
     let secs = started.elapsed().as_secs_f64();
@@ -437,7 +499,7 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
     if seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
-    mkdir(out)?;
+    output::prepare_dir(out)?;
     let started = Instant::now();
     let mut md = String::from("# causal-probe reproduction of Tables 2-4\n\n");
     md.push_str(&format!("Command: `causal-probe reproduce --seeds {seeds}`; R/F/S = mean over seeds of the best action of the last iteration; held-out = that action on fresh environments.\n\n"));
@@ -458,8 +520,10 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
                     envs: None,
                     profile,
                     no_shortcuts: false,
-                    keep_best: None,
-                    hold_uninformative: None,
+                    keep_best: false,
+                    no_keep_best: false,
+                    hold_uninformative: false,
+                    no_hold_uninformative: false,
                     first_actions: None,
                     rescore: if profile == Profile::Paper { None } else { rescore },
                     faults: Vec::new(),
@@ -467,12 +531,13 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
                 let s = load_scenario(&args)?;
                 let label = format!("{} {} {m}", s.case.name, profile_label(profile, rescore));
                 let sub = out.join(format!("{}-{}-{m}", s.case.name, profile_label(profile, rescore)));
+                output::prepare_dir(&sub)?;
                 let earlier = if resume {
-                    earlier_seeds(&sub.join("results.json"), &s, seeds)?
+                    checkpoint::earlier_seeds(&sub.join("results.json"), &s, seeds)?
                 } else {
                     Vec::new()
                 };
-                let results = run_seeds_after(&s, seeds, &label, earlier)?;
+                let results = run_seeds_after(&s, seeds, &label, earlier, Some(&sub))?;
                 write_run_outputs(&s, &results, &sub, &label)?;
                 let row = TableRow {
                     actions: m,
@@ -678,7 +743,7 @@ fn cmd_bench(a: &ScenarioArgs, rollouts: usize, learned: &[PathBuf]) -> Result<(
         100.0 * physics.as_secs_f64() / single
     );
     println!(
-        "  all {} threads:     {:.1} rollouts/s with the untouched shortcut, {:.1} without: x{:.2} ({batches} batches of {ENVIRONMENTS}; {mismatches} batches differ)",
+        "  {} threads:         {:.1} rollouts/s with the untouched shortcut, {:.1} without: x{:.2} ({batches} batches of {ENVIRONMENTS}; {mismatches} batches differ)",
         rayon::current_num_threads(),
         n / parallel[0],
         n / parallel[1],

@@ -2,6 +2,7 @@
 //! and a learned action's clustered time series (Figure 5). Text uses the DejaVu Sans font
 //! shipped in `assets/fonts`, so no system fonts are needed.
 
+use crate::output::write_with;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -26,10 +27,6 @@ const COLOURS: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
 ];
-
-fn err(path: &Path, e: impl std::fmt::Display) -> String {
-    format!("{}: cannot draw: {e}", path.display())
-}
 
 fn draw_curves<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, title: &str, curves: &[(String, Vec<f64>)]) -> Result<(), String>
 where
@@ -87,9 +84,13 @@ where
 pub fn reward_curves(stem: &Path, title: &str, curves: &[(String, Vec<f64>)]) -> Result<(), String> {
     register_font();
     let png = stem.with_extension("png");
-    draw_curves(BitMapBackend::new(&png, (800, 520)).into_drawing_area(), title, curves).map_err(|e| err(&png, e))?;
+    write_with(&png, |tmp| {
+        draw_curves(BitMapBackend::new(tmp, (800, 520)).into_drawing_area(), title, curves).map_err(std::io::Error::other)
+    })?;
     let svg = stem.with_extension("svg");
-    draw_curves(SVGBackend::new(&svg, (800, 520)).into_drawing_area(), title, curves).map_err(|e| err(&svg, e))
+    write_with(&svg, |tmp| {
+        draw_curves(SVGBackend::new(tmp, (800, 520)).into_drawing_area(), title, curves).map_err(std::io::Error::other)
+    })
 }
 
 /// One clustered series: samples, cluster label, true class.
@@ -160,7 +161,11 @@ where
 pub fn clustered_series(stem: &Path, title: &str, series: &[LabelledSeries], dt: f64) -> Result<(), String> {
     register_font();
     let png = stem.with_extension("png");
-    draw_series(BitMapBackend::new(&png, (800, 520)).into_drawing_area(), title, series, dt).map_err(|e| err(&png, e))?;
+    write_with(&png, |tmp| {
+        draw_series(BitMapBackend::new(tmp, (800, 520)).into_drawing_area(), title, series, dt).map_err(std::io::Error::other)
+    })?;
     let svg = stem.with_extension("svg");
-    draw_series(SVGBackend::new(&svg, (800, 520)).into_drawing_area(), title, series, dt).map_err(|e| err(&svg, e))
+    write_with(&svg, |tmp| {
+        draw_series(SVGBackend::new(tmp, (800, 520)).into_drawing_area(), title, series, dt).map_err(std::io::Error::other)
+    })
 }

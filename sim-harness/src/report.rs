@@ -2,6 +2,7 @@
 //! centroids, the held-out scores and the scenario itself), `history.csv`, and the markdown
 //! tables of `reproduce` beside the paper's numbers.
 
+use crate::inject::Injected;
 use crate::runner::{HeldOut, SeedResult, mean_final, mean_heldout, mean_last_iteration};
 use crate::scenario::{Factor, Scenario};
 use crate::{SimAction, SimLearned, SimSeries};
@@ -172,6 +173,9 @@ pub struct SeedJson {
     /// before fault handling).
     #[serde(default)]
     pub faults: FaultCounts,
+    /// Faults the harness injected: the ground truth to compare `faults` with.
+    #[serde(default)]
+    pub injected: Injected,
 }
 
 impl From<&IterationJson> for IterationRecord {
@@ -217,6 +221,7 @@ pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, String> {
         rollouts: j.rollouts,
         seconds: j.seconds,
         faults: j.faults,
+        injected: j.injected,
     })
 }
 
@@ -242,12 +247,58 @@ pub struct SummaryJson {
 pub struct ResultsJson {
     /// Program version.
     pub version: String,
+    /// How and when the file was written (not covered by `checksum`).
+    #[serde(default)]
+    pub provenance: Provenance,
+    /// FNV-1a 64 of `version`, `scenario`, `summary` and `runs` as compact JSON, in hex: a
+    /// file edited by hand no longer matches (empty in files written before it existed).
+    #[serde(default)]
+    pub checksum: String,
     /// The scenario the runs used (every number).
     pub scenario: Scenario,
     /// Means.
     pub summary: SummaryJson,
     /// Per seed.
     pub runs: Vec<SeedJson>,
+}
+
+/// Where a results file came from.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Provenance {
+    /// The command line, program name first.
+    pub command: Vec<String>,
+    /// The git commit the program was built from, when it was built in a git checkout.
+    pub commit: Option<String>,
+    /// When the file was written (seconds since 1970-01-01 UTC).
+    pub written_unix: u64,
+}
+
+impl Provenance {
+    /// This process's command line, build commit and the current time.
+    pub fn now() -> Self {
+        Self {
+            command: std::env::args().collect(),
+            commit: option_env!("CAUSAL_PROBE_COMMIT").map(str::to_string),
+            written_unix: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+        }
+    }
+}
+
+/// The checksum of a results file's content (see [`ResultsJson::checksum`]).
+///
+/// # Errors
+/// The content cannot be serialised (never for data this program made).
+pub fn results_checksum(r: &ResultsJson) -> Result<String, String> {
+    let bytes = serde_json::to_vec(&(&r.version, &r.scenario, &r.summary, &r.runs)).map_err(|e| e.to_string())?;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    Ok(format!("{h:016x}"))
 }
 
 /// Builds the stored form of a set of seed results.
@@ -265,10 +316,13 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             rollouts: r.rollouts,
             seconds: r.seconds,
             faults: r.faults,
+            injected: r.injected,
         })
         .collect();
-    ResultsJson {
+    let mut r = ResultsJson {
         version: env!("CARGO_PKG_VERSION").into(),
+        provenance: Provenance::now(),
+        checksum: String::new(),
         scenario: scenario.clone(),
         summary: SummaryJson {
             seeds: results.len(),
@@ -279,7 +333,9 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             seconds: results.iter().map(|r| r.seconds).sum(),
         },
         runs,
-    }
+    };
+    r.checksum = results_checksum(&r).unwrap_or_default();
+    r
 }
 
 /// `history.csv`: one row per seed and iteration.
@@ -335,9 +391,12 @@ pub fn read_results(path: &Path) -> Result<ResultsJson, String> {
     serde_json::from_str(&text).map_err(|e| format!("{}: not a results.json: {e}", path.display()))
 }
 
-/// Writes a text file, naming it in the error.
+/// Writes a text file atomically ([`crate::output::write_atomic`]), naming it in the error.
+///
+/// # Errors
+/// The file and what failed.
 pub fn write(path: &Path, text: &str) -> Result<(), String> {
-    std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    crate::output::write_atomic(path, text.as_bytes())
 }
 
 /// The paper's Tables 2-4: (actions, R, F, S).
@@ -436,6 +495,9 @@ pub fn seeds_table(results: &[SeedResult]) -> String {
     let _ = writeln!(s, "mean | {fr:.3} {ff:.3} {fs:.3} | {mr:16.3} | {hr:>6.3} {hf:>5.3} {hs:>5.3} |");
     for r in results {
         let _ = writeln!(s, "seed {} faults: {}", r.seed, faults_line(&r.faults));
+        if r.injected != Injected::default() {
+            let _ = writeln!(s, "seed {} injected: {}", r.seed, r.injected.line());
+        }
     }
     s
 }

@@ -2,6 +2,7 @@
 //! the final best action scored on fresh held-out environments it never saw.
 
 use crate::bench::{BenchError, Environment, SimBench};
+use crate::inject::Injected;
 use crate::scenario::Scenario;
 use crate::world::{ArmAsset, SimError};
 use crate::{HELDOUT, SAMPLES, SimLearned, SimLearner, SimSeries};
@@ -101,6 +102,8 @@ pub struct SeedResult {
     pub seconds: f64,
     /// Every fault counted, learning and held-out evaluation together.
     pub faults: FaultCounts,
+    /// Faults the harness injected (the ground truth; zero when injection is off).
+    pub injected: Injected,
 }
 
 impl SeedResult {
@@ -183,6 +186,7 @@ pub fn run_seed(
         rollouts: counter.load(std::sync::atomic::Ordering::Relaxed),
         seconds: started.elapsed().as_secs_f64(),
         faults,
+        injected: bench.injected(),
     })
 }
 

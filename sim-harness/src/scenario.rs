@@ -1,6 +1,6 @@
 //! Scenario files (`assets/scenarios/*.toml`) -> validated configuration.
 //!
-//! Every number of SCENARIO.md lives in a scenario file; the built-in defaults are the same
+//! Every number of docs/scenario.md lives in a scenario file; the built-in defaults are the same
 //! numbers, so a file only has to name what it changes. Unknown fields are rejected, and
 //! every bad value is reported with the file, the field and the value.
 

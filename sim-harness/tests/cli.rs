@@ -113,6 +113,8 @@ fn small_run_writes_every_output_and_classify_reads_it() {
 fn without_times(path: &std::path::Path) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     v["summary"]["seconds"] = serde_json::Value::Null;
+    v["provenance"] = serde_json::Value::Null;
+    v["checksum"] = serde_json::Value::Null;
     for r in v["runs"].as_array_mut().unwrap() {
         r["seconds"] = serde_json::Value::Null;
     }
@@ -161,5 +163,208 @@ fn reproduce_resume_equals_one_uninterrupted_run() {
         "--resume",
     ]);
     assert!(!ok && err.contains("results.json") && err.contains("different scenario"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A tiny run: 2 actions x 2 iterations x 4 environments per seed.
+const TINY: [&str; 10] = [
+    "--case",
+    "mass",
+    "--actions",
+    "2",
+    "--first-actions",
+    "2",
+    "--iterations",
+    "2",
+    "--envs",
+    "4",
+];
+
+#[test]
+fn run_resume_refuses_an_edited_results_file() {
+    let dir = std::env::temp_dir().join(format!("causal-probe-edit-{}", std::process::id()));
+    let out = dir.to_str().unwrap();
+    let mut args = vec!["run", "--seeds", "2", "--out", out];
+    args.extend_from_slice(&TINY);
+    let (ok, _, err) = run(&args);
+    assert!(ok, "{err}");
+    let file = dir.join("results.json");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["runs"][1]["heldout"]["reward"] = serde_json::json!(0.42);
+    std::fs::write(&file, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let mut again = args.clone();
+    again[2] = "3";
+    again.push("--resume");
+    let (ok, _, err) = run(&again);
+    assert!(!ok && err.contains("results.json") && err.contains("checksum"), "{err}");
+    // Without a checksum (as in older files) the summary must still follow from the runs.
+    v["checksum"] = serde_json::json!("");
+    std::fs::write(&file, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let (ok, _, err) = run(&again);
+    assert!(!ok && err.contains("summary.heldout_rfs"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Starts the program, kills it with SIGKILL after `ms` milliseconds (if it still runs), and
+/// checks that every results.json in `dir` is whole. True when the run had finished.
+fn run_or_kill(args: &[&str], ms: u64, dir: &std::path::Path) -> bool {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_causal-probe"))
+        .args(args)
+        .env("CAUSAL_PROBE_WRITE_DELAY_MS", "150")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_millis(ms);
+    let finished = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success(), "{args:?} failed: {status}");
+            break true;
+        }
+        if std::time::Instant::now() >= deadline {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            break false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    for entry in walk(dir) {
+        if entry.file_name().is_some_and(|n| n == "results.json") {
+            let text = std::fs::read_to_string(&entry).unwrap();
+            assert!(!text.is_empty(), "{} is empty", entry.display());
+            serde_json::from_str::<serde_json::Value>(&text).unwrap_or_else(|e| panic!("{} is partial: {e}", entry.display()));
+        }
+    }
+    finished
+}
+
+fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Kills `args` at pseudo-random moments, resuming each time, until it finishes; returns the
+/// number of kills.
+fn kill_and_resume(args: &[&str], dir: &std::path::Path, seed: u64, kills: usize, spread_ms: u64) -> usize {
+    let mut x = seed;
+    for (killed, attempt) in (0..200).enumerate() {
+        x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        // Kill often until `kills` kills happened, then let it finish.
+        let ms = if killed < kills { 100 + (x >> 33) % spread_ms } else { 600_000 };
+        let mut a: Vec<&str> = args.to_vec();
+        if attempt > 0 {
+            a.push("--resume");
+        }
+        if run_or_kill(&a, ms, dir) {
+            return killed;
+        }
+    }
+    panic!("{args:?} never finished");
+}
+
+/// SIGKILL at random moments (some during a write), resumed each time, ends with the
+/// results of one uninterrupted run, and no reader ever sees a partial results.json.
+#[test]
+fn killed_runs_resume_to_the_results_of_an_uninterrupted_run() {
+    let dir = std::env::temp_dir().join(format!("causal-probe-kill-{}", std::process::id()));
+    let (killed, fresh) = (dir.join("killed"), dir.join("fresh"));
+    let args = |out: &std::path::Path| {
+        let mut a = vec![
+            "run".to_string(),
+            "--seeds".into(),
+            "8".into(),
+            "--out".into(),
+            out.to_str().unwrap().to_string(),
+        ];
+        a.extend(TINY.iter().map(|s| s.to_string()));
+        a
+    };
+    let (ka, fa) = (args(&killed), args(&fresh));
+    let ka: Vec<&str> = ka.iter().map(String::as_str).collect();
+    let fa: Vec<&str> = fa.iter().map(String::as_str).collect();
+    let kills = kill_and_resume(&ka, &killed, 7, 10, 900);
+    assert!(kills >= 10, "only {kills} kills");
+    let (ok, _, err) = run(&fa);
+    assert!(ok, "{err}");
+    assert_eq!(
+        without_times(&killed.join("results.json")),
+        without_times(&fresh.join("results.json"))
+    );
+    assert_eq!(
+        std::fs::read_to_string(killed.join("history.csv")).unwrap(),
+        std::fs::read_to_string(fresh.join("history.csv")).unwrap()
+    );
+    let left: Vec<_> = walk(&killed)
+        .into_iter()
+        .filter(|p| p.to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// R-7 for `reproduce`: a row's finished seeds survive a kill.
+#[test]
+fn killed_reproductions_resume_to_the_results_of_an_uninterrupted_one() {
+    let dir = std::env::temp_dir().join(format!("causal-probe-kill-rep-{}", std::process::id()));
+    let (killed, fresh) = (dir.join("killed"), dir.join("fresh"));
+    let small = [
+        "--cases",
+        "mass",
+        "--actions",
+        "2",
+        "--iterations",
+        "1",
+        "--profiles",
+        "default",
+        "--seeds",
+        "5",
+    ];
+    let args = |out: &std::path::Path| {
+        let mut a = vec!["reproduce".to_string(), "--out".into(), out.to_str().unwrap().to_string()];
+        a.extend(small.iter().map(|s| s.to_string()));
+        a
+    };
+    let (ka, fa) = (args(&killed), args(&fresh));
+    let ka: Vec<&str> = ka.iter().map(String::as_str).collect();
+    let fa: Vec<&str> = fa.iter().map(String::as_str).collect();
+    let kills = kill_and_resume(&ka, &killed, 11, 10, 2500);
+    assert!(kills >= 10, "only {kills} kills");
+    let (ok, _, err) = run(&fa);
+    assert!(ok, "{err}");
+    let row = |d: &std::path::Path| d.join("mass-default-2");
+    assert_eq!(
+        without_times(&row(&killed).join("results.json")),
+        without_times(&row(&fresh).join("results.json"))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigint_finishes_the_write_and_exits_130_saying_how_to_resume() {
+    let dir = std::env::temp_dir().join(format!("causal-probe-int-{}", std::process::id()));
+    let mut args = vec!["run", "--seeds", "50", "--out", dir.to_str().unwrap()];
+    args.extend_from_slice(&TINY);
+    let child = Command::new(env!("CARGO_BIN_EXE_causal-probe"))
+        .args(&args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("--resume"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

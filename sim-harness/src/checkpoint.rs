@@ -1,0 +1,73 @@
+//! Runs that never lose work: `results.json` is rewritten atomically after every seed, and
+//! `--resume` reads the seeds back, refusing a file of another version or scenario, or one
+//! whose content no longer matches its checksum or its own summary (edited by hand).
+
+use crate::report::{self, ResultsJson};
+use crate::runner::SeedResult;
+use crate::scenario::Scenario;
+use std::path::Path;
+
+/// Writes `dir/results.json` for the seeds finished so far (atomically).
+///
+/// # Errors
+/// The file and what failed.
+pub fn write(dir: &Path, scenario: &Scenario, results: &[SeedResult]) -> Result<(), String> {
+    let json = serde_json::to_string_pretty(&report::results_json(scenario, results)).map_err(|e| format!("results.json: {e}"))?;
+    report::write(&dir.join("results.json"), &json)
+}
+
+/// The seeds below `seeds` that `file` (an earlier `results.json` of the same run) holds; none
+/// when the file does not exist.
+///
+/// # Errors
+/// The file is unreadable, not a results file, of another version or scenario, or edited.
+pub fn earlier_seeds(file: &Path, s: &Scenario, seeds: u64) -> Result<Vec<SeedResult>, String> {
+    if !file.exists() {
+        return Ok(Vec::new());
+    }
+    let refuse = |why: String| format!("{}: {why}: cannot resume (remove it or run without --resume)", file.display());
+    let stored = report::read_results(file)?;
+    if stored.version != env!("CARGO_PKG_VERSION") {
+        return Err(refuse(format!(
+            "written by version {}, this is {}",
+            stored.version,
+            env!("CARGO_PKG_VERSION")
+        )));
+    }
+    let mut stored_scenario = stored.scenario.clone();
+    stored_scenario.source.clone_from(&s.source); // the file it came from is not stored
+    if &stored_scenario != s {
+        return Err(refuse("made with a different scenario than this run's".into()));
+    }
+    let runs: Vec<SeedResult> = stored
+        .runs
+        .iter()
+        .map(|r| report::seed_from_json(r).map_err(|e| format!("{}: {e}", file.display())))
+        .collect::<Result<_, _>>()?;
+    verify(&stored, &runs).map_err(refuse)?;
+    Ok(runs.into_iter().filter(|r| r.seed < seeds).collect())
+}
+
+/// Checks a stored file against its checksum and its summary against its runs.
+fn verify(stored: &ResultsJson, runs: &[SeedResult]) -> Result<(), String> {
+    if !stored.checksum.is_empty() && report::results_checksum(stored)? != stored.checksum {
+        return Err("its content does not match its checksum (edited after it was written?)".into());
+    }
+    let again = report::results_json(&stored.scenario, runs).summary;
+    let (a, b) = (&stored.summary, &again);
+    let same = |x: &[f64; 3], y: &[f64; 3]| x.map(f64::to_bits) == y.map(f64::to_bits);
+    let fields: [(&str, bool); 5] = [
+        ("summary.seeds", a.seeds == b.seeds),
+        ("summary.final_rfs", same(&a.final_rfs, &b.final_rfs)),
+        (
+            "summary.last_iteration_mean_rfs",
+            same(&a.last_iteration_mean_rfs, &b.last_iteration_mean_rfs),
+        ),
+        ("summary.heldout_rfs", same(&a.heldout_rfs, &b.heldout_rfs)),
+        ("summary.rollouts", a.rollouts == b.rollouts),
+    ];
+    match fields.iter().find(|(_, same)| !same) {
+        Some((field, _)) => Err(format!("`{field}` does not follow from its runs (edited after it was written?)")),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,139 @@
+//! Output files that no reader ever sees half-written: every file is written to a temporary
+//! file in the same folder, flushed to disk, then renamed over its name (and the folder is
+//! flushed), so a crash or a kill leaves either the old file or the new one. A lock held
+//! during each write lets a signal handler wait for the write in progress before exiting.
+
+use std::fs::{self, File};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Held while a file is being written and renamed (see [`hold_writes`]).
+static WRITING: Mutex<()> = Mutex::new(());
+
+/// Waits for the write in progress, if any, and keeps further writes from starting while the
+/// guard lives (for an orderly exit on a signal).
+pub fn hold_writes() -> std::sync::MutexGuard<'static, ()> {
+    WRITING.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Test hook: `CAUSAL_PROBE_WRITE_DELAY_MS` widens the window between writing a temporary file
+/// and renaming it, so the kill tests can land in the middle of a write.
+fn write_delay() {
+    if let Some(ms) = std::env::var("CAUSAL_PROBE_WRITE_DELAY_MS").ok().and_then(|v| v.parse().ok()) {
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+    }
+}
+
+/// The temporary name of `path` while it is written (hidden, same folder, same extension, so
+/// writers that pick a format by extension still do).
+fn temp_path(path: &Path) -> PathBuf {
+    let stem = path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    path.with_file_name(format!(".{stem}.tmp-{}{ext}", std::process::id()))
+}
+
+/// Writes `bytes` to `path` atomically (temp file, fsync, rename, fsync of the folder).
+///
+/// # Errors
+/// The file's name and what failed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    write_with(path, |tmp| {
+        let mut f = File::create(tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })
+}
+
+/// Runs `make` to produce the file at a temporary path, then moves it into place atomically
+/// (for writers that want a path, such as the plotting library).
+///
+/// # Errors
+/// The file's name and what failed.
+pub fn write_with(path: &Path, make: impl FnOnce(&Path) -> std::io::Result<()>) -> Result<(), String> {
+    let err = |what: &str, e: &dyn std::fmt::Display| format!("{}: cannot {what}: {e}", path.display());
+    let tmp = temp_path(path);
+    let _guard = hold_writes();
+    let made = make(&tmp).and_then(|()| File::open(&tmp)?.sync_all());
+    write_delay();
+    if let Err(e) = made {
+        let _ = fs::remove_file(&tmp);
+        return Err(err("write", &e));
+    }
+    fs::rename(&tmp, path).map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        err("rename into place", &e)
+    })?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        // Flush the rename itself; a folder that cannot be opened for this is not an error.
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
+    Ok(())
+}
+
+/// Creates `dir` (and its parents) and checks that a file can be written there, before any
+/// computing starts.
+///
+/// # Errors
+/// The folder and why it cannot be used.
+pub fn prepare_dir(dir: &Path) -> Result<(), String> {
+    fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the output folder: {e}", dir.display()))?;
+    remove_stale_temporaries(dir);
+    let probe = dir.join(format!(".write-test-{}", std::process::id()));
+    write_atomic(&probe, b"ok").map_err(|e| format!("the output folder is not writable: {e}"))?;
+    fs::remove_file(&probe).map_err(|e| format!("{}: cannot remove: {e}", probe.display()))
+}
+
+/// Removes temporary files a killed process left in `dir` (hidden `.NAME.tmp-PID.EXT` files of
+/// other processes that no longer run).
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let pid = name
+            .strip_prefix('.')
+            .and_then(|n| n.split(".tmp-").nth(1))
+            .and_then(|rest| rest.split('.').next())
+            .and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid {
+            if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+                let _ = fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_replace_whole_files_and_leave_no_temporary() {
+        let dir = std::env::temp_dir().join(format!("cp-out-{}", std::process::id()));
+        prepare_dir(&dir).unwrap();
+        let p = dir.join("a.json");
+        write_atomic(&p, b"first").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"second");
+        let names: Vec<String> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["a.json"], "no temporary file is left");
+        let failed = write_with(&p, |_| Err(std::io::Error::other("disk full")));
+        assert!(failed.unwrap_err().contains("a.json"));
+        assert_eq!(fs::read(&p).unwrap(), b"second", "a failed write leaves the old file");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_unwritable_folder_is_refused_before_any_work() {
+        let file = std::env::temp_dir().join(format!("cp-out-file-{}", std::process::id()));
+        fs::write(&file, b"x").unwrap();
+        let e = prepare_dir(&file.join("sub")).unwrap_err();
+        assert!(e.contains("cannot create the output folder"), "{e}");
+        fs::remove_file(&file).unwrap();
+    }
+}
