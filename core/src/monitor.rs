@@ -60,7 +60,13 @@ impl core::fmt::Display for MonitorFault {
             Check::JointRange(j) => ("joint angle outside range by", Some(j)),
             Check::JointRate(j) => ("joint rate", Some(j)),
             Check::Period => ("control period overran", None),
-            Check::ObjectLost => ("object samples missing or implausible in a row", None),
+            Check::ObjectLost => {
+                return write!(
+                    f,
+                    "object samples missing or implausible: {} in a row at tick {} (at most {} are bridged, and none before the first good sample)",
+                    self.value, self.tick, self.limit
+                );
+            }
         };
         let name = joint.and_then(|j| crate::arm::JOINT_NAMES.get(j)).copied().unwrap_or("");
         write!(f, "{what} {name} {} (limit {}) at tick {}", self.value, self.limit, self.tick)

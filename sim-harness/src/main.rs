@@ -68,6 +68,21 @@ struct ScenarioArgs {
     /// A scenario file to use instead of the case's shipped one.
     #[arg(long)]
     scenario: Option<PathBuf>,
+    /// Sensor profile.
+    #[arg(long, value_enum, default_value = "default")]
+    profile: Profile,
+    /// Turn off the exact speed shortcut (untouched rollouts answered from a cube-only world).
+    #[arg(long)]
+    no_shortcuts: bool,
+    /// Inject faults: NAME=VALUE, repeatable, over the scenario's `[faults]` (for example
+    /// `--fault sensor_dropout=0.02 --fault timeout=0.005`; docs/faults.md lists the names).
+    #[arg(long = "fault", value_name = "NAME=VALUE")]
+    faults: Vec<String>,
+}
+
+/// Learning flags (of `run`), over the scenario file's `[learning]`.
+#[derive(clap::Args, Clone, Default)]
+struct LearningArgs {
     /// Actions per iteration.
     #[arg(long)]
     actions: Option<usize>,
@@ -77,12 +92,6 @@ struct ScenarioArgs {
     /// Environments per action (even).
     #[arg(long)]
     envs: Option<usize>,
-    /// Sensor profile.
-    #[arg(long, value_enum, default_value = "default")]
-    profile: Profile,
-    /// Turn off the exact speed shortcut (untouched rollouts answered from a cube-only world).
-    #[arg(long)]
-    no_shortcuts: bool,
     /// Carry the best action so far into every iteration (default profile: on).
     #[arg(long, overrides_with = "no_keep_best")]
     keep_best: bool,
@@ -101,10 +110,6 @@ struct ScenarioArgs {
     /// Score the best K actions of each iteration again on fresh environments (0 = off).
     #[arg(long)]
     rescore: Option<usize>,
-    /// Inject faults: NAME=VALUE, repeatable, over the scenario's `[faults]` (for example
-    /// `--fault sensor_dropout=0.02 --fault timeout=0.005`; docs/faults.md lists the names).
-    #[arg(long = "fault", value_name = "NAME=VALUE")]
-    faults: Vec<String>,
 }
 
 /// Flags of `reproduce`.
@@ -144,6 +149,8 @@ enum Command {
     Run {
         #[command(flatten)]
         scenario: ScenarioArgs,
+        #[command(flatten)]
+        learning: LearningArgs,
         /// Seeds 0..S.
         #[arg(long, default_value_t = 4)]
         seeds: u64,
@@ -228,10 +235,11 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run {
             scenario,
+            learning,
             seeds,
             out,
             resume,
-        } => cmd_run(&scenario, seeds, &out, resume),
+        } => cmd_run(&scenario, &learning, seeds, &out, resume),
         Command::Reproduce(args) => cmd_reproduce(&args),
         Command::Classify {
             results,
@@ -284,32 +292,32 @@ fn switch(yes: bool, no: bool) -> Option<bool> {
     }
 }
 
-fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, String> {
+fn load_scenario(a: &ScenarioArgs, l: &LearningArgs) -> Result<Scenario, String> {
     let path = a.scenario.clone().unwrap_or_else(|| case_file(a.case.into()));
     let mut s = Scenario::load(&path).map_err(|e| e.to_string())?;
-    if let Some(m) = a.actions {
+    if let Some(m) = l.actions {
         s.learning.actions = m;
     }
-    if let Some(i) = a.iterations {
+    if let Some(i) = l.iterations {
         s.learning.iterations = i;
     }
-    if let Some(n) = a.envs {
+    if let Some(n) = l.envs {
         s.learning.environments = n;
+    }
+    if let Some(v) = switch(l.keep_best, l.no_keep_best) {
+        s.learning.keep_best = v;
+    }
+    if let Some(v) = switch(l.hold_uninformative, l.no_hold_uninformative) {
+        s.learning.hold_when_uninformative = v;
+    }
+    if let Some(v) = l.first_actions {
+        s.learning.first_actions = v;
+    }
+    if let Some(v) = l.rescore {
+        s.learning.rescore = v;
     }
     if a.no_shortcuts {
         s.world.share_untouched = false;
-    }
-    if let Some(v) = switch(a.keep_best, a.no_keep_best) {
-        s.learning.keep_best = v;
-    }
-    if let Some(v) = switch(a.hold_uninformative, a.no_hold_uninformative) {
-        s.learning.hold_when_uninformative = v;
-    }
-    if let Some(v) = a.first_actions {
-        s.learning.first_actions = v;
-    }
-    if let Some(v) = a.rescore {
-        s.learning.rescore = v;
     }
     if a.profile == Profile::Paper {
         s.paper_faithful();
@@ -373,7 +381,7 @@ fn run_seeds_after(
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
     let l = &s.learning;
     let o = s.learner_options();
-    let per_seed = ((1..=l.iterations).map(|i| o.evaluations_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64;
+    let per_seed = rollouts_per_seed(s);
     let missing = (0..seeds).filter(|k| !earlier.iter().any(|r| r.seed == *k)).count() as u64;
     let pb = progress(per_seed * missing, label);
     let mut earlier = earlier;
@@ -405,7 +413,7 @@ fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &s
     checkpoint::write(out, s, results)?;
     report::write(
         &out.join("history.csv"),
-        &report::history_csv(results).map_err(|e| format!("history.csv: {e}"))?,
+        &report::history_csv(s, results).map_err(|e| format!("history.csv: {e}"))?,
     )?;
     let curve = runner::mean_curve(results, s.learning.iterations);
     plot::reward_curves(
@@ -431,11 +439,11 @@ fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &s
     Ok(())
 }
 
-fn cmd_run(a: &ScenarioArgs, seeds: u64, out: &Path, resume: bool) -> Result<(), String> {
+fn cmd_run(a: &ScenarioArgs, l: &LearningArgs, seeds: u64, out: &Path, resume: bool) -> Result<(), String> {
     if seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
-    let s = load_scenario(a)?;
+    let s = load_scenario(a, l)?;
     output::prepare_dir(out)?;
     let earlier = if resume {
         checkpoint::earlier_seeds(&out.join("results.json"), &s, seeds)?
@@ -485,6 +493,67 @@ fn profile_label(profile: Profile, rescore: Option<usize>) -> &'static str {
     }
 }
 
+/// The scenario of one reproduction row.
+fn row_scenario(
+    case: Case,
+    profile: Profile,
+    actions: usize,
+    iterations: Option<usize>,
+    rescore: Option<usize>,
+) -> Result<Scenario, String> {
+    let args = ScenarioArgs {
+        case,
+        scenario: None,
+        profile,
+        no_shortcuts: false,
+        faults: Vec::new(),
+    };
+    let learning = LearningArgs {
+        actions: Some(actions),
+        iterations,
+        rescore: if profile == Profile::Paper { None } else { rescore },
+        ..LearningArgs::default()
+    };
+    load_scenario(&args, &learning)
+}
+
+/// Rollouts of one seed of `s` (learning and held-out).
+fn rollouts_per_seed(s: &Scenario) -> u64 {
+    let (l, o) = (&s.learning, s.learner_options());
+    ((1..=l.iterations).map(|i| o.evaluations_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64
+}
+
+/// Prints the rollouts a reproduction will run and a time bound from a quick measurement of
+/// full rollouts on this machine (the untouched-cube shortcut makes many rollouts cheaper).
+fn print_estimate(rows: &[Scenario], seeds: u64) -> Result<(), String> {
+    let total: u64 = rows.iter().map(|s| rollouts_per_seed(s) * seeds).sum();
+    let Some(first) = rows.first() else { return Ok(()) };
+    let mut bench = SimBench::new(first, 99).map_err(|e| e.to_string())?;
+    bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
+    let push = SimAction {
+        steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
+    };
+    let (mut series, mut classes) = (vec![SimSeries::new(); ENVIRONMENTS], vec![None; ENVIRONMENTS]);
+    let mut outcomes = vec![TrialOutcome::default(); ENVIRONMENTS];
+    let started = Instant::now();
+    bench
+        .run(&push, &mut series, &mut classes, &mut outcomes)
+        .map_err(|e| e.to_string())?;
+    let rate = ENVIRONMENTS as f64 / started.elapsed().as_secs_f64();
+    let secs = total as f64 / rate;
+    let bound = match secs {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s => format!("{:.1} h", s / 3600.0),
+    };
+    println!(
+        "causal-probe reproduce: {} x {}, {total} rollouts; at {rate:.0} full rollouts/s measured here, at most about {bound}",
+        plural(rows.len() as u64, "row"),
+        plural(seeds, "seed"),
+    );
+    Ok(())
+}
+
 fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
     let ReproduceArgs {
         seeds,
@@ -500,6 +569,15 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
         return Err("--seeds must be at least 1".into());
     }
     output::prepare_dir(out)?;
+    let mut planned = Vec::new();
+    for &case in cases {
+        for &profile in profiles {
+            for &m in actions {
+                planned.push(row_scenario(case, profile, m, iterations, rescore)?);
+            }
+        }
+    }
+    print_estimate(&planned, seeds)?;
     let started = Instant::now();
     let mut md = String::from("# causal-probe reproduction of Tables 2-4\n\n");
     md.push_str(&format!("Command: `causal-probe reproduce --seeds {seeds}`; R/F/S = mean over seeds of the best action of the last iteration; held-out = that action on fresh environments.\n\n"));
@@ -512,23 +590,7 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<(), String> {
             let mut rows = Vec::new();
             let mut curves = Vec::new();
             for &m in actions {
-                let args = ScenarioArgs {
-                    case,
-                    scenario: None,
-                    actions: Some(m),
-                    iterations,
-                    envs: None,
-                    profile,
-                    no_shortcuts: false,
-                    keep_best: false,
-                    no_keep_best: false,
-                    hold_uninformative: false,
-                    no_hold_uninformative: false,
-                    first_actions: None,
-                    rescore: if profile == Profile::Paper { None } else { rescore },
-                    faults: Vec::new(),
-                };
-                let s = load_scenario(&args)?;
+                let s = row_scenario(case, profile, m, iterations, rescore)?;
                 let label = format!("{} {} {m}", s.case.name, profile_label(profile, rescore));
                 let sub = out.join(format!("{}-{}-{m}", s.case.name, profile_label(profile, rescore)));
                 output::prepare_dir(&sub)?;
@@ -667,7 +729,7 @@ fn cmd_budget(out: Option<&Path>) -> Result<(), String> {
 }
 
 fn cmd_bench(a: &ScenarioArgs, rollouts: usize, learned: &[PathBuf]) -> Result<(), String> {
-    let s = load_scenario(a)?;
+    let s = load_scenario(a, &LearningArgs::default())?;
     let learned = learned_actions(learned)?;
     let mut bench = SimBench::new(&s, 7).map_err(|e| e.to_string())?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);

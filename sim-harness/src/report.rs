@@ -338,11 +338,18 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
     r
 }
 
-/// `history.csv`: one row per seed and iteration.
-pub fn history_csv(results: &[SeedResult]) -> Result<String, csv::Error> {
+/// `history.csv`: one row per seed and iteration, tidy (every row names its case, profile and
+/// actions per iteration), for `scenario`'s runs.
+///
+/// # Errors
+/// The CSV writer's error.
+pub fn history_csv(scenario: &Scenario, results: &[SeedResult]) -> Result<String, csv::Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(
         [
+            "case",
+            "profile",
+            "actions",
             "seed",
             "iteration",
             "best_r",
@@ -362,6 +369,9 @@ pub fn history_csv(results: &[SeedResult]) -> Result<String, csv::Error> {
             let f = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
             w.write_record(
                 [
+                    scenario.case.name.clone(),
+                    scenario.profile.clone(),
+                    scenario.learning.actions.to_string(),
                     r.seed.to_string(),
                     h.iteration.to_string(),
                     h.best.reward.to_string(),

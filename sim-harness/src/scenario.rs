@@ -337,7 +337,7 @@ impl Default for ResponseConfig {
 }
 
 /// A whole scenario file.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scenario {
     /// The test case.
@@ -359,9 +359,34 @@ pub struct Scenario {
     /// Fault injection (off by default).
     #[serde(default)]
     pub faults: FaultsConfig,
+    /// The profile applied on top of the file: `default` (the file as it is) or `paper`
+    /// (set by `--profile paper`, [`Scenario::paper_faithful`]).
+    #[serde(default = "default_profile")]
+    pub profile: String,
     /// Where the file was read from (not in the file).
     #[serde(skip)]
     pub source: Option<PathBuf>,
+}
+
+fn default_profile() -> String {
+    "default".into()
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            case: CaseConfig::default(),
+            world: WorldConfig::default(),
+            trial: TrialConfig::default(),
+            sensor: SensorConfig::default(),
+            learning: LearningConfig::default(),
+            monitor: MonitorConfig::default(),
+            response: ResponseConfig::default(),
+            faults: FaultsConfig::default(),
+            profile: default_profile(),
+            source: None,
+        }
+    }
 }
 
 /// A bad scenario: which file, which field, what value, why.
@@ -389,8 +414,19 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-/// Directory of the shipped assets (`assets/` at the workspace root).
+/// Directory of the shipped assets, found at run time: `$CAUSAL_PROBE_ASSETS`, else an
+/// `assets/` folder beside the program or in a folder above it (a clone's `target/release`),
+/// else the clone the program was built from.
 pub fn assets_dir() -> PathBuf {
+    let holds_assets = |d: &Path| d.join("scenarios").join("mass.toml").is_file();
+    if let Some(dir) = std::env::var_os("CAUSAL_PROBE_ASSETS").map(PathBuf::from) {
+        return dir;
+    }
+    if let Some(exe_dir) = std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf)) {
+        if let Some(found) = exe_dir.ancestors().map(|d| d.join("assets")).find(|d| holds_assets(d)) {
+            return found;
+        }
+    }
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets")
 }
 
@@ -436,7 +472,10 @@ impl Scenario {
             file: file.clone(),
             field: String::new(),
             value: String::new(),
-            reason: format!("cannot read: {e}"),
+            reason: format!(
+                "cannot read: {e} (the shipped scenarios are looked for in $CAUSAL_PROBE_ASSETS, an assets/ folder beside the program or above it, then {})",
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets").display()
+            ),
         })?;
         let mut s: Scenario = toml::from_str(&text).map_err(|e| ScenarioError {
             file: file.clone(),
@@ -618,6 +657,9 @@ impl Scenario {
         }
         self.arm_speed_check()?;
         self.fault_check()?;
+        if self.profile != "default" && self.profile != "paper" {
+            return Err(self.err("profile", &self.profile, "must be `default` or `paper`"));
+        }
         self.plan()
             .validate::<{ crate::WAYPOINTS }, { crate::SAMPLES }>()
             .map_err(|e| self.err("trial", "", &e.to_string()))?;
@@ -643,6 +685,17 @@ impl Scenario {
         }
         if r.draw_retries > causal_probe_core::fault::MAX_RETRIES {
             return Err(self.err("response.draw_retries", r.draw_retries, "must be in 0..=8"));
+        }
+        let urdf = self.urdf_path();
+        if !urdf.is_file() {
+            return Err(self.err(
+                "world.urdf",
+                &self.world.urdf,
+                &format!(
+                    "resolves (against the scenario file's folder) to {}, which is not a file",
+                    urdf.display()
+                ),
+            ));
         }
         Ok(())
     }
@@ -769,6 +822,7 @@ impl Scenario {
     /// Switches to the paper-faithful profile: exact positions and the paper's method (no
     /// options beyond it).
     pub fn paper_faithful(&mut self) {
+        self.profile = "paper".into();
         self.sensor.resolution = 0.0;
         self.sensor.noise_sigma = 0.0;
         self.learning.first_actions = 0;
