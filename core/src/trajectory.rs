@@ -46,6 +46,16 @@ impl<const W: usize> Action<W> {
         self.steps.as_flattened_mut()
     }
 
+    /// An action with every entry drawn uniformly from `[low, high)`, in the order of
+    /// [`Action::flat`].
+    pub fn uniform<R: rand_core::Rng + ?Sized>(rng: &mut R, low: f32, high: f32) -> Self {
+        let mut a = Self::default();
+        for v in a.flat_mut() {
+            *v = crate::rng::uniform(rng, low, high);
+        }
+        a
+    }
+
     /// Checks every entry is finite and at most [`MAX_DISPLACEMENT`] in size.
     ///
     /// # Errors

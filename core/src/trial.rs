@@ -594,10 +594,7 @@ mod tests {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
         let mut limited = 0;
         for _ in 0..200 {
-            let mut a = Action::<3>::default();
-            for v in a.flat_mut() {
-                *v = crate::rng::uniform(&mut rng, -0.5, 0.5);
-            }
+            let a = Action::<3>::uniform(&mut rng, -0.5, 0.5);
             let mut rec = scripted();
             let mut f = FaultCounts::ZERO;
             let rep = run(&mut rec, &a, &mut f).unwrap();

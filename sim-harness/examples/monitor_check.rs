@@ -5,7 +5,6 @@
 //! `cargo run --release -p causal-probe-sim --example monitor_check -- [RANDOM_ACTIONS] [results.json ...]`
 use causal_probe_core::fault::{FaultCounts, MonitorLimits};
 use causal_probe_core::hal::Environments;
-use causal_probe_core::rng;
 use causal_probe_core::trial::{ExecOptions, Executor, TrialError};
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::inject::{FaultsConfig, FaultyRig};
@@ -30,15 +29,7 @@ fn main() {
         }
     }
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(23);
-    let mut actions: Vec<SimAction> = (0..random)
-        .map(|_| {
-            let mut a = SimAction::default();
-            for v in a.flat_mut() {
-                *v = rng::uniform(&mut rng, -0.5, 0.5);
-            }
-            a
-        })
-        .collect();
+    let mut actions: Vec<SimAction> = (0..random).map(|_| SimAction::uniform(&mut rng, -0.5, 0.5)).collect();
     let n_random = actions.len();
     actions.extend(learned);
     let variants: [(&str, MonitorLimits); 2] = [

@@ -6,7 +6,6 @@
 use causal_probe_core::arm::JointAngles;
 use causal_probe_core::fault::{FaultCounts, MonitorLimits};
 use causal_probe_core::hal::{self, ControlClock, Environments, JointServos, JointState, ObjectSensor, TrialSetup};
-use causal_probe_core::rng;
 use causal_probe_core::trial::{ExecOptions, Executor};
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::scenario::{Factor, Scenario, case_file};
@@ -129,15 +128,7 @@ fn main() {
         };
         let exec = Executor::new::<WAYPOINTS, SAMPLES>(bench.arm(), bench.plan(), options).expect("executor");
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(17);
-        let acts: Vec<SimAction> = (0..actions)
-            .map(|_| {
-                let mut a = SimAction::default();
-                for v in a.flat_mut() {
-                    *v = rng::uniform(&mut rng, -0.5, 0.5);
-                }
-                a
-            })
-            .collect();
+        let acts: Vec<SimAction> = (0..actions).map(|_| SimAction::uniform(&mut rng, -0.5, 0.5)).collect();
         let probes: Vec<(Probe<_>, bool)> = acts
             .par_iter()
             .flat_map_iter(|a| envs.iter().map(move |e| (a, e)))

@@ -1,7 +1,6 @@
 //! Checks that the same seed gives bit-identical series and learner results, and that a trial
 //! run first and the same trial run after others give identical series (no state carried).
 use causal_probe_core::hal::Environments;
-use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
@@ -12,11 +11,7 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 fn random_action(rng: &mut Xoshiro256PlusPlus) -> Action<3> {
-    let mut a = Action::<3>::default();
-    for v in a.flat_mut() {
-        *v = rng::uniform(rng, -0.5, 0.5);
-    }
-    a
+    Action::<3>::uniform(rng, -0.5, 0.5)
 }
 
 #[test]

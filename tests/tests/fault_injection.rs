@@ -4,7 +4,6 @@
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::hal::{Environments, ErrorKind, TrialOutcome, TrialStatus};
 use causal_probe_core::learner::LearnerError;
-use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::TrialError;
@@ -148,15 +147,7 @@ fn stuck_joints_in_five_percent_of_trials_are_all_detected_and_only_they() {
     bench.draw(16).unwrap();
     let exec = *bench.executor();
     let mut r = Xoshiro256PlusPlus::seed_from_u64(31);
-    let actions: Vec<Action<WAYPOINTS>> = (0..40)
-        .map(|_| {
-            let mut a = Action::<WAYPOINTS>::default();
-            for v in a.flat_mut() {
-                *v = rng::uniform(&mut r, -0.5, 0.5);
-            }
-            a
-        })
-        .collect();
+    let actions: Vec<Action<WAYPOINTS>> = (0..40).map(|_| Action::<WAYPOINTS>::uniform(&mut r, -0.5, 0.5)).collect();
     let trials: Vec<(bool, Option<String>)> = actions
         .par_iter()
         .enumerate()

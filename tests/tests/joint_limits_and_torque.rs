@@ -1,6 +1,5 @@
 //! Checks that over random actions the joint angles never leave their ranges by more than
 //! 0.5 degrees and the servo torque never exceeds the joint's limit.
-use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::{Action, TrialPlan};
 use causal_probe_sim::scenario::Factor;
@@ -19,10 +18,7 @@ fn random_actions_respect_ranges_and_torque_limits() {
     let tol = 0.5f32.to_radians();
     let mut saturated = 0;
     for trial in 0..24 {
-        let mut action = Action::<3>::default();
-        for v in action.flat_mut() {
-            *v = rng::uniform(&mut rng, -0.5, 0.5);
-        }
+        let action = Action::<3>::uniform(&mut rng, -0.5, 0.5);
         let mass = if trial % 2 == 0 { 25.0 } else { 50.0 };
         let mut rec = Recorder::new(
             spec.clone(),

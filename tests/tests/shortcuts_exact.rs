@@ -2,7 +2,6 @@
 //! the cube from a cube-only world) gives exactly the series of the full simulation, over many
 //! random actions, with the 1 mm sensor and with exact positions, in the mass and friction cases.
 use causal_probe_core::hal::{Environments, TrialOutcome};
-use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
@@ -28,10 +27,7 @@ fn shortcuts_give_the_full_simulations_series() {
             assert_eq!(a.environments(), b.environments());
             let mut touched = 0;
             for k in 0..14 {
-                let mut action = Action::<3>::default();
-                for v in action.flat_mut() {
-                    *v = rng::uniform(&mut rng, -0.5, 0.5);
-                }
+                let mut action = Action::<3>::uniform(&mut rng, -0.5, 0.5);
                 if k % 4 == 0 {
                     action.steps[0] = [0.1, 0.0, -0.18]; // make sure some actions hit the cube
                 }

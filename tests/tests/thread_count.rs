@@ -1,7 +1,6 @@
 //! Checks that a batch's series do not depend on the number of threads the bench runs on (the
 //! first environments run one per thread before the untouched-cube shortcut decides).
 use causal_probe_core::hal::Environments;
-use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
@@ -34,10 +33,7 @@ fn series_do_not_depend_on_the_thread_count() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(77);
     let actions: Vec<Action<3>> = (0..6)
         .map(|k| {
-            let mut a = Action::<3>::default();
-            for v in a.flat_mut() {
-                *v = rng::uniform(&mut rng, -0.5, 0.5);
-            }
+            let mut a = Action::<3>::uniform(&mut rng, -0.5, 0.5);
             if k % 2 == 0 {
                 a.steps[0] = [0.0, 0.0, -0.18]; // some actions strike the cube
                 a.steps[1][0] = 0.5;

@@ -1,0 +1,118 @@
+//! Flags shared by several subcommands (the case, the scenario file, the profile, faults; the
+//! learning flags of `run`), and how they are applied over a scenario file.
+
+use causal_probe_sim::scenario::{Factor, Scenario, case_file};
+use clap::ValueEnum;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Profile {
+    /// 1 mm sensor and the measured best learner options (the scenario file as it is).
+    Default,
+    /// Exact positions and the paper's method as docs/scenario.md fixes it (no options beyond it).
+    Paper,
+}
+
+#[derive(clap::Args, Clone)]
+pub struct ScenarioArgs {
+    /// Test case (its scenario file in assets/scenarios).
+    #[arg(long, value_enum, default_value = "mass")]
+    pub case: Factor,
+    /// A scenario file to use instead of the case's shipped one.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Sensor profile.
+    #[arg(long, value_enum, default_value = "default")]
+    pub profile: Profile,
+    /// Turn off the exact speed shortcut (untouched rollouts answered from a cube-only world).
+    #[arg(long)]
+    pub no_shortcuts: bool,
+    /// Inject faults: NAME=VALUE, repeatable, over the scenario's `[faults]` (for example
+    /// `--fault sensor_dropout=0.02 --fault timeout=0.005`; docs/faults.md lists the names).
+    #[arg(long = "fault", value_name = "NAME=VALUE")]
+    pub faults: Vec<String>,
+}
+
+/// Learning flags (of `run`), over the scenario file's `[learning]`.
+#[derive(clap::Args, Clone, Default)]
+pub struct LearningArgs {
+    /// Actions per iteration.
+    #[arg(long)]
+    pub actions: Option<usize>,
+    /// CEM iterations.
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Environments per action (even).
+    #[arg(long)]
+    pub envs: Option<usize>,
+    /// Carry the best action so far into every iteration (default profile: on).
+    #[arg(long, overrides_with = "no_keep_best")]
+    pub keep_best: bool,
+    /// Do not carry the best action so far into later iterations.
+    #[arg(long)]
+    pub no_keep_best: bool,
+    /// No CEM update after an iteration where every action tied (default profile: on).
+    #[arg(long, overrides_with = "no_hold_uninformative")]
+    pub hold_uninformative: bool,
+    /// Update the CEM after every iteration, even when every action tied.
+    #[arg(long)]
+    pub no_hold_uninformative: bool,
+    /// Actions in the first iteration (the larger of this and --actions; 0 = --actions).
+    #[arg(long)]
+    pub first_actions: Option<usize>,
+    /// Score the best K actions of each iteration again on fresh environments (0 = off).
+    #[arg(long)]
+    pub rescore: Option<usize>,
+}
+
+/// `n thing` or `n things`.
+pub fn plural(n: u64, thing: &str) -> String {
+    if n == 1 { format!("1 {thing}") } else { format!("{n} {thing}s") }
+}
+
+/// A `--flag` / `--no-flag` pair: `Some(true)`, `Some(false)`, or `None` (the file decides).
+pub fn switch(yes: bool, no: bool) -> Option<bool> {
+    match (yes, no) {
+        (true, _) => Some(true),
+        (_, true) => Some(false),
+        _ => None,
+    }
+}
+
+pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs) -> Result<Scenario, String> {
+    let path = a.scenario.clone().unwrap_or_else(|| case_file(a.case));
+    let mut s = Scenario::load(&path).map_err(|e| e.to_string())?;
+    if let Some(m) = l.actions {
+        s.learning.actions = m;
+    }
+    if let Some(i) = l.iterations {
+        s.learning.iterations = i;
+    }
+    if let Some(n) = l.envs {
+        s.learning.environments = n;
+    }
+    if let Some(v) = switch(l.keep_best, l.no_keep_best) {
+        s.learning.keep_best = v;
+    }
+    if let Some(v) = switch(l.hold_uninformative, l.no_hold_uninformative) {
+        s.learning.hold_when_uninformative = v;
+    }
+    if let Some(v) = l.first_actions {
+        s.learning.first_actions = v;
+    }
+    if let Some(v) = l.rescore {
+        s.learning.rescore = v;
+    }
+    if a.no_shortcuts {
+        s.world.share_untouched = false;
+    }
+    if a.profile == Profile::Paper {
+        s.paper_faithful();
+    }
+    for f in &a.faults {
+        s.faults.set(f)?;
+    }
+    // Flags override the file: validate again, naming the flag's field.
+    s.validate().map_err(|e| format!("{e} (after command-line flags)"))?;
+    Ok(s)
+}

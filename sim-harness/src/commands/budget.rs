@@ -1,0 +1,54 @@
+//! `causal-probe budget`: the core's RAM per structure and measured stack; `workload`: the
+//! core workloads counted under callgrind (docs/budget.md).
+
+use causal_probe_sim::{budget, report};
+use std::path::PathBuf;
+
+/// Flags of `budget`.
+#[derive(clap::Args)]
+pub struct BudgetArgs {
+    /// Also write the report to this markdown file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Flags of `workload`.
+#[derive(clap::Args)]
+pub struct WorkloadArgs {
+    /// `score` (one scored action), `trial` (one 600-tick trial on the kinematic rig) or
+    /// `kmeans-cap` (one k-means fit at its work cap).
+    pub what: String,
+    /// Repetitions.
+    #[arg(long, default_value_t = 100)]
+    pub reps: u32,
+}
+
+/// Runs `workload`: prints the workload's result (so that it is not optimised away).
+///
+/// # Errors
+/// An unknown workload.
+pub fn workload(args: &WorkloadArgs) -> Result<(), String> {
+    let reps = args.reps;
+    let value = match args.what.as_str() {
+        "score" => budget::workload::scored_actions(reps),
+        "trial" => budget::workload::trials(reps) as f32,
+        "kmeans-cap" => budget::workload::kmeans_cap(reps),
+        other => return Err(format!("workload `{other}`: expected `score`, `trial` or `kmeans-cap`")),
+    };
+    println!("{value}");
+    Ok(())
+}
+
+/// Runs `budget`.
+///
+/// # Errors
+/// `--out` cannot be written.
+pub fn execute(args: &BudgetArgs) -> Result<(), String> {
+    let out = args.out.as_deref();
+    let md = budget::markdown();
+    print!("{md}");
+    if let Some(p) = out {
+        report::write(p, &md)?;
+    }
+    Ok(())
+}

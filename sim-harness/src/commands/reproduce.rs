@@ -1,0 +1,203 @@
+//! `causal-probe reproduce`: the paper's Tables 2-4, every row a run of its own folder.
+
+use super::args::{LearningArgs, Profile, ScenarioArgs, load_scenario, plural};
+use super::seeds::{rollouts_per_seed, run_seeds_after, write_run_outputs};
+use causal_probe_core::hal::{Environments, TrialOutcome};
+use causal_probe_sim::bench::SimBench;
+use causal_probe_sim::report::{self, TableRow};
+use causal_probe_sim::scenario::{Factor, Scenario};
+use causal_probe_sim::{ENVIRONMENTS, SimAction, SimSeries, checkpoint, output, plot, runner};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Flags of `reproduce`.
+#[derive(clap::Args)]
+pub struct ReproduceArgs {
+    /// Seeds per row.
+    #[arg(long, default_value_t = 16)]
+    pub seeds: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/reproduce")]
+    pub out: PathBuf,
+    /// Cases to run.
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["mass", "friction", "gravity"])]
+    pub cases: Vec<Factor>,
+    /// Actions per iteration, one row each.
+    #[arg(long, value_delimiter = ',', default_values_t = [10usize, 20, 40, 60])]
+    pub actions: Vec<usize>,
+    /// Profiles to run.
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["default", "paper"])]
+    pub profiles: Vec<Profile>,
+    /// CEM iterations.
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Keep the seeds an earlier run already wrote to OUT (same scenario, same version)
+    /// and run only the missing ones: the same numbers as one uninterrupted run.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run the default profile with this learner `rescore` (rows and figures are then
+    /// labelled `rescore` instead of `default`; docs/results.md).
+    #[arg(long)]
+    pub rescore: Option<usize>,
+}
+
+/// The label of a reproduction's rows and figures: `paper`, `default`, or `rescore` for the
+/// default profile with `--rescore`.
+pub fn profile_label(profile: Profile, rescore: Option<usize>) -> &'static str {
+    match (profile, rescore) {
+        (Profile::Paper, _) => "paper",
+        (Profile::Default, Some(k)) if k > 0 => "rescore",
+        (Profile::Default, _) => "default",
+    }
+}
+
+/// The scenario of one reproduction row.
+pub fn row_scenario(
+    case: Factor,
+    profile: Profile,
+    actions: usize,
+    iterations: Option<usize>,
+    rescore: Option<usize>,
+) -> Result<Scenario, String> {
+    let args = ScenarioArgs {
+        case,
+        scenario: None,
+        profile,
+        no_shortcuts: false,
+        faults: Vec::new(),
+    };
+    let learning = LearningArgs {
+        actions: Some(actions),
+        iterations,
+        rescore: if profile == Profile::Paper { None } else { rescore },
+        ..LearningArgs::default()
+    };
+    load_scenario(&args, &learning)
+}
+
+/// Prints the rollouts a reproduction will run and a time bound from a quick measurement of
+/// full rollouts on this machine (the untouched-cube shortcut makes many rollouts cheaper).
+pub fn print_estimate(rows: &[Scenario], seeds: u64) -> Result<(), String> {
+    let total: u64 = rows.iter().map(|s| rollouts_per_seed(s) * seeds).sum();
+    let Some(first) = rows.first() else { return Ok(()) };
+    let mut bench = SimBench::new(first, 99).map_err(|e| e.to_string())?;
+    bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
+    let push = SimAction {
+        steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
+    };
+    let (mut series, mut classes) = (vec![SimSeries::new(); ENVIRONMENTS], vec![None; ENVIRONMENTS]);
+    let mut outcomes = vec![TrialOutcome::default(); ENVIRONMENTS];
+    let started = Instant::now();
+    bench
+        .run(&push, &mut series, &mut classes, &mut outcomes)
+        .map_err(|e| e.to_string())?;
+    let rate = ENVIRONMENTS as f64 / started.elapsed().as_secs_f64();
+    let secs = total as f64 / rate;
+    let bound = match secs {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s => format!("{:.1} h", s / 3600.0),
+    };
+    println!(
+        "causal-probe reproduce: {} x {}, {total} rollouts; at {rate:.0} full rollouts/s measured here, at most about {bound}",
+        plural(rows.len() as u64, "row"),
+        plural(seeds, "seed"),
+    );
+    Ok(())
+}
+
+/// Runs `reproduce`.
+///
+/// # Errors
+/// A bad flag, an unusable `--out`, a refused `--resume`, a failed seed.
+pub fn execute(args: &ReproduceArgs) -> Result<(), String> {
+    let ReproduceArgs {
+        seeds,
+        ref out,
+        ref cases,
+        ref actions,
+        ref profiles,
+        iterations,
+        resume,
+        rescore,
+    } = *args;
+    if seeds == 0 {
+        return Err("--seeds must be at least 1".into());
+    }
+    output::prepare_dir(out)?;
+    let mut planned = Vec::new();
+    for &case in cases {
+        for &profile in profiles {
+            for &m in actions {
+                planned.push(row_scenario(case, profile, m, iterations, rescore)?);
+            }
+        }
+    }
+    print_estimate(&planned, seeds)?;
+    let started = Instant::now();
+    let mut md = String::from("# causal-probe reproduction of Tables 2-4\n\n");
+    md.push_str(&format!("Command: `causal-probe reproduce --seeds {seeds}`; R/F/S = mean over seeds of the best action of the last iteration; held-out = that action on fresh environments.\n\n"));
+    for &case in cases {
+        for &profile in profiles {
+            let profile_name = match profile {
+                Profile::Default => "default (1 mm sensor)",
+                Profile::Paper => "paper-faithful (exact)",
+            };
+            let mut rows = Vec::new();
+            let mut curves = Vec::new();
+            for &m in actions {
+                let s = row_scenario(case, profile, m, iterations, rescore)?;
+                let label = format!("{} {} {m}", s.case.name, profile_label(profile, rescore));
+                let sub = out.join(format!("{}-{}-{m}", s.case.name, profile_label(profile, rescore)));
+                output::prepare_dir(&sub)?;
+                let earlier = if resume {
+                    checkpoint::earlier_seeds(&sub.join("results.json"), &s, seeds)?
+                } else {
+                    Vec::new()
+                };
+                let results = run_seeds_after(&s, seeds, &label, earlier, Some(&sub))?;
+                write_run_outputs(&s, &results, &sub, &label)?;
+                let row = TableRow {
+                    actions: m,
+                    final_rfs: runner::mean_final(&results),
+                    heldout_rfs: runner::mean_heldout(&results),
+                    seeds: results.len(),
+                };
+                println!(
+                    "{label}: final R {:.3} F {:.3} S {:.3} | held-out R {:.3} F {:.3} S {:.3}",
+                    row.final_rfs[0], row.final_rfs[1], row.final_rfs[2], row.heldout_rfs[0], row.heldout_rfs[1], row.heldout_rfs[2]
+                );
+                curves.push((format!("{m} actions"), runner::mean_curve(&results, s.learning.iterations)));
+                rows.push(row);
+            }
+            let factor: Factor = case;
+            md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
+            md.push_str(&report::markdown_table(factor, "causal-probe", &rows));
+            md.push('\n');
+            let stem = out.join(format!("curves-{}-{}", factor.name(), profile_label(profile, rescore)));
+            plot::reward_curves(&stem, &format!("{} ({profile_name})", factor.name()), &curves)?;
+            md.push_str(&format!(
+                "![{}]({}.png)\n\n",
+                factor.name(),
+                stem.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())
+            ));
+        }
+    }
+    let secs = started.elapsed().as_secs_f64();
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    md.push_str(&format!(
+        "Wall time: {secs:.0} s on {} threads ({cpu}).\n",
+        rayon::current_num_threads()
+    ));
+    report::write(&out.join("results.md"), &md)?;
+    print!("{md}");
+    Ok(())
+}

@@ -1,0 +1,82 @@
+//! `causal-probe run`: S seeds of the learner, their final, last-iteration and held-out scores.
+
+use super::args::{LearningArgs, ScenarioArgs, load_scenario, plural};
+use super::seeds::{run_seeds_after, write_run_outputs};
+use causal_probe_sim::{checkpoint, output, report};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Flags of `run`.
+#[derive(clap::Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub learning: LearningArgs,
+    /// Seeds 0..S.
+    #[arg(long, default_value_t = 4)]
+    pub seeds: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/run")]
+    pub out: PathBuf,
+    /// Keep the seeds an earlier run wrote to --out (results.json is rewritten after every
+    /// seed) and run only the missing ones.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// Runs `run`.
+///
+/// # Errors
+/// A bad scenario or flag, an unusable `--out`, a refused `--resume`, a failed seed.
+pub fn execute(args: &RunArgs) -> Result<(), String> {
+    let RunArgs {
+        scenario: ref a,
+        learning: ref l,
+        seeds,
+        ref out,
+        resume,
+    } = *args;
+    let out: &Path = out;
+    if seeds == 0 {
+        return Err("--seeds must be at least 1".into());
+    }
+    let s = load_scenario(a, l)?;
+    output::prepare_dir(out)?;
+    let earlier = if resume {
+        checkpoint::earlier_seeds(&out.join("results.json"), &s, seeds)?
+    } else {
+        Vec::new()
+    };
+    let started = Instant::now();
+    println!(
+        "causal-probe run: case {} ({}), {} actions x {} iterations x {} environments, sensor resolution {} m, {}",
+        s.case.name,
+        s.source.as_ref().map_or("built-in".into(), |p| p.display().to_string()),
+        s.learning.actions,
+        s.learning.iterations,
+        s.learning.environments,
+        s.sensor.resolution,
+        plural(seeds, "seed")
+    );
+    if s.faults.enabled() {
+        println!("injecting faults: {:?}", s.faults);
+    }
+    let results = run_seeds_after(&s, seeds, &format!("{} {}", s.case.name, s.learning.actions), earlier, Some(out))?;
+    print!("{}", report::seeds_table(&results));
+    let title = format!(
+        "{}: {} actions per iteration, {}",
+        s.case.name,
+        s.learning.actions,
+        plural(seeds, "seed")
+    );
+    write_run_outputs(&s, &results, out, &title)?;
+    let rollouts: u64 = results.iter().map(|r| r.rollouts).sum();
+    let secs = started.elapsed().as_secs_f64();
+    println!(
+        "{rollouts} rollouts in {secs:.1} s ({:.0} rollouts/s); wrote {}/{{results.json, history.csv, reward_curve.png/svg, clustered_series.png/svg}}",
+        rollouts as f64 / secs,
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,124 @@
+//! Running a scenario's seeds with progress and a checkpoint after each, and writing a run's
+//! outputs (results.json, history.csv, figures).
+
+use causal_probe_sim::runner::{self, SeedResult};
+use causal_probe_sim::scenario::Scenario;
+use causal_probe_sim::{checkpoint, output, plot, report};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::Path;
+use std::time::Instant;
+
+/// A progress bar on a terminal; elsewhere (a log, CI) a line every 10 s: done, total, ETA.
+pub fn progress(total: u64, what: &str) -> ProgressBar {
+    use std::io::IsTerminal as _;
+    if !std::io::stderr().is_terminal() {
+        let pb = ProgressBar::hidden();
+        pb.set_length(total);
+        let (bar, what) = (pb.clone(), what.to_string());
+        std::thread::spawn(move || progress_lines(&bar, &what));
+        return pb;
+    }
+    let pb = ProgressBar::new(total);
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} rollouts, eta {eta}") {
+        pb.set_style(style);
+    }
+    pb.set_message(what.to_string());
+    pb
+}
+
+/// Prints `bar`'s progress every 10 s until it finishes (for output that is not a terminal).
+pub fn progress_lines(bar: &ProgressBar, what: &str) {
+    let started = Instant::now();
+    loop {
+        for _ in 0..100 {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+            if bar.is_finished() {
+                return;
+            }
+        }
+        let (done, total) = (bar.position(), bar.length().unwrap_or(0));
+        let secs = started.elapsed().as_secs_f64();
+        let eta = if done > 0 {
+            secs * (total.saturating_sub(done)) as f64 / done as f64
+        } else {
+            f64::NAN
+        };
+        eprintln!("{what}: {done}/{total} rollouts, {secs:.0} s elapsed, eta {eta:.0} s");
+    }
+}
+
+/// Runs seeds `0..seeds`, reusing the results in `earlier` for the seeds it holds; with a
+/// `checkpoint` folder, rewrites its results.json after every new seed.
+pub fn run_seeds_after(
+    s: &Scenario,
+    seeds: u64,
+    label: &str,
+    earlier: Vec<SeedResult>,
+    checkpoint: Option<&Path>,
+) -> Result<Vec<SeedResult>, String> {
+    let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
+    let l = &s.learning;
+    let o = s.learner_options();
+    let per_seed = rollouts_per_seed(s);
+    let missing = (0..seeds).filter(|k| !earlier.iter().any(|r| r.seed == *k)).count() as u64;
+    let pb = progress(per_seed * missing, label);
+    let mut earlier = earlier;
+    let mut results = Vec::new();
+    for seed in 0..seeds {
+        if let Some(i) = earlier.iter().position(|r| r.seed == seed) {
+            results.push(earlier.swap_remove(i));
+            continue;
+        }
+        let on_iteration =
+            |r: &causal_probe_core::learner::IterationRecord| pb.inc((o.evaluations_in(r.iteration as usize) * l.environments) as u64);
+        let r = runner::run_seed(s, &asset, seed, on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
+        pb.inc(l.heldout_environments as u64);
+        results.push(r);
+        if let Some(dir) = checkpoint {
+            checkpoint::write(dir, s, &results)?;
+        }
+    }
+    pb.finish_and_clear();
+    Ok(results)
+}
+
+pub fn dt_sample(s: &Scenario) -> f64 {
+    1.0 / s.trial.sample_hz
+}
+
+pub fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &str) -> Result<(), String> {
+    output::prepare_dir(out)?;
+    checkpoint::write(out, s, results)?;
+    report::write(
+        &out.join("history.csv"),
+        &report::history_csv(s, results).map_err(|e| format!("history.csv: {e}"))?,
+    )?;
+    let curve = runner::mean_curve(results, s.learning.iterations);
+    plot::reward_curves(
+        &out.join("reward_curve"),
+        title,
+        &[(format!("{} actions", s.learning.actions), curve)],
+    )?;
+    // (Seeds read back by `reproduce --resume` have no held-out series to plot.)
+    if let Some(best) = results
+        .iter()
+        .filter(|r| r.heldout.score.is_some() && !r.heldout.series.is_empty())
+        .max_by(|a, b| {
+            let ra = a.heldout.score.map_or(f32::MIN, |x| x.reward);
+            let rb = b.heldout.score.map_or(f32::MIN, |x| x.reward);
+            ra.total_cmp(&rb)
+        })
+    {
+        let classes: Vec<u8> = best.heldout.environments.iter().map(|e| e.class).collect();
+        let series = report::series_for_plot(&best.heldout.series, &best.heldout.labels, &classes);
+        let t = format!("{title}: seed {} best action on {} held-out objects", best.seed, series.len());
+        plot::clustered_series(&out.join("clustered_series"), &t, &series, dt_sample(s))?;
+    }
+    Ok(())
+}
+
+/// Rollouts of one seed of `s` (learning and held-out).
+pub fn rollouts_per_seed(s: &Scenario) -> u64 {
+    let (l, o) = (&s.learning, s.learner_options());
+    ((1..=l.iterations).map(|i| o.evaluations_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64
+}
