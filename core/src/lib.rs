@@ -25,7 +25,8 @@
 //! | [`learner`] | the loop: plan, roll out, cluster, score, update |
 //! | [`classify`] | use a learned action and its centroids on a new object |
 //! | [`rng`] | uniform and normal samplers on any `rand_core` generator |
-//! | [`synthetic`] | an analytic stand-in for physics, to test the learner without a simulator |
+//! | `synthetic` | an analytic stand-in for physics, to test the learner without a simulator (feature `testing`) |
+//! | `testing` | `KinematicRig`, a rig test double (feature `testing`) |
 #![no_std]
 #![forbid(unsafe_code)]
 #![cfg_attr(
@@ -56,7 +57,10 @@ mod num;
 pub mod rng;
 pub mod score;
 pub mod series;
+#[cfg(any(test, feature = "testing"))]
 pub mod synthetic;
+#[cfg(any(test, feature = "testing"))]
+pub mod testing;
 pub mod trajectory;
 pub mod trial;
 

@@ -450,7 +450,7 @@ mod tests {
     use super::*;
     use crate::hal::{ControlClock, JointServos, ObjectSensor, TrialSetup};
     use crate::monitor::Check;
-    use crate::trajectory::KinematicRig;
+    use crate::testing::KinematicRig;
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 

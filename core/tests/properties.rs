@@ -35,7 +35,8 @@ use causal_probe_core::learner::{Learner, LearnerError, LearnerOptions, MAX_CONS
 use causal_probe_core::score;
 use causal_probe_core::series::{SensorModel, Series};
 use causal_probe_core::synthetic::SyntheticBatch;
-use causal_probe_core::trajectory::{Action, KinematicRig, MAX_DISPLACEMENT, MAX_TICKS, TrialPlan};
+use causal_probe_core::testing::KinematicRig;
+use causal_probe_core::trajectory::{Action, MAX_DISPLACEMENT, MAX_TICKS, TrialPlan};
 use causal_probe_core::trial::{ConfigError, ExecOptions, Executor, TrialError, TrialReport};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;

@@ -10,7 +10,8 @@ use causal_probe_core::learner::{Evaluator, IterationRecord, Learned, Learner, L
 use causal_probe_core::reference::{ACTIONS, CLUSTERS, ENVIRONMENTS, ITERATIONS, SAMPLES, WAYPOINTS};
 use causal_probe_core::series::Series;
 use causal_probe_core::synthetic::SyntheticBatch;
-use causal_probe_core::trajectory::{Action, KinematicRig, TrialPlan};
+use causal_probe_core::testing::KinematicRig;
+use causal_probe_core::trajectory::{Action, TrialPlan};
 use causal_probe_core::trial::{ExecOptions, Executor};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
