@@ -3,13 +3,14 @@
 one or more `causal-probe reproduce` output folders (default out/reproduce), and copies the
 reward-curve figures and one clustered-series figure per case into docs/figures/.
 Usage: scripts/finalize_results.py [OUT_DIR ...]"""
-import json, re, shutil, sys, pathlib
+import csv, json, re, shutil, sys, pathlib
 
-PAPER = {
-    "mass": {10: (0.656, 0.775, 0.379), 20: (0.783, 0.867, 0.587), 40: (0.890, 0.938, 0.779), 60: (0.941, 0.973, 0.868)},
-    "friction": {10: (0.695, 0.811, 0.423), 20: (0.748, 0.842, 0.530), 40: (0.885, 0.937, 0.765), 60: (0.929, 0.968, 0.839)},
-    "gravity": {10: (0.571, 0.705, 0.261), 20: (0.735, 0.805, 0.572), 40: (0.951, 0.969, 0.910), 60: (0.946, 0.961, 0.912)},
-}
+# The paper's Tables 2-4, from the one data file the program reads too.
+PAPER = {}
+with open(pathlib.Path(__file__).resolve().parent.parent / "assets" / "paper_tables.csv") as f:
+    for row in csv.DictReader(f):
+        PAPER.setdefault(row["case"], {})[int(row["actions"])] = (
+            float(row["reward"]), float(row["f1"]), float(row["silhouette"]))
 PROFILES = {
     "default": "default profile (1 mm sensor, options beyond the paper)",
     "rescore": "default profile + `--rescore 2` (measured, not the default)",

@@ -409,28 +409,21 @@ pub fn write(path: &Path, text: &str) -> Result<(), String> {
     crate::output::write_atomic(path, text.as_bytes())
 }
 
-/// The paper's Tables 2-4: (actions, R, F, S).
-pub fn paper_table(factor: Factor) -> [(usize, f64, f64, f64); 4] {
-    match factor {
-        Factor::Mass => [
-            (10, 0.656, 0.775, 0.379),
-            (20, 0.783, 0.867, 0.587),
-            (40, 0.890, 0.938, 0.779),
-            (60, 0.941, 0.973, 0.868),
-        ],
-        Factor::Friction => [
-            (10, 0.695, 0.811, 0.423),
-            (20, 0.748, 0.842, 0.530),
-            (40, 0.885, 0.937, 0.765),
-            (60, 0.929, 0.968, 0.839),
-        ],
-        Factor::Gravity => [
-            (10, 0.571, 0.705, 0.261),
-            (20, 0.735, 0.805, 0.572),
-            (40, 0.951, 0.969, 0.910),
-            (60, 0.946, 0.961, 0.912),
-        ],
-    }
+/// The paper's Tables 2-4 (`assets/paper_tables.csv`, the one copy that scripts read too).
+static PAPER_TABLES: &str = include_str!("../../assets/paper_tables.csv");
+
+/// The paper's rows for `factor`: (actions, R, F, S), by actions.
+pub fn paper_table(factor: Factor) -> Vec<(usize, f64, f64, f64)> {
+    PAPER_TABLES
+        .lines()
+        .skip(1)
+        .filter_map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            let num = |i: usize| f.get(i).and_then(|v| v.trim().parse::<f64>().ok());
+            (f.first() == Some(&factor.name())).then_some(())?;
+            Some((f.get(1)?.trim().parse().ok()?, num(2)?, num(3)?, num(4)?))
+        })
+        .collect()
 }
 
 /// One row of a reproduction table.
@@ -520,4 +513,18 @@ pub fn series_for_plot(series: &[SimSeries], labels: &[u8], classes: &[u8]) -> V
         .zip(classes)
         .map(|((s, l), c)| (s.samples().to_vec(), *l, *c))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_tables_have_four_rows_per_case() {
+        for f in [Factor::Mass, Factor::Friction, Factor::Gravity] {
+            let rows = paper_table(f);
+            assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), [10, 20, 40, 60], "{f:?}");
+        }
+        assert_eq!(paper_table(Factor::Mass)[3], (60, 0.941, 0.973, 0.868));
+    }
 }
