@@ -8,10 +8,12 @@
 //! other work; [`Learner::run`] runs them all.
 
 use crate::cem::{Cem, CemError, CemOptions};
+use crate::evaluator::draw;
+pub use crate::evaluator::{Evaluator, Scored};
 use crate::fault::{FaultCounts, FaultStop, MAX_RETRIES};
-use crate::hal::{self, Environments, ErrorKind, TrialOutcome, TrialStatus};
-use crate::kmeans::{self, Clustering, KMeansError, KMeansOptions};
-use crate::score::{self, Score};
+use crate::hal::{self, Environments, ErrorKind, TrialStatus};
+use crate::kmeans::{KMeansError, KMeansOptions};
+use crate::score::Score;
 use crate::series::Series;
 use crate::trajectory::Action;
 use core::convert::Infallible;
@@ -230,173 +232,6 @@ impl<E: core::fmt::Debug> core::fmt::Display for LearnerError<E> {
             Self::Faults(s) => write!(f, "{s}"),
         }
     }
-}
-
-/// Buffers to roll out and score one action in up to `N` environments (also used for the
-/// held-out evaluation, with its own `N`).
-#[derive(Clone, Copy, Debug)]
-pub struct Evaluator<const T: usize, const N: usize> {
-    /// The last action's series.
-    pub series: [Series<T>; N],
-    /// The last action's true classes, where known.
-    pub classes: [Option<u8>; N],
-    /// The last action's clustering.
-    pub clustering: Clustering<N, 2, T>,
-    /// The last action's trial outcomes.
-    pub outcomes: [TrialOutcome; N],
-}
-
-impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
-    fn default() -> Self {
-        Self {
-            series: [Series::new(); N],
-            classes: [None; N],
-            clustering: Clustering::default(),
-            outcomes: [TrialOutcome::default(); N],
-        }
-    }
-}
-
-/// Outcome of scoring one action.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Scored {
-    /// The action was scored.
-    Ok(Score),
-    /// A trial failed with this trial-local kind; the action gets [`FAILED_REWARD`].
-    Failed(ErrorKind),
-}
-
-impl<const T: usize, const N: usize> Evaluator<T, N> {
-    /// Runs `action` in the batch's current `n` environments, clusters and scores it. The
-    /// trials' outcomes are left in [`Evaluator::outcomes`]; a failed trial fails the action.
-    ///
-    /// # Errors
-    /// [`LearnerError::Batch`] for a configuration error of the batch,
-    /// [`LearnerError::KMeans`] for series that cannot be clustered, `Option` for `n > N`.
-    pub fn score<B, R, const W: usize>(
-        &mut self,
-        batch: &mut B,
-        action: &Action<W>,
-        n: usize,
-        options: &LearnerOptions,
-        rng: &mut R,
-    ) -> Result<Scored, LearnerError<B::Error>>
-    where
-        B: Environments + ?Sized,
-        R: Rng + ?Sized,
-    {
-        let (Some(series), Some(classes), Some(outcomes)) =
-            (self.series.get_mut(..n), self.classes.get_mut(..n), self.outcomes.get_mut(..n))
-        else {
-            return Err(LearnerError::Option {
-                field: "environments",
-                value: n,
-                limit: N,
-            });
-        };
-        outcomes.fill(TrialOutcome::default());
-        if let Err(e) = batch.run(action, series, classes, outcomes) {
-            let kind = hal::Error::kind(&e);
-            if kind.is_config() {
-                return Err(LearnerError::Batch(e));
-            }
-            // A batch that reports a fault as an error: one failed trial of that kind.
-            outcomes.fill(TrialOutcome::default());
-            if let Some(first) = outcomes.first_mut() {
-                first.status = TrialStatus::Failed(kind);
-                first.faults.record(kind);
-                first.faults.failed_trials = 1;
-            }
-            return Ok(Scored::Failed(kind));
-        }
-        if let Some(kind) = outcomes.iter().find_map(|o| match o.status {
-            TrialStatus::Failed(k) => Some(k),
-            _ => None,
-        }) {
-            return Ok(Scored::Failed(kind));
-        }
-        kmeans::fit(series, &options.kmeans, rng, &mut self.clustering).map_err(LearnerError::KMeans)?;
-        Ok(Scored::Ok(score::score::<N, T>(
-            series,
-            self.clustering.labels(),
-            classes,
-            options.alpha,
-        )))
-    }
-
-    /// Draws `n` fresh environments, then scores `action` in them (the held-out evaluation).
-    ///
-    /// # Errors
-    /// As [`Evaluator::score`], and the batch's error from drawing.
-    pub fn evaluate<B, R, const W: usize>(
-        &mut self,
-        batch: &mut B,
-        action: &Action<W>,
-        n: usize,
-        options: &LearnerOptions,
-        rng: &mut R,
-    ) -> Result<Scored, LearnerError<B::Error>>
-    where
-        B: Environments + ?Sized,
-        R: Rng + ?Sized,
-    {
-        if !(2..=N).contains(&n) {
-            return Err(LearnerError::Option {
-                field: "environments",
-                value: n,
-                limit: N,
-            });
-        }
-        let (mut drawn, mut total) = (FaultCounts::ZERO, FaultCounts::ZERO);
-        draw(batch, n, options, &mut drawn, &mut total)?;
-        let scored = self.score(batch, action, n, options, rng)?;
-        if let Some(first) = self.outcomes.first_mut() {
-            first.faults.add(&drawn);
-        }
-        Ok(scored)
-    }
-
-    /// The last scored action's result as a [`Learned`].
-    pub fn learned<const W: usize>(&self, action: &Action<W>, score: Score, iteration: u32) -> Learned<W, T> {
-        Learned {
-            action: *action,
-            score,
-            centroids: self.clustering.centroids,
-            iteration,
-        }
-    }
-}
-
-/// Draws `n` environments, trying again after a fault up to `options.draw_retries` times;
-/// counts into `faults` (this iteration's) and `total` (the learner's).
-fn draw<B: Environments + ?Sized>(
-    batch: &mut B,
-    n: usize,
-    options: &LearnerOptions,
-    faults: &mut FaultCounts,
-    total: &mut FaultCounts,
-) -> Result<(), LearnerError<B::Error>> {
-    let mut kind = ErrorKind::Other;
-    for attempt in 0..=options.draw_retries {
-        if attempt > 0 {
-            faults.retries = faults.retries.saturating_add(1);
-            total.retries = total.retries.saturating_add(1);
-        }
-        match batch.draw(n) {
-            Ok(()) => return Ok(()),
-            Err(e) if hal::Error::kind(&e).is_config() => return Err(LearnerError::Batch(e)),
-            Err(e) => {
-                kind = hal::Error::kind(&e);
-                faults.record(kind);
-                total.record(kind);
-            }
-        }
-    }
-    Err(LearnerError::Faults(FaultStop {
-        kind,
-        consecutive: u32::from(options.draw_retries).saturating_add(1),
-        counts: *total,
-    }))
 }
 
 /// The learner: CEM state, buffers and history, all of fixed size.
@@ -730,6 +565,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hal::TrialOutcome;
     use crate::synthetic::SyntheticBatch;
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;

@@ -22,6 +22,7 @@
 //! | [`kmeans`] | time-series k-means (Euclidean, k-means++, restarts, Lloyd) |
 //! | [`score`] | F1 with the best cluster-to-class mapping, silhouette, reward |
 //! | [`cem`] | the cross-entropy method with smoothing |
+//! | [`evaluator`] | scoring one action in the batch's environments (and the held-out set) |
 //! | [`learner`] | the loop: plan, roll out, cluster, score, update |
 //! | [`classify`] | use a learned action and its centroids on a new object |
 //! | [`rng`] | uniform and normal samplers on any `rand_core` generator |
@@ -47,6 +48,7 @@
 pub mod arm;
 pub mod cem;
 pub mod classify;
+pub mod evaluator;
 pub mod fault;
 pub mod hal;
 pub mod ik;
