@@ -1,0 +1,304 @@
+//! The sections of a scenario file, each with the reference scenario's values as its defaults
+//! (docs/scenario.md).
+
+use super::Factor;
+use causal_probe_core::fault::{FaultPolicy, MonitorLimits};
+use causal_probe_core::learner::LearnerOptions;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// The test case: which factor, and its bimodal distribution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CaseConfig {
+    /// Name of the case (for reports).
+    pub name: String,
+    /// The varied factor.
+    pub factor: Factor,
+    /// Means of the two peaks: class 0, class 1.
+    pub peaks: [f64; 2],
+    /// Standard deviation of each peak.
+    pub sigma: f64,
+    /// Smallest physical value; draws are clipped up to it.
+    pub minimum: f64,
+}
+
+impl Default for CaseConfig {
+    fn default() -> Self {
+        Self {
+            name: "mass".into(),
+            factor: Factor::Mass,
+            peaks: [25.0, 50.0],
+            sigma: 25.0 / 3.0,
+            minimum: 1.0,
+        }
+    }
+}
+
+/// The object and the world around it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Cube side (m).
+    pub cube_side: f64,
+    /// Cube start centre (m).
+    pub cube_start: [f64; 3],
+    /// Cube mass when it is not the factor (kg).
+    pub mass: f64,
+    /// Cube-ground friction when it is not the factor.
+    pub friction: f64,
+    /// Gravity when it is not the factor (m/s^2).
+    pub gravity: f64,
+    /// Arm-cube contact friction (every environment).
+    pub arm_friction: f64,
+    /// Rover body box: lower corner (m).
+    pub rover_min: [f64; 3],
+    /// Rover body box: upper corner (m).
+    pub rover_max: [f64; 3],
+    /// Arm model file, relative to the scenario file.
+    pub urdf: PathBuf,
+    /// Servo proportional gain per joint (N m / rad).
+    pub servo_stiffness: [f64; 3],
+    /// Servo derivative gain per joint (N m s / rad).
+    pub servo_damping: [f64; 3],
+    /// Solver iterations of the physics engine.
+    pub solver_iterations: usize,
+    /// A trial whose object leaves this distance (m) from its start is a failed trial.
+    pub escape_distance: f64,
+    /// A body slower than this (m/s) ...
+    pub sleep_linear: f64,
+    /// ... and this (rad/s) ...
+    pub sleep_angular: f64,
+    /// ... for this long (s) falls asleep (rapier's sleeping; asleep, it does not move).
+    pub sleep_after: f64,
+    /// In the mass and friction cases, when the first environment's arm never touches the
+    /// cube, give every other environment the series of its resting cube instead of a full
+    /// simulation (exact: the arm moves identically). `--no-shortcuts` turns it off.
+    pub share_untouched: bool,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            cube_side: 0.25,
+            cube_start: [1.40, 0.0, 0.125],
+            mass: 50.0,
+            friction: 0.5,
+            gravity: 3.721,
+            arm_friction: 0.5,
+            rover_min: [-1.30, -0.50, 0.40],
+            rover_max: [-0.10, 0.50, 0.80],
+            urdf: PathBuf::from("../arm.urdf"),
+            servo_stiffness: [30_000.0, 30_000.0, 12_000.0],
+            servo_damping: [1_500.0, 1_500.0, 600.0],
+            solver_iterations: 4,
+            escape_distance: 50.0,
+            sleep_linear: 0.002,
+            sleep_angular: 0.005,
+            sleep_after: 0.25,
+            share_untouched: true,
+        }
+    }
+}
+
+/// Timing of a trial and the end-effector start.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrialConfig {
+    /// End-effector start (m).
+    pub start: [f64; 3],
+    /// Physics and control rate (Hz).
+    pub rate_hz: f64,
+    /// Duration of each displacement segment (s).
+    pub segment_seconds: f64,
+    /// Hold after the last segment (s).
+    pub hold_seconds: f64,
+    /// Object sampling rate (Hz).
+    pub sample_hz: f64,
+    /// Displacement vectors per action (must equal the compiled capacity).
+    pub waypoints: usize,
+    /// End-effector speed limit (m/s).
+    pub max_speed: f64,
+}
+
+impl Default for TrialConfig {
+    fn default() -> Self {
+        Self {
+            start: [1.0, 0.0, 0.3],
+            rate_hz: 240.0,
+            segment_seconds: 0.5,
+            hold_seconds: 1.0,
+            sample_hz: 20.0,
+            waypoints: 3,
+            max_speed: 2.0,
+        }
+    }
+}
+
+/// The position sensor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    /// Resolution (m); 0 = exact positions (paper-faithful).
+    pub resolution: f64,
+    /// Gaussian noise before rounding (m).
+    pub noise_sigma: f64,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self {
+            resolution: 0.001,
+            noise_sigma: 0.0,
+        }
+    }
+}
+
+/// The learning loop.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearningConfig {
+    /// Environments per action (8 + 8).
+    pub environments: usize,
+    /// CEM iterations.
+    pub iterations: usize,
+    /// Actions per iteration.
+    pub actions: usize,
+    /// Silhouette weight alpha.
+    pub alpha: f64,
+    /// Stop once the best reward reaches this (none by default).
+    pub target_reward: Option<f64>,
+    /// k-means restarts.
+    pub kmeans_restarts: u32,
+    /// k-means Lloyd iterations.
+    pub kmeans_max_iterations: u32,
+    /// k-means inertia tolerance.
+    pub kmeans_tolerance: f64,
+    /// Action box lower bound (m).
+    pub action_low: f64,
+    /// Action box upper bound (m).
+    pub action_high: f64,
+    /// Elite share.
+    pub elite_fraction: f64,
+    /// Fewest elites.
+    pub min_elites: usize,
+    /// CEM smoothing beta.
+    pub smoothing: f64,
+    /// CEM sigma floor.
+    pub sigma_floor: f64,
+    /// Fresh environments for the held-out score of the final action.
+    pub heldout_environments: usize,
+    /// Actions in the first (uniform) iteration: the larger of this and `actions` (0: the paper).
+    pub first_actions: usize,
+    /// Carry the best action so far into every later iteration (not in the paper).
+    pub keep_best: bool,
+    /// Leave the CEM distribution alone after an iteration where every action tied (not in the paper).
+    pub hold_when_uninformative: bool,
+    /// Score the best this-many actions of each iteration again on fresh environments and rank
+    /// them by the mean (against selection bias; not in the paper; 0 = off). Absent from a file,
+    /// it is 0, so a `results.json` written before the option existed reads back as it was made.
+    #[serde(default)]
+    pub rescore: usize,
+}
+
+impl Default for LearningConfig {
+    fn default() -> Self {
+        Self {
+            environments: 16,
+            iterations: 20,
+            actions: 20,
+            alpha: 0.3,
+            target_reward: None,
+            kmeans_restarts: 4,
+            kmeans_max_iterations: 50,
+            kmeans_tolerance: 1e-6,
+            action_low: -0.5,
+            action_high: 0.5,
+            elite_fraction: 0.2,
+            min_elites: 2,
+            smoothing: 0.7,
+            sigma_floor: 1e-3,
+            heldout_environments: 64,
+            first_actions: 40,
+            keep_best: true,
+            hold_when_uninformative: true,
+            rescore: 0,
+        }
+    }
+}
+
+/// The fault monitor's limits (`[monitor]`; the core's documented defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MonitorConfig {
+    /// Largest |commanded - measured| joint angle (rad) of a tick on track.
+    pub max_tracking_error: f64,
+    /// Ticks in a row off track before a joint counts as failed.
+    pub stall_ticks: u32,
+    /// A joint is frozen in a tick when more than this (rad) off its command ...
+    pub frozen_error: f64,
+    /// ... it moved less than this (rad) since the last tick.
+    pub frozen_motion: f64,
+    /// Ticks in a row frozen before a joint counts as stuck (0 = off).
+    pub frozen_ticks: u32,
+    /// Tracking is judged only while the arm is farther than this (m) from the object.
+    pub contact_clearance: f64,
+    /// How far (rad) a measured angle may lie outside its range.
+    pub joint_margin: f64,
+    /// Largest measured joint rate (rad/s).
+    pub max_joint_rate: f64,
+    /// Lower corner of the plausible object box (m).
+    pub workspace_min: [f64; 3],
+    /// Upper corner of the plausible object box (m).
+    pub workspace_max: [f64; 3],
+    /// Largest plausible object speed between readings (m/s).
+    pub max_object_speed: f64,
+    /// Largest measured control period, as a multiple of the plan's.
+    pub max_period_ratio: f64,
+}
+
+impl Default for MonitorConfig {
+    fn default() -> Self {
+        let m = MonitorLimits::default();
+        Self {
+            max_tracking_error: f64::from(m.max_tracking_error),
+            stall_ticks: m.stall_ticks,
+            frozen_error: f64::from(m.frozen_error),
+            frozen_motion: f64::from(m.frozen_motion),
+            frozen_ticks: m.frozen_ticks,
+            contact_clearance: f64::from(m.contact_clearance),
+            joint_margin: f64::from(m.joint_margin),
+            max_joint_rate: f64::from(m.max_joint_rate),
+            workspace_min: m.workspace_min.map(f64::from),
+            workspace_max: m.workspace_max.map(f64::from),
+            max_object_speed: f64::from(m.max_object_speed),
+            max_period_ratio: f64::from(m.max_period_ratio),
+        }
+    }
+}
+
+/// The bounded responses to faults (`[response]`; the core's documented defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResponseConfig {
+    /// Bad object samples in a row bridged with the last good one (D).
+    pub bridge_samples: u8,
+    /// Retries of a failed trial (K).
+    pub trial_retries: u8,
+    /// Failed trials in a row that stop the learner (F).
+    pub max_consecutive_failures: u32,
+    /// Retries of a failed draw of environments.
+    pub draw_retries: u8,
+}
+
+impl Default for ResponseConfig {
+    fn default() -> Self {
+        let (p, l) = (FaultPolicy::default(), LearnerOptions::default());
+        Self {
+            bridge_samples: p.bridge,
+            trial_retries: p.retries,
+            max_consecutive_failures: l.max_consecutive_failures,
+            draw_retries: l.draw_retries,
+        }
+    }
+}
