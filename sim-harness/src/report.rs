@@ -468,10 +468,9 @@ pub fn markdown_table(factor: Factor, profile: &str, rows: &[TableRow]) -> Strin
 /// A per-seed text table for `run`.
 pub fn seeds_table(results: &[SeedResult]) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "seed | final R     F     S   | last-iter mean R | held-out R     F     S   | rollouts | s"
-    );
+    // Every header cell is as wide as its column; R, F and S have no unit.
+    s.push_str("     | final (own envs)  |                  | held-out           |          |\n");
+    s.push_str("seed |     R     F     S | last-iter mean R |      R     F     S | rollouts | wall s\n");
     for r in results {
         let b = r.last().map(|l| l.best).unwrap_or_default();
         let m = r.last().map_or(f32::NAN, |l| l.mean_reward);
