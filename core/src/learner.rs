@@ -391,8 +391,9 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     /// Runs one iteration.
     ///
     /// # Errors
-    /// [`LearnerError::Finished`] after the last iteration; a non-trial-local batch error;
-    /// unclusterable series; a CEM error.
+    /// [`LearnerError::Finished`] after the last iteration; [`LearnerError::Faults`] after too
+    /// many failed trials (or draws) in a row (state kept: `step` may be called again); a
+    /// configuration error of the batch; unclusterable series; a CEM error.
     pub fn step<B, R>(&mut self, batch: &mut B, rng: &mut R) -> Result<Progress, LearnerError<B::Error>>
     where
         B: Environments + ?Sized,
