@@ -82,16 +82,8 @@ impl FaultCounts {
 
     /// Fault events of every kind together (responses not included).
     pub fn events(&self) -> u32 {
-        [
-            self.sensor_lost,
-            self.actuator_fault,
-            self.timeout,
-            self.out_of_range,
-            self.non_finite,
-            self.other,
-        ]
-        .into_iter()
-        .fold(0u32, u32::saturating_add)
+        // The first six counters are the fault kinds, the last three the responses.
+        self.fields().into_iter().take(6).fold(0u32, u32::saturating_add)
     }
 
     /// The counters with their names, in a fixed order (for reports).
@@ -149,6 +141,11 @@ impl FaultCounts {
 /// What the monitor checks every control tick. Every limit is validated by
 /// [`MonitorLimits::validate`]; [`Default`] holds the documented defaults (docs/faults.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct MonitorLimits {
     /// Largest |commanded - measured| joint angle (rad) before the tick counts as off-track.
     pub max_tracking_error: f32,

@@ -8,9 +8,10 @@ mod resolve;
 mod sections;
 mod validate;
 
-pub use sections::{CaseConfig, LearningConfig, MonitorConfig, ResponseConfig, SensorConfig, TrialConfig, WorldConfig};
+pub use sections::{CaseConfig, LearningConfig, ResponseConfig, SensorConfig, TrialConfig, WorldConfig};
 
 use crate::inject::FaultsConfig;
+use causal_probe_core::fault::MonitorLimits;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -52,9 +53,9 @@ pub struct Scenario {
     pub sensor: SensorConfig,
     /// Learning.
     pub learning: LearningConfig,
-    /// Fault detection limits.
+    /// Fault detection limits (the core's own struct; docs/faults.md).
     #[serde(default)]
-    pub monitor: MonitorConfig,
+    pub monitor: MonitorLimits,
     /// Fault responses.
     #[serde(default)]
     pub response: ResponseConfig,
@@ -82,7 +83,7 @@ impl Default for Scenario {
             trial: TrialConfig::default(),
             sensor: SensorConfig::default(),
             learning: LearningConfig::default(),
-            monitor: MonitorConfig::default(),
+            monitor: MonitorLimits::default(),
             response: ResponseConfig::default(),
             faults: FaultsConfig::default(),
             profile: default_profile(),

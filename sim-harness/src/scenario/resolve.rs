@@ -3,7 +3,7 @@
 use super::Scenario;
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::cem::CemOptions;
-use causal_probe_core::fault::{FaultPolicy, MonitorLimits};
+use causal_probe_core::fault::FaultPolicy;
 use causal_probe_core::kmeans::KMeansOptions;
 use causal_probe_core::learner::LearnerOptions;
 use causal_probe_core::series::SensorModel;
@@ -30,26 +30,12 @@ impl Scenario {
 
     /// Execution options (IK defaults, the sensor, the monitor, the trial responses).
     pub fn exec_options(&self) -> ExecOptions {
-        let m = &self.monitor;
         ExecOptions {
             sensor: SensorModel {
                 resolution: self.sensor.resolution as f32,
                 noise_sigma: self.sensor.noise_sigma as f32,
             },
-            monitor: MonitorLimits {
-                max_tracking_error: m.max_tracking_error as f32,
-                stall_ticks: m.stall_ticks,
-                frozen_error: m.frozen_error as f32,
-                frozen_motion: m.frozen_motion as f32,
-                frozen_ticks: m.frozen_ticks,
-                contact_clearance: m.contact_clearance as f32,
-                joint_margin: m.joint_margin as f32,
-                max_joint_rate: m.max_joint_rate as f32,
-                workspace_min: m.workspace_min.map(|v| v as f32),
-                workspace_max: m.workspace_max.map(|v| v as f32),
-                max_object_speed: m.max_object_speed as f32,
-                max_period_ratio: m.max_period_ratio as f32,
-            },
+            monitor: self.monitor,
             policy: FaultPolicy {
                 bridge: self.response.bridge_samples,
                 retries: self.response.trial_retries,

@@ -2,7 +2,7 @@
 //! (docs/scenario.md).
 
 use super::Factor;
-use causal_probe_core::fault::{FaultPolicy, MonitorLimits};
+use causal_probe_core::fault::FaultPolicy;
 use causal_probe_core::learner::LearnerOptions;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -223,56 +223,6 @@ impl Default for LearningConfig {
             keep_best: true,
             hold_when_uninformative: true,
             rescore: 0,
-        }
-    }
-}
-
-/// The fault monitor's limits (`[monitor]`; the core's documented defaults).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MonitorConfig {
-    /// Largest |commanded - measured| joint angle (rad) of a tick on track.
-    pub max_tracking_error: f64,
-    /// Ticks in a row off track before a joint counts as failed.
-    pub stall_ticks: u32,
-    /// A joint is frozen in a tick when more than this (rad) off its command ...
-    pub frozen_error: f64,
-    /// ... it moved less than this (rad) since the last tick.
-    pub frozen_motion: f64,
-    /// Ticks in a row frozen before a joint counts as stuck (0 = off).
-    pub frozen_ticks: u32,
-    /// Tracking is judged only while the arm is farther than this (m) from the object.
-    pub contact_clearance: f64,
-    /// How far (rad) a measured angle may lie outside its range.
-    pub joint_margin: f64,
-    /// Largest measured joint rate (rad/s).
-    pub max_joint_rate: f64,
-    /// Lower corner of the plausible object box (m).
-    pub workspace_min: [f64; 3],
-    /// Upper corner of the plausible object box (m).
-    pub workspace_max: [f64; 3],
-    /// Largest plausible object speed between readings (m/s).
-    pub max_object_speed: f64,
-    /// Largest measured control period, as a multiple of the plan's.
-    pub max_period_ratio: f64,
-}
-
-impl Default for MonitorConfig {
-    fn default() -> Self {
-        let m = MonitorLimits::default();
-        Self {
-            max_tracking_error: f64::from(m.max_tracking_error),
-            stall_ticks: m.stall_ticks,
-            frozen_error: f64::from(m.frozen_error),
-            frozen_motion: f64::from(m.frozen_motion),
-            frozen_ticks: m.frozen_ticks,
-            contact_clearance: f64::from(m.contact_clearance),
-            joint_margin: f64::from(m.joint_margin),
-            max_joint_rate: f64::from(m.max_joint_rate),
-            workspace_min: m.workspace_min.map(f64::from),
-            workspace_max: m.workspace_max.map(f64::from),
-            max_object_speed: f64::from(m.max_object_speed),
-            max_period_ratio: f64::from(m.max_period_ratio),
         }
     }
 }

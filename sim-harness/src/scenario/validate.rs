@@ -200,12 +200,6 @@ impl Scenario {
             .validate()
             .map_err(|e| self.err(&format!("monitor.{}", e.field), e.value, &e.to_string()))?;
         o.policy.validate().map_err(|e| self.err("response", e.value, &e.to_string()))?;
-        let m = &self.monitor;
-        for (i, (lo, hi)) in m.workspace_min.iter().zip(m.workspace_max.iter()).enumerate() {
-            if !(lo.is_finite() && hi.is_finite()) {
-                return Err(self.err(&format!("monitor.workspace[{i}]"), (lo, hi), "must be finite"));
-            }
-        }
         for (field, p) in self.faults.rates() {
             if !(0.0..=1.0).contains(&p) {
                 return Err(self.err(&format!("faults.{field}"), p, "must be a probability in [0, 1]"));

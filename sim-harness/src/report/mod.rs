@@ -1,0 +1,203 @@
+//! Results as files: `results.json` (every iteration of every seed, the best actions, their
+//! centroids, the held-out scores and the scenario itself; its stored form in `json.rs`),
+//! `history.csv`, and the markdown tables of `reproduce` beside the paper's numbers.
+
+mod json;
+
+pub use json::*;
+
+use crate::SimSeries;
+use crate::inject::Injected;
+use crate::runner::{SeedResult, mean_final, mean_heldout, mean_last_iteration};
+use crate::scenario::{Factor, Scenario};
+use causal_probe_core::fault::FaultCounts;
+use causal_probe_core::score::Score;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The fault counters as `name count` pairs, the non-zero ones only ("none" when all are 0).
+pub fn faults_line(f: &FaultCounts) -> String {
+    let parts: Vec<String> = f.named().iter().filter(|(_, v)| *v > 0).map(|(n, v)| format!("{n} {v}")).collect();
+    if parts.is_empty() { "none".into() } else { parts.join(", ") }
+}
+
+/// `history.csv`: one row per seed and iteration, tidy (every row names its case, profile and
+/// actions per iteration), for `scenario`'s runs.
+///
+/// # Errors
+/// The CSV writer's error.
+pub fn history_csv(scenario: &Scenario, results: &[SeedResult]) -> Result<String, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(
+        [
+            "case",
+            "profile",
+            "actions",
+            "seed",
+            "iteration",
+            "best_r",
+            "best_f",
+            "best_s",
+            "mean_r",
+            "mean_f",
+            "mean_s",
+            "mean_sigma",
+            "failed",
+        ]
+        .into_iter()
+        .chain(FaultCounts::NAMES),
+    )?;
+    for r in results {
+        for h in &r.history {
+            let f = |v: Option<f32>| v.map_or(String::new(), |v| v.to_string());
+            w.write_record(
+                [
+                    scenario.case.name.clone(),
+                    scenario.profile.clone(),
+                    scenario.learning.actions.to_string(),
+                    r.seed.to_string(),
+                    h.iteration.to_string(),
+                    h.best.reward.to_string(),
+                    f(h.best.f1),
+                    h.best.silhouette.to_string(),
+                    h.mean_reward.to_string(),
+                    f(h.mean_f1),
+                    h.mean_silhouette.to_string(),
+                    h.mean_sigma.to_string(),
+                    h.failed.to_string(),
+                ]
+                .into_iter()
+                .chain(h.faults.named().iter().map(|(_, v)| v.to_string())),
+            )?;
+        }
+    }
+    let bytes = w.into_inner().map_err(|e| e.into_error())?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Writes a text file atomically ([`crate::output::write_atomic`]), naming it in the error.
+///
+/// # Errors
+/// The file and what failed.
+pub fn write(path: &Path, text: &str) -> Result<(), String> {
+    crate::output::write_atomic(path, text.as_bytes())
+}
+
+/// The paper's Tables 2-4 (`assets/paper_tables.csv`, the one copy that scripts read too).
+static PAPER_TABLES: &str = include_str!("../../../assets/paper_tables.csv");
+
+/// The paper's rows for `factor`: (actions, R, F, S), by actions.
+pub fn paper_table(factor: Factor) -> Vec<(usize, f64, f64, f64)> {
+    PAPER_TABLES
+        .lines()
+        .skip(1)
+        .filter_map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            let num = |i: usize| f.get(i).and_then(|v| v.trim().parse::<f64>().ok());
+            (f.first() == Some(&factor.name())).then_some(())?;
+            Some((f.get(1)?.trim().parse().ok()?, num(2)?, num(3)?, num(4)?))
+        })
+        .collect()
+}
+
+/// One row of a reproduction table.
+#[derive(Clone, Debug)]
+pub struct TableRow {
+    /// Actions per iteration.
+    pub actions: usize,
+    /// Mean final R, F, S.
+    pub final_rfs: [f64; 3],
+    /// Mean held-out R, F, S.
+    pub heldout_rfs: [f64; 3],
+    /// Seeds.
+    pub seeds: usize,
+}
+
+/// A markdown table of a case: the paper beside causal-probe (in-sample and held-out).
+pub fn markdown_table(factor: Factor, profile: &str, rows: &[TableRow]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| actions | paper R | paper F | paper S | {profile} R | F | S | held-out R | F | S | seeds |"
+    );
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for row in rows {
+        let paper = paper_table(factor).into_iter().find(|p| p.0 == row.actions);
+        let p = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+        let [r, f, si] = row.final_rfs;
+        let [hr, hf, hs] = row.heldout_rfs;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {r:.3} | {f:.3} | {si:.3} | {hr:.3} | {hf:.3} | {hs:.3} | {} |",
+            row.actions,
+            p(paper.map(|x| x.1)),
+            p(paper.map(|x| x.2)),
+            p(paper.map(|x| x.3)),
+            row.seeds
+        );
+    }
+    s
+}
+
+/// A per-seed text table for `run`.
+pub fn seeds_table(results: &[SeedResult]) -> String {
+    let mut s = String::new();
+    // Every header cell is as wide as its column; R, F and S have no unit.
+    s.push_str("     | final (own envs)  |                  | held-out           |          |\n");
+    s.push_str("seed |     R     F     S | last-iter mean R |      R     F     S | rollouts | wall s\n");
+    for r in results {
+        let b = r.last().map(|l| l.best).unwrap_or_default();
+        let m = r.last().map_or(f32::NAN, |l| l.mean_reward);
+        let h = r.heldout.score;
+        let hv = |f: fn(&Score) -> f32| h.as_ref().map_or("  fail".to_string(), |h| format!("{:.3}", f(h)));
+        let _ = writeln!(
+            s,
+            "{:4} | {:.3} {:.3} {:.3} | {:16.3} | {:>6} {:>5} {:>5} | {:8} | {:.0}",
+            r.seed,
+            b.reward,
+            b.f1.unwrap_or(f32::NAN),
+            b.silhouette,
+            m,
+            hv(|h| h.reward),
+            hv(|h| h.f1.unwrap_or(f32::NAN)),
+            hv(|h| h.silhouette),
+            r.rollouts,
+            r.seconds
+        );
+    }
+    let [fr, ff, fs] = mean_final(results);
+    let [mr, _, _] = mean_last_iteration(results);
+    let [hr, hf, hs] = mean_heldout(results);
+    let _ = writeln!(s, "mean | {fr:.3} {ff:.3} {fs:.3} | {mr:16.3} | {hr:>6.3} {hf:>5.3} {hs:>5.3} |");
+    for r in results {
+        let _ = writeln!(s, "seed {} faults: {}", r.seed, faults_line(&r.faults));
+        if r.injected != Injected::default() {
+            let _ = writeln!(s, "seed {} injected: {}", r.seed, r.injected.line());
+        }
+    }
+    s
+}
+
+/// Series of the held-out run grouped for plotting: (x-positions over time, cluster label, class).
+pub fn series_for_plot(series: &[SimSeries], labels: &[u8], classes: &[u8]) -> Vec<(Vec<[f32; 3]>, u8, u8)> {
+    series
+        .iter()
+        .zip(labels)
+        .zip(classes)
+        .map(|((s, l), c)| (s.samples().to_vec(), *l, *c))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_tables_have_four_rows_per_case() {
+        for f in [Factor::Mass, Factor::Friction, Factor::Gravity] {
+            let rows = paper_table(f);
+            assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), [10, 20, 40, 60], "{f:?}");
+        }
+        assert_eq!(paper_table(Factor::Mass)[3], (60, 0.941, 0.973, 0.868));
+    }
+}
