@@ -1307,6 +1307,7 @@ fn learner_options_documented(o: &LearnerOptions) -> bool {
         && (1..=20).contains(&o.actions)
         && o.first_actions <= 20
         && o.rescore <= 20
+        && o.rescore <= o.actions.max(o.first_actions)
         && (2..=16).contains(&o.environments)
         && (0.0..=1.0).contains(&o.alpha)
         && o.target_reward.is_none_or(f32::is_finite)

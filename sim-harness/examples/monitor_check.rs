@@ -49,7 +49,7 @@ fn main() {
     println!("| case | monitor | fault-free trials flagged | stuck joint detected | encoder offset 0.5 rad detected |");
     println!("| --- | --- | --- | --- | --- |");
     for factor in [Factor::Mass, Factor::Friction, Factor::Gravity] {
-        let s = Scenario::load(&case_file(factor)).expect("scenario");
+        let s = Scenario::load(&case_file(factor)).and_then(Scenario::resolve).expect("scenario");
         let mut bench = SimBench::new(&s, 3).expect("bench");
         bench.draw(16).expect("draw");
         let envs = bench.environments().to_vec();

@@ -7,7 +7,7 @@
 //! depend on thread scheduling: the same seed gives the same bits.
 
 use crate::inject::{FaultsConfig, FaultyRig, Injected};
-use crate::scenario::{Factor, Scenario};
+use crate::scenario::{Factor, RunConfig};
 use crate::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
 use crate::{SAMPLES, WAYPOINTS};
 use causal_probe_core::arm::ArmModel;
@@ -104,7 +104,7 @@ impl SimBench {
     /// # Errors
     /// [`SimError::Asset`] when the arm asset cannot be loaded, [`SimError::Request`] for a
     /// trial configuration the core refuses.
-    pub fn new(scenario: &Scenario, seed: u64) -> Result<Self, SimError> {
+    pub fn new(scenario: &RunConfig, seed: u64) -> Result<Self, SimError> {
         let asset = Arc::new(ArmAsset::load(&scenario.urdf_path(), scenario.world.arm_friction as f32)?);
         Self::with_asset(scenario, asset, seed)
     }
@@ -114,9 +114,9 @@ impl SimBench {
     /// # Errors
     /// [`SimError::Request`] for a trial configuration the core refuses (arm, plan, sensor,
     /// monitor limits, fault policy, an unreachable start).
-    pub fn with_asset(scenario: &Scenario, asset: Arc<ArmAsset>, seed: u64) -> Result<Self, SimError> {
-        let arm = scenario.with_speed(asset.arm);
-        let exec = SimExecutor::new::<WAYPOINTS, SAMPLES>(arm, scenario.plan(), scenario.exec_options())
+    pub fn with_asset(scenario: &RunConfig, asset: Arc<ArmAsset>, seed: u64) -> Result<Self, SimError> {
+        let arm = scenario.arm(asset.arm);
+        let exec = SimExecutor::new::<WAYPOINTS, SAMPLES>(arm, scenario.plan(), scenario.exec())
             .map_err(|e| SimError::Request(format!("trial configuration refused by the core: {e}")))?;
         Ok(Self {
             spec: WorldSpec {

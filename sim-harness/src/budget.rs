@@ -92,9 +92,14 @@ pub fn measure_stack<F: FnOnce() + Send + 'static>(work: F) -> usize {
 /// stack, as flight software would hold it in a static.
 pub fn learner_run_stack() -> usize {
     measure_stack(|| {
-        let mut scenario = Scenario::reference(Factor::Mass);
-        scenario.learning.rescore = 2; // off by default; on here, so that its deeper path counts
-        let options = scenario.learner_options();
+        let Ok(config) = Scenario::reference(Factor::Mass).resolve() else {
+            return;
+        };
+        // rescore is off by default; on here, so that its deeper path counts.
+        let options = LearnerOptions {
+            rescore: 2,
+            ..config.learner()
+        };
         let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new(options) {
             Ok(l) => l,
             Err(_) => return,

@@ -55,15 +55,19 @@ fn verify(stored: &ResultsJson, runs: &[SeedResult]) -> Result<(), String> {
     }
     let again = report::results_json(&stored.scenario, runs).summary;
     let (a, b) = (&stored.summary, &again);
-    let same = |x: &[f64; 3], y: &[f64; 3]| x.map(f64::to_bits) == y.map(f64::to_bits);
-    let fields: [(&str, bool); 5] = [
+    let ci = |c: Option<f64>| c.map(f64::to_bits);
+    let fields: [(&str, bool); 6] = [
         ("summary.seeds", a.seeds == b.seeds),
-        ("summary.final_rfs", same(&a.final_rfs, &b.final_rfs)),
+        ("summary.final", a.final_score.bits() == b.final_score.bits()),
         (
-            "summary.last_iteration_mean_rfs",
-            same(&a.last_iteration_mean_rfs, &b.last_iteration_mean_rfs),
+            "summary.last_iteration_mean",
+            a.last_iteration_mean.bits() == b.last_iteration_mean.bits(),
         ),
-        ("summary.heldout_rfs", same(&a.heldout_rfs, &b.heldout_rfs)),
+        ("summary.heldout", a.heldout.bits() == b.heldout.bits()),
+        (
+            "summary.heldout_reward_ci95",
+            ci(a.heldout_reward_ci95) == ci(b.heldout_reward_ci95),
+        ),
         ("summary.rollouts", a.rollouts == b.rollouts),
     ];
     match fields.iter().find(|(_, same)| !same) {

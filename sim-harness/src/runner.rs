@@ -3,7 +3,7 @@
 
 use crate::bench::{BenchError, Environment, SimBench};
 use crate::inject::Injected;
-use crate::scenario::Scenario;
+use crate::scenario::{RunConfig, Scenario};
 use crate::world::{ArmAsset, SimError};
 use crate::{HELDOUT, SAMPLES, SimLearned, SimLearner, SimSeries};
 use causal_probe_core::fault::{FaultCounts, FaultStop};
@@ -11,6 +11,7 @@ use causal_probe_core::learner::{Evaluator, IterationRecord, LearnerError, Progr
 use causal_probe_core::score::Score;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::sync::Arc;
 use std::time::Instant;
@@ -128,7 +129,7 @@ pub fn load_asset(scenario: &Scenario) -> Result<Arc<ArmAsset>, RunError> {
 /// # Errors
 /// [`RunError`] when the learner cannot run or the bench fails fatally.
 pub fn run_seed(
-    scenario: &Scenario,
+    scenario: &RunConfig,
     asset: &Arc<ArmAsset>,
     seed: u64,
     mut on_iteration: impl FnMut(&IterationRecord),
@@ -136,7 +137,7 @@ pub fn run_seed(
     let started = Instant::now();
     let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed).map_err(RunError::Sim)?;
     let counter = bench.rollout_counter();
-    let options = scenario.learner_options();
+    let options = scenario.learner();
     let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options).map_err(LearnerError::widen)?);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let stop = loop {
@@ -198,13 +199,13 @@ pub fn run_seed(
 pub fn evaluate_heldout(
     bench: &mut SimBench,
     learned: &SimLearned,
-    scenario: &Scenario,
+    scenario: &RunConfig,
     rng: &mut Xoshiro256PlusPlus,
     faults: &mut FaultCounts,
 ) -> Result<HeldOut, RunError> {
     let n = scenario.learning.heldout_environments;
     let mut eval: Box<Evaluator<SAMPLES, HELDOUT>> = Box::default();
-    let scored = eval.evaluate(bench, &learned.action, n, &scenario.learner_options(), rng)?;
+    let scored = eval.evaluate(bench, &learned.action, n, &scenario.learner(), rng)?;
     for o in &eval.outcomes[..n] {
         faults.add(&o.faults);
     }
@@ -226,40 +227,95 @@ pub fn mean(values: impl Iterator<Item = f64>) -> f64 {
     if n == 0 { f64::NAN } else { s / n as f64 }
 }
 
+/// Reward, F1 and silhouette: one score, or a mean of scores over seeds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Rfs {
+    /// Reward R = 0.7 F + 0.3 S.
+    pub reward: f64,
+    /// F1 score (0 when the classes were unknown).
+    pub f1: f64,
+    /// Silhouette.
+    pub silhouette: f64,
+}
+
+impl Rfs {
+    /// A score as R, F, S (a missing F1 counts 0).
+    pub fn of(s: Score) -> Self {
+        Self {
+            reward: f64::from(s.reward),
+            f1: f64::from(s.f1.unwrap_or(0.0)),
+            silhouette: f64::from(s.silhouette),
+        }
+    }
+
+    /// The mean of each field.
+    pub fn mean(scores: &[Rfs]) -> Self {
+        Self {
+            reward: mean(scores.iter().map(|s| s.reward)),
+            f1: mean(scores.iter().map(|s| s.f1)),
+            silhouette: mean(scores.iter().map(|s| s.silhouette)),
+        }
+    }
+
+    /// The bits of the three numbers, for exact comparison.
+    pub fn bits(&self) -> [u64; 3] {
+        [self.reward.to_bits(), self.f1.to_bits(), self.silhouette.to_bits()]
+    }
+}
+
+/// Each seed's final score: the last iteration's best action (zero for a seed with no history).
+pub fn final_scores(results: &[SeedResult]) -> Vec<Rfs> {
+    results
+        .iter()
+        .map(|r| Rfs::of(r.last().map(|l| l.best).unwrap_or_default()))
+        .collect()
+}
+
+/// Each seed's held-out score (a failed held-out run counts as R = F = S = 0).
+pub fn heldout_scores(results: &[SeedResult]) -> Vec<Rfs> {
+    results.iter().map(|r| r.heldout.score.map(Rfs::of).unwrap_or_default()).collect()
+}
+
 /// The mean final (best of last iteration) R, F, S over seeds.
-pub fn mean_final(results: &[SeedResult]) -> [f64; 3] {
-    let score = |r: &SeedResult| r.last().map(|l| l.best).unwrap_or_default();
-    [
-        mean(results.iter().map(|r| f64::from(score(r).reward))),
-        mean(results.iter().map(|r| f64::from(score(r).f1.unwrap_or(0.0)))),
-        mean(results.iter().map(|r| f64::from(score(r).silhouette))),
-    ]
+pub fn mean_final(results: &[SeedResult]) -> Rfs {
+    Rfs::mean(&final_scores(results))
 }
 
 /// The mean held-out R, F, S over seeds (a failed held-out run counts as R = F = S = 0).
-pub fn mean_heldout(results: &[SeedResult]) -> [f64; 3] {
-    let score = |r: &SeedResult| {
-        r.heldout.score.unwrap_or(Score {
-            reward: 0.0,
-            f1: Some(0.0),
-            silhouette: 0.0,
-            swapped: false,
-        })
-    };
-    [
-        mean(results.iter().map(|r| f64::from(score(r).reward))),
-        mean(results.iter().map(|r| f64::from(score(r).f1.unwrap_or(0.0)))),
-        mean(results.iter().map(|r| f64::from(score(r).silhouette))),
-    ]
+pub fn mean_heldout(results: &[SeedResult]) -> Rfs {
+    Rfs::mean(&heldout_scores(results))
 }
 
 /// The mean over seeds of the last iteration's mean R, F, S.
-pub fn mean_last_iteration(results: &[SeedResult]) -> [f64; 3] {
-    [
-        mean(results.iter().filter_map(|r| r.last()).map(|l| f64::from(l.mean_reward))),
-        mean(results.iter().filter_map(|r| r.last()).map(|l| f64::from(l.mean_f1.unwrap_or(0.0)))),
-        mean(results.iter().filter_map(|r| r.last()).map(|l| f64::from(l.mean_silhouette))),
-    ]
+pub fn mean_last_iteration(results: &[SeedResult]) -> Rfs {
+    let last: Vec<Rfs> = results
+        .iter()
+        .filter_map(|r| r.last())
+        .map(|l| Rfs {
+            reward: f64::from(l.mean_reward),
+            f1: f64::from(l.mean_f1.unwrap_or(0.0)),
+            silhouette: f64::from(l.mean_silhouette),
+        })
+        .collect();
+    Rfs::mean(&last)
+}
+
+/// Half-width of the 95% confidence interval of the mean of `values` (Student's t; NaN for
+/// fewer than two values).
+pub fn ci95_half_width(values: &[f64]) -> f64 {
+    // Two-sided 97.5% quantiles of Student's t for 1..=30 degrees of freedom, then the normal.
+    const T975: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101,
+        2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    let n = values.len();
+    if n < 2 {
+        return f64::NAN;
+    }
+    let m = mean(values.iter().copied());
+    let var = values.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1) as f64;
+    let t = T975.get(n - 2).copied().unwrap_or(1.960);
+    t * (var / n as f64).sqrt()
 }
 
 /// Mean best reward per iteration over seeds (a seed that stopped early holds its last value).

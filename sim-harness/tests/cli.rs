@@ -202,7 +202,7 @@ fn run_resume_refuses_an_edited_results_file() {
     v["checksum"] = serde_json::json!("");
     std::fs::write(&file, serde_json::to_string_pretty(&v).unwrap()).unwrap();
     let (ok, _, err) = run(&again);
-    assert!(!ok && err.contains("summary.heldout_rfs"), "{err}");
+    assert!(!ok && err.contains("summary.heldout`"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -3,11 +3,11 @@
 
 use causal_probe_core::arm::JointAngles;
 use causal_probe_core::hal::{ControlClock, ErrorType, JointServos, JointState, ObjectSensor, TrialSetup};
-use causal_probe_sim::scenario::{Factor, Scenario, case_file};
+use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
 use causal_probe_sim::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
 use std::sync::Arc;
 
-/// The shipped scenario of a case.
+/// The shipped scenario of a case (change it, then [`config`]).
 pub fn scenario(factor: Factor) -> Scenario {
     match Scenario::load(&case_file(factor)) {
         Ok(s) => s,
@@ -15,8 +15,16 @@ pub fn scenario(factor: Factor) -> Scenario {
     }
 }
 
+/// A scenario resolved into its run configuration.
+pub fn config(s: &Scenario) -> RunConfig {
+    match s.clone().resolve() {
+        Ok(c) => c,
+        Err(e) => panic!("scenario: {e}"),
+    }
+}
+
 /// A world spec for a scenario.
-pub fn spec(s: &Scenario) -> WorldSpec {
+pub fn spec(s: &RunConfig) -> WorldSpec {
     let asset = match ArmAsset::load(&s.urdf_path(), s.world.arm_friction as f32) {
         Ok(a) => a,
         Err(e) => panic!("arm asset: {e}"),

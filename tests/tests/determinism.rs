@@ -17,7 +17,7 @@ fn random_action(rng: &mut Xoshiro256PlusPlus) -> Action<3> {
 #[test]
 fn a_trial_does_not_depend_on_the_trials_before_it() {
     let s = scenario(Factor::Mass);
-    let mut bench = SimBench::new(&s, 11).unwrap();
+    let mut bench = SimBench::new(&causal_probe_tests::config(&s), 11).unwrap();
     bench.draw(2).unwrap();
     let env = bench.environments()[1];
     // A striking action that moves the cube, so contact state matters.
@@ -45,8 +45,8 @@ fn same_seed_same_bits() {
     s.learning.environments = 8;
     s.learning.heldout_environments = 8;
     let asset = runner::load_asset(&s).unwrap();
-    let a = runner::run_seed(&s, &asset, 3, |_| {}).unwrap();
-    let b = runner::run_seed(&s, &asset, 3, |_| {}).unwrap();
+    let a = runner::run_seed(&causal_probe_tests::config(&s), &asset, 3, |_| {}).unwrap();
+    let b = runner::run_seed(&causal_probe_tests::config(&s), &asset, 3, |_| {}).unwrap();
     assert_eq!(a.history.len(), 2);
     for (x, y) in a.history.iter().zip(b.history.iter()) {
         assert_eq!(x.best.reward.to_bits(), y.best.reward.to_bits());
@@ -57,7 +57,7 @@ fn same_seed_same_bits() {
     assert_eq!(a.heldout.series, b.heldout.series);
     assert_eq!(a.heldout.labels, b.heldout.labels);
     // And the parallel batch equals one-by-one rollouts.
-    let mut bench = SimBench::new(&s, 9).unwrap();
+    let mut bench = SimBench::new(&causal_probe_tests::config(&s), 9).unwrap();
     bench.draw(8).unwrap();
     let act = random_action(&mut Xoshiro256PlusPlus::seed_from_u64(1));
     let mut par = [Series::<50>::new(); 8];

@@ -17,8 +17,9 @@ fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
 #[test]
 fn starts_at_the_start_and_follows_straight_segments() {
     let s = scenario(Factor::Mass);
-    let spec = spec(&s);
-    let arm = s.with_speed(spec.asset.arm);
+    let spec = spec(&causal_probe_tests::config(&s));
+    let config = causal_probe_tests::config(&s);
+    let (arm, exec) = (config.arm(spec.asset.arm), config.exec());
     let plan = TrialPlan::default();
     // One reachable straight segment each, clear of the cube (it sits at x >= 1.275), then the hold.
     let actions = [
@@ -46,7 +47,7 @@ fn starts_at_the_start_and_follows_straight_segments() {
             },
         );
         let mut series = Series::<50>::new();
-        let report = causal_probe_tests::execute(&mut rec, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
+        let report = causal_probe_tests::execute(&mut rec, &arm, &plan, &exec, &action, &mut rng, &mut series).unwrap();
         assert_eq!(report.projected_ticks, 0, "{action:?} should stay reachable");
         let start = rec.log[0].effector;
         assert!(dist(start, [1.0, 0.0, 0.3]) < 0.005, "start {start:?}");

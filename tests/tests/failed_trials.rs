@@ -14,7 +14,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 fn escaping_object_is_a_failed_trial_not_a_crash() {
     let mut s = scenario(Factor::Mass);
     s.world.escape_distance = 0.05; // any push "escapes"
-    let mut bench = SimBench::new(&s, 1).unwrap();
+    let mut bench = SimBench::new(&causal_probe_tests::config(&s), 1).unwrap();
     bench.draw(4).unwrap();
     let strike = Action {
         steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
@@ -33,9 +33,11 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
     // The learner scores it as a failed action and goes on.
     let mut eval: Box<Evaluator<50, 4>> = Box::default();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-    let scored = eval.score(&mut bench, &strike, 4, &s.learner_options(), &mut rng).unwrap();
+    let scored = eval
+        .score(&mut bench, &strike, 4, &causal_probe_tests::config(&s).learner(), &mut rng)
+        .unwrap();
     assert_eq!(scored, Scored::Failed(ErrorKind::OutOfRange));
-    let mut opts = s.learner_options();
+    let mut opts = causal_probe_tests::config(&s).learner();
     opts.iterations = 1;
     opts.actions = 4;
     opts.first_actions = 0;

@@ -35,7 +35,7 @@ fn small(faults: &[&str]) -> Scenario {
 fn outcomes(s: &Scenario, threads: usize) -> (Vec<TrialOutcome>, Vec<Series<50>>) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        let mut bench = SimBench::new(s, 4).unwrap();
+        let mut bench = SimBench::new(&causal_probe_tests::config(s), 4).unwrap();
         bench.draw(8).unwrap();
         let push = Action::<WAYPOINTS> {
             steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
@@ -55,8 +55,8 @@ fn mixed_transient_faults_are_survived_and_counted() {
         "nan_telemetry=0.05",
         "seed=3",
     ]);
-    let mut bench = SimBench::new(&s, 1).unwrap();
-    let mut learner = Box::new(SimLearner::new(s.learner_options()).unwrap());
+    let mut bench = SimBench::new(&causal_probe_tests::config(&s), 1).unwrap();
+    let mut learner = Box::new(SimLearner::new(causal_probe_tests::config(&s).learner()).unwrap());
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     learner.run(&mut bench, &mut rng).unwrap();
     let f = learner.faults();
@@ -78,7 +78,7 @@ fn a_stuck_joint_or_an_encoder_offset_never_reaches_the_clustering() {
             out.iter().all(|o| o.status == TrialStatus::Failed(ErrorKind::ActuatorFault)),
             "{fault}: {out:?}"
         );
-        let mut bench = SimBench::new(&s, 4).unwrap();
+        let mut bench = SimBench::new(&causal_probe_tests::config(&s), 4).unwrap();
         bench.draw(8).unwrap();
         let push = Action::<WAYPOINTS> {
             steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
@@ -99,13 +99,13 @@ fn each_fault_kind_alone_ends_in_the_typed_error_with_nothing_lost() {
         ("stuck_joint=1", ErrorKind::ActuatorFault),
     ] {
         let clean = small(&[]);
-        let mut bench = SimBench::new(&clean, 2).unwrap();
-        let mut learner = Box::new(SimLearner::new(clean.learner_options()).unwrap());
+        let mut bench = SimBench::new(&causal_probe_tests::config(&clean), 2).unwrap();
+        let mut learner = Box::new(SimLearner::new(causal_probe_tests::config(&clean).learner()).unwrap());
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         learner.step(&mut bench, &mut rng).unwrap();
         let best = *learner.best_ever().unwrap();
         // The rig goes bad: the learner stops within F = 8 failed trials (of at most 3 attempts).
-        let mut bad = SimBench::new(&small(&[fault]), 2).unwrap();
+        let mut bad = SimBench::new(&causal_probe_tests::config(&small(&[fault])), 2).unwrap();
         let e = learner.step(&mut bad, &mut rng).unwrap_err();
         let LearnerError::Faults(stop) = e else { panic!("{fault}: {e:?}") };
         assert_eq!((stop.kind, stop.consecutive), (kind, 8), "{fault}");
@@ -143,7 +143,7 @@ fn the_same_seeds_give_the_same_faults_on_any_thread_count() {
 #[test]
 fn stuck_joints_in_five_percent_of_trials_are_all_detected_and_only_they() {
     let s = small(&["stuck_joint=0.05", "seed=5"]);
-    let mut bench = SimBench::new(&s, 6).unwrap();
+    let mut bench = SimBench::new(&causal_probe_tests::config(&s), 6).unwrap();
     bench.draw(16).unwrap();
     let exec = *bench.executor();
     let mut r = Xoshiro256PlusPlus::seed_from_u64(31);

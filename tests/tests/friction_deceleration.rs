@@ -10,7 +10,7 @@ use causal_probe_tests::{scenario, spec};
 #[test]
 fn sliding_cube_decelerates_at_mu_g() {
     let s = scenario(Factor::Friction);
-    let spec = spec(&s);
+    let spec = spec(&causal_probe_tests::config(&s));
     let arm = spec.asset.arm;
     let start = ik::solve(&arm, &causal_probe_core::Vec3::new(1.0, 0.0, 0.3), &Default::default()).unwrap();
     for mu in [0.4f32, 0.6] {
@@ -56,8 +56,8 @@ fn sliding_cube_decelerates_at_mu_g() {
 fn arm_cube_friction_is_half_whatever_mu() {
     use causal_probe_core::trajectory::{Action, TrialPlan};
     let s = scenario(Factor::Friction);
-    let spec = spec(&s);
-    let arm = spec.asset.arm;
+    let spec = spec(&causal_probe_tests::config(&s));
+    let (arm, exec) = (spec.asset.arm, causal_probe_tests::config(&s).exec());
     // Press the end effector down onto the cube's top face and look at the contact.
     for mu in [0.4f32, 0.6] {
         let mut w = World::new(
@@ -74,7 +74,7 @@ fn arm_cube_friction_is_half_whatever_mu() {
         };
         let mut series = causal_probe_core::series::Series::<50>::new();
         let mut rng = <rand_xoshiro::Xoshiro256PlusPlus as rand_core::SeedableRng>::seed_from_u64(0);
-        causal_probe_tests::execute(&mut w, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
+        causal_probe_tests::execute(&mut w, &arm, &plan, &exec, &action, &mut rng, &mut series).unwrap();
         let frictions = w.contact_frictions().unwrap();
         let arm_cube: Vec<f32> = frictions.iter().filter(|(n, _)| n == "arm-cube").map(|f| f.1).collect();
         assert!(!arm_cube.is_empty(), "no arm-cube contact at the end: {frictions:?}");

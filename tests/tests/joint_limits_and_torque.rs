@@ -11,8 +11,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 #[test]
 fn random_actions_respect_ranges_and_torque_limits() {
     let s = scenario(Factor::Mass);
-    let spec = spec(&s);
-    let arm = s.with_speed(spec.asset.arm);
+    let spec = spec(&causal_probe_tests::config(&s));
+    let config = causal_probe_tests::config(&s);
+    let (arm, exec) = (config.arm(spec.asset.arm), config.exec());
     let plan = TrialPlan::default();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(42);
     let tol = 0.5f32.to_radians();
@@ -29,7 +30,7 @@ fn random_actions_respect_ranges_and_torque_limits() {
             },
         );
         let mut series = Series::<50>::new();
-        causal_probe_tests::execute(&mut rec, &arm, &plan, &s.exec_options(), &action, &mut rng, &mut series).unwrap();
+        causal_probe_tests::execute(&mut rec, &arm, &plan, &exec, &action, &mut rng, &mut series).unwrap();
         for (tick, t) in rec.log.iter().enumerate() {
             for j in 0..3 {
                 let lim = arm.joints[j];

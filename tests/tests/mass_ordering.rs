@@ -10,8 +10,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 #[test]
 fn lighter_cube_travels_farther() {
     let s = scenario(Factor::Mass);
-    let spec = spec(&s);
-    let arm = s.with_speed(spec.asset.arm);
+    let spec = spec(&causal_probe_tests::config(&s));
+    let config = causal_probe_tests::config(&s);
+    let (arm, exec) = (config.arm(spec.asset.arm), config.exec());
     // Drop to the cube's mid-height, strike forward, pull back.
     let action = Action {
         steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
@@ -28,16 +29,7 @@ fn lighter_cube_travels_farther() {
         );
         let mut series = Series::<50>::new();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        causal_probe_tests::execute(
-            &mut w,
-            &arm,
-            &TrialPlan::default(),
-            &s.exec_options(),
-            &action,
-            &mut rng,
-            &mut series,
-        )
-        .unwrap();
+        causal_probe_tests::execute(&mut w, &arm, &TrialPlan::default(), &exec, &action, &mut rng, &mut series).unwrap();
         end.push(series.samples().last().unwrap()[0]);
     }
     assert!(end[0] > 1.40 && end[1] > 1.40, "the strike must move both cubes: {end:?}");

@@ -69,7 +69,7 @@ fn default_profile(actions: usize) -> LearnerOptions {
     s.learning.actions = actions;
     s.learning.first_actions = s.learning.first_actions.min(actions);
     s.learning.rescore = 2; // measured, off by default: on here, so that its path is covered
-    let o = s.learner_options();
+    let o = causal_probe_tests::config(&s).learner();
     assert!(o.keep_best && o.rescore > 0 && o.cem.hold_when_uninformative, "{o:?}");
     o
 }

@@ -20,8 +20,8 @@ fn shortcuts_give_the_full_simulations_series() {
             fast.sensor.resolution = resolution;
             let mut full = fast.clone();
             full.world.share_untouched = false;
-            let mut a = SimBench::new(&fast, 5).unwrap();
-            let mut b = SimBench::new(&full, 5).unwrap();
+            let mut a = SimBench::new(&causal_probe_tests::config(&fast), 5).unwrap();
+            let mut b = SimBench::new(&causal_probe_tests::config(&full), 5).unwrap();
             a.draw(16).unwrap();
             b.draw(16).unwrap();
             assert_eq!(a.environments(), b.environments());

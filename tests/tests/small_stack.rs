@@ -12,7 +12,7 @@ fn learner_runs_in_a_64_kib_thread() {
         let mut s = causal_probe_tests::scenario(causal_probe_sim::scenario::Factor::Mass);
         s.learning.actions = 60;
         s.learning.rescore = 2; // measured, off by default: on here (its path is deeper)
-        let opts: LearnerOptions = s.learner_options();
+        let opts: LearnerOptions = causal_probe_tests::config(&s).learner();
         assert!(opts.keep_best && opts.rescore > 0 && opts.first_actions > 0);
         let mut learner = Learner::<3, 50, 16, 60, 20>::new(opts).unwrap();
         let mut batch = SyntheticBatch::<16>::new(2);

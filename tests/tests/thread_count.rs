@@ -13,7 +13,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 fn batches(factor: Factor, actions: &[Action<3>], threads: usize) -> Vec<[Series<50>; 16]> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        let mut bench = SimBench::new(&scenario(factor), 8).unwrap();
+        let mut bench = SimBench::new(&causal_probe_tests::config(&scenario(factor)), 8).unwrap();
         bench.draw(16).unwrap();
         actions
             .iter()

@@ -15,7 +15,7 @@ fn untouched_cubes_read_the_same_in_all_environments() {
     };
     for factor in [Factor::Mass, Factor::Friction, Factor::Gravity] {
         let s = scenario(factor);
-        let mut bench = SimBench::new(&s, 3).unwrap();
+        let mut bench = SimBench::new(&causal_probe_tests::config(&s), 3).unwrap();
         bench.draw(16).unwrap();
         let mut series = [Series::<50>::new(); 16];
         let mut classes = [None; 16];

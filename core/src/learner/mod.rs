@@ -14,7 +14,7 @@ pub use options::{LearnerOptions, MAX_CONSECUTIVE_FAILURES};
 use crate::cem::{Cem, CemError};
 use crate::evaluator::draw;
 pub use crate::evaluator::{Evaluator, Scored};
-use crate::fault::{FaultCounts, FaultStop, MAX_RETRIES};
+use crate::fault::{FaultCounts, FaultStop};
 use crate::hal::{self, Environments, ErrorKind, TrialStatus};
 use crate::kmeans::KMeansError;
 use crate::score::Score;
@@ -185,52 +185,8 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     /// [`LearnerError::RealOption`] for a bad alpha or target, [`LearnerError::Cem`]. The error
     /// holds no batch error; [`LearnerError::widen`] converts it for any batch.
     pub fn new(options: LearnerOptions) -> Result<Self, LearnerError<Infallible>> {
-        let o = &options;
-        for (field, value, lo, hi) in [
-            ("iterations", o.iterations, 1, I),
-            ("actions", o.actions, 1, M),
-            ("first_actions", o.first_actions, 0, M),
-            ("rescore", o.rescore, 0, M),
-            ("environments", o.environments, 2, N),
-            (
-                "max_consecutive_failures",
-                crate::num::u32_count(o.max_consecutive_failures),
-                1,
-                crate::num::u32_count(MAX_CONSECUTIVE_FAILURES),
-            ),
-            ("draw_retries", usize::from(o.draw_retries), 0, usize::from(MAX_RETRIES)),
-        ] {
-            if value > hi {
-                return Err(LearnerError::Option { field, value, limit: hi });
-            }
-            if value < lo {
-                return Err(LearnerError::Option { field, value, limit: lo });
-            }
-        }
-        if !(0.0..=1.0).contains(&o.alpha) {
-            return Err(LearnerError::RealOption {
-                field: "alpha",
-                value: o.alpha,
-            });
-        }
-        if let Some(t) = o.target_reward {
-            if !t.is_finite() {
-                return Err(LearnerError::RealOption {
-                    field: "target_reward",
-                    value: t,
-                });
-            }
-        }
-        if o.cem.elites(o.actions) < 1 {
-            return Err(LearnerError::Option {
-                field: "actions",
-                value: o.actions,
-                limit: 1,
-            });
-        }
-        o.kmeans.validate().map_err(LearnerError::KMeans)?;
-        o.kmeans.check_work(N, T).map_err(LearnerError::KMeans)?;
-        let cem = Cem::new(o.cem).map_err(LearnerError::Cem)?;
+        options.validate::<T, N, M, I>()?;
+        let cem = Cem::new(options.cem).map_err(LearnerError::Cem)?;
         Ok(Self {
             options,
             cem,

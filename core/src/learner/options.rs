@@ -1,7 +1,10 @@
 //! The learning loop's options, their reference defaults and the actions per iteration.
 
+use super::LearnerError;
 use crate::cem::CemOptions;
+use crate::fault::MAX_RETRIES;
 use crate::kmeans::KMeansOptions;
+use core::convert::Infallible;
 
 /// Options of the learning loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,7 +32,7 @@ pub struct LearnerOptions {
     /// Score the best `rescore` actions of each iteration again, on a second fresh draw of
     /// environments, and rank them by the mean of both scores: against the selection bias of
     /// taking the best of many noisy scores. The iteration's best is chosen among them. 0 (the
-    /// paper's method) is off; at most `M`.
+    /// paper's method) is off; at most `M` and at most the larger of `actions` and `first_actions`.
     pub rescore: usize,
     /// Failed trials in a row (by fault, see [`crate::hal::ErrorKind::is_fault`]) after which the learner
     /// stops with [`super::LearnerError::Faults`]. In `1..=`[`MAX_CONSECUTIVE_FAILURES`].
@@ -63,6 +66,70 @@ impl Default for LearnerOptions {
 }
 
 impl LearnerOptions {
+    /// Checks every option against its range and the capacities: `T` samples per series, `N`
+    /// environments, `M` actions per iteration, `I` iterations (what [`super::Learner::new`]
+    /// checks; a configuration loader calls it to report the same errors before building one).
+    ///
+    /// # Errors
+    /// [`LearnerError::Option`] when a count exceeds its capacity or is too small (`rescore`:
+    /// more than the actions of an iteration), [`LearnerError::RealOption`] for a bad alpha or
+    /// target, [`LearnerError::Cem`], [`LearnerError::KMeans`].
+    pub fn validate<const T: usize, const N: usize, const M: usize, const I: usize>(&self) -> Result<(), LearnerError<Infallible>> {
+        let o = self;
+        for (field, value, lo, hi) in [
+            ("iterations", o.iterations, 1, I),
+            ("actions", o.actions, 1, M),
+            ("first_actions", o.first_actions, 0, M),
+            ("rescore", o.rescore, 0, M),
+            ("environments", o.environments, 2, N),
+            (
+                "max_consecutive_failures",
+                crate::num::u32_count(o.max_consecutive_failures),
+                1,
+                crate::num::u32_count(MAX_CONSECUTIVE_FAILURES),
+            ),
+            ("draw_retries", usize::from(o.draw_retries), 0, usize::from(MAX_RETRIES)),
+        ] {
+            if value > hi {
+                return Err(LearnerError::Option { field, value, limit: hi });
+            }
+            if value < lo {
+                return Err(LearnerError::Option { field, value, limit: lo });
+            }
+        }
+        if !(0.0..=1.0).contains(&o.alpha) {
+            return Err(LearnerError::RealOption {
+                field: "alpha",
+                value: o.alpha,
+            });
+        }
+        if let Some(t) = o.target_reward {
+            if !t.is_finite() {
+                return Err(LearnerError::RealOption {
+                    field: "target_reward",
+                    value: t,
+                });
+            }
+        }
+        if o.cem.elites(o.actions) < 1 {
+            return Err(LearnerError::Option {
+                field: "actions",
+                value: o.actions,
+                limit: 1,
+            });
+        }
+        o.kmeans.validate().map_err(LearnerError::KMeans)?;
+        o.kmeans.check_work(N, T).map_err(LearnerError::KMeans)?;
+        if o.rescore > o.actions.max(o.first_actions) {
+            return Err(LearnerError::Option {
+                field: "rescore",
+                value: o.rescore,
+                limit: o.actions.max(o.first_actions),
+            });
+        }
+        o.cem.validate().map_err(LearnerError::Cem)
+    }
+
     /// Actions in iteration `iteration` (from 1): in the first, the larger of `first_actions`
     /// and `actions`.
     pub fn actions_in(&self, iteration: usize) -> usize {

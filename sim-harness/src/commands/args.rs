@@ -1,7 +1,7 @@
 //! Flags shared by several subcommands (the case, the scenario file, the profile, faults; the
 //! learning flags of `run`), and how they are applied over a scenario file.
 
-use causal_probe_sim::scenario::{Factor, Scenario, case_file};
+use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
 use clap::ValueEnum;
 use std::path::PathBuf;
 
@@ -79,7 +79,7 @@ pub fn switch(yes: bool, no: bool) -> Option<bool> {
     }
 }
 
-pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs) -> Result<Scenario, String> {
+pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs) -> Result<RunConfig, String> {
     let path = a.scenario.clone().unwrap_or_else(|| case_file(a.case));
     let mut s = Scenario::load(&path).map_err(|e| e.to_string())?;
     if let Some(m) = l.actions {
@@ -113,6 +113,5 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs) -> Result<Scenario, Str
         s.faults.set(f)?;
     }
     // Flags override the file: validate again, naming the flag's field.
-    s.validate().map_err(|e| format!("{e} (after command-line flags)"))?;
-    Ok(s)
+    s.resolve().map_err(|e| format!("{e} (after command-line flags)"))
 }

@@ -62,8 +62,7 @@ pub fn execute(args: &BenchArgs) -> Result<(), String> {
     let single = started.elapsed().as_secs_f64();
     // All threads: the bench's parallel batches, shortcut on (k = 0) and off (k = 1)
     // interleaved batch by batch so both see the same machine load.
-    let mut plain = s.clone();
-    plain.world.share_untouched = false;
+    let plain = s.with(|p| p.world.share_untouched = false).map_err(|e| e.to_string())?;
     let mut plain_bench = SimBench::new(&plain, 7).map_err(|e| e.to_string())?;
     plain_bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
     let batches = rollouts.div_ceil(ENVIRONMENTS).max(1);

@@ -45,7 +45,7 @@ pub fn execute(args: &ClassifyArgs) -> Result<(), String> {
     let results = report::read_results(path)?;
     let mut s = results.scenario.clone();
     s.source = Some(case_file(s.case.factor));
-    s.validate().map_err(|e| format!("{}: scenario inside: {e}", path.display()))?;
+    let s = s.resolve().map_err(|e| format!("{}: scenario inside: {e}", path.display()))?;
     let run = match seed {
         Some(k) => results
             .runs

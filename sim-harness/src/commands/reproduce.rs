@@ -5,7 +5,7 @@ use super::seeds::{rollouts_per_seed, run_seeds_after, write_run_outputs};
 use causal_probe_core::hal::{Environments, TrialOutcome};
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::report::{self, TableRow};
-use causal_probe_sim::scenario::{Factor, Scenario};
+use causal_probe_sim::scenario::{Factor, RunConfig};
 use causal_probe_sim::{ENVIRONMENTS, SimAction, SimSeries, checkpoint, output, plot, runner};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -58,7 +58,7 @@ pub fn row_scenario(
     actions: usize,
     iterations: Option<usize>,
     rescore: Option<usize>,
-) -> Result<Scenario, String> {
+) -> Result<RunConfig, String> {
     let args = ScenarioArgs {
         case,
         scenario: None,
@@ -77,7 +77,7 @@ pub fn row_scenario(
 
 /// Prints the rollouts a reproduction will run and a time bound from a quick measurement of
 /// full rollouts on this machine (the untouched-cube shortcut makes many rollouts cheaper).
-pub fn print_estimate(rows: &[Scenario], seeds: u64) -> Result<(), String> {
+pub fn print_estimate(rows: &[RunConfig], seeds: u64) -> Result<(), String> {
     let total: u64 = rows.iter().map(|s| rollouts_per_seed(s) * seeds).sum();
     let Some(first) = rows.first() else { return Ok(()) };
     let mut bench = SimBench::new(first, 99).map_err(|e| e.to_string())?;
@@ -157,22 +157,26 @@ pub fn execute(args: &ReproduceArgs) -> Result<(), String> {
                 };
                 let results = run_seeds_after(&s, seeds, &label, earlier, Some(&sub))?;
                 write_run_outputs(&s, &results, &sub, &label)?;
+                let heldout_r: Vec<f64> = runner::heldout_scores(&results).iter().map(|s| s.reward).collect();
                 let row = TableRow {
                     actions: m,
-                    final_rfs: runner::mean_final(&results),
-                    heldout_rfs: runner::mean_heldout(&results),
+                    final_score: runner::mean_final(&results),
+                    heldout: runner::mean_heldout(&results),
+                    heldout_ci95: runner::ci95_half_width(&heldout_r),
+                    rollouts: results.iter().map(|r| r.rollouts).sum(),
                     seeds: results.len(),
                 };
+                let (f, h) = (row.final_score, row.heldout);
                 println!(
-                    "{label}: final R {:.3} F {:.3} S {:.3} | held-out R {:.3} F {:.3} S {:.3}",
-                    row.final_rfs[0], row.final_rfs[1], row.final_rfs[2], row.heldout_rfs[0], row.heldout_rfs[1], row.heldout_rfs[2]
+                    "{label}: held-out R {:.3} F {:.3} S {:.3} | final R {:.3} F {:.3} S {:.3}",
+                    h.reward, h.f1, h.silhouette, f.reward, f.f1, f.silhouette
                 );
                 curves.push((format!("{m} actions"), runner::mean_curve(&results, s.learning.iterations)));
                 rows.push(row);
             }
             let factor: Factor = case;
             md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
-            md.push_str(&report::markdown_table(factor, "causal-probe", &rows));
+            md.push_str(&report::markdown_table(factor, &rows));
             md.push('\n');
             let stem = out.join(format!("curves-{}-{}", factor.name(), profile_label(profile, rescore)));
             plot::reward_curves(&stem, &format!("{} ({profile_name})", factor.name()), &curves)?;

@@ -2,7 +2,7 @@
 //! outputs (results.json, history.csv, figures).
 
 use causal_probe_sim::runner::{self, SeedResult};
-use causal_probe_sim::scenario::Scenario;
+use causal_probe_sim::scenario::{RunConfig, Scenario};
 use causal_probe_sim::{checkpoint, output, plot, report};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::Path;
@@ -50,7 +50,7 @@ pub fn progress_lines(bar: &ProgressBar, what: &str) {
 /// Runs seeds `0..seeds`, reusing the results in `earlier` for the seeds it holds; with a
 /// `checkpoint` folder, rewrites its results.json after every new seed.
 pub fn run_seeds_after(
-    s: &Scenario,
+    s: &RunConfig,
     seeds: u64,
     label: &str,
     earlier: Vec<SeedResult>,
@@ -58,7 +58,7 @@ pub fn run_seeds_after(
 ) -> Result<Vec<SeedResult>, String> {
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
     let l = &s.learning;
-    let o = s.learner_options();
+    let o = s.learner();
     let per_seed = rollouts_per_seed(s);
     let missing = (0..seeds).filter(|k| !earlier.iter().any(|r| r.seed == *k)).count() as u64;
     let pb = progress(per_seed * missing, label);
@@ -118,7 +118,7 @@ pub fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title
 }
 
 /// Rollouts of one seed of `s` (learning and held-out).
-pub fn rollouts_per_seed(s: &Scenario) -> u64 {
-    let (l, o) = (&s.learning, s.learner_options());
+pub fn rollouts_per_seed(s: &RunConfig) -> u64 {
+    let (l, o) = (&s.learning, s.learner());
     ((1..=l.iterations).map(|i| o.evaluations_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64
 }

@@ -2,7 +2,7 @@
 //! conversions to and from the runner's results (docs/results-format.md).
 
 use crate::inject::Injected;
-use crate::runner::{HeldOut, SeedResult, mean_final, mean_heldout, mean_last_iteration};
+use crate::runner::{HeldOut, Rfs, SeedResult, ci95_half_width, heldout_scores, mean_final, mean_heldout, mean_last_iteration};
 use crate::scenario::Scenario;
 use crate::{SimAction, SimLearned};
 use causal_probe_core::fault::FaultCounts;
@@ -140,6 +140,34 @@ pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, String> {
     })
 }
 
+/// Why a seed's learning stopped, as stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopJson {
+    /// It ran every iteration.
+    Iterations,
+    /// The best reward reached the target.
+    TargetReached,
+}
+
+impl From<StopReason> for StopJson {
+    fn from(s: StopReason) -> Self {
+        match s {
+            StopReason::Iterations => Self::Iterations,
+            StopReason::TargetReached => Self::TargetReached,
+        }
+    }
+}
+
+impl From<StopJson> for StopReason {
+    fn from(s: StopJson) -> Self {
+        match s {
+            StopJson::Iterations => Self::Iterations,
+            StopJson::TargetReached => Self::TargetReached,
+        }
+    }
+}
+
 /// One seed as stored.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SeedJson {
@@ -156,7 +184,7 @@ pub struct SeedJson {
     /// Held-out environments.
     pub heldout_environments: usize,
     /// Why learning stopped.
-    pub stop: String,
+    pub stop: StopJson,
     /// Rollouts.
     pub rollouts: u64,
     /// Wall time (s).
@@ -191,11 +219,7 @@ impl From<&IterationJson> for IterationRecord {
 /// # Errors
 /// What is wrong with the stored seed (its stop reason or a learned action).
 pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, String> {
-    let stop = match j.stop.as_str() {
-        "Iterations" => StopReason::Iterations,
-        "TargetReached" => StopReason::TargetReached,
-        other => return Err(format!("seed {}: unknown stop reason `{other}`", j.seed)),
-    };
+    let stop = j.stop.into();
     let learned = |l: &Option<LearnedJson>| l.as_ref().map(learned_from_json).transpose();
     Ok(SeedResult {
         seed: j.seed,
@@ -222,12 +246,16 @@ pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, String> {
 pub struct SummaryJson {
     /// Seeds.
     pub seeds: usize,
-    /// Mean final R, F, S (best action of the last iteration).
-    pub final_rfs: [f64; 3],
-    /// Mean of the last iteration's mean R, F, S.
-    pub last_iteration_mean_rfs: [f64; 3],
-    /// Mean held-out R, F, S.
-    pub heldout_rfs: [f64; 3],
+    /// Mean final score (best action of the last iteration).
+    #[serde(rename = "final")]
+    pub final_score: Rfs,
+    /// Mean of the last iteration's mean scores.
+    pub last_iteration_mean: Rfs,
+    /// Mean held-out score of the final action.
+    pub heldout: Rfs,
+    /// Half-width of the 95% confidence interval of the mean held-out reward over seeds
+    /// (null for one seed).
+    pub heldout_reward_ci95: Option<f64>,
     /// Total rollouts.
     pub rollouts: u64,
     /// Total wall time (s).
@@ -304,7 +332,7 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             best_ever: r.best_ever.as_ref().map(LearnedJson::from),
             heldout: r.heldout.score.map(ScoreJson::from),
             heldout_environments: r.heldout.count,
-            stop: format!("{:?}", r.stop),
+            stop: r.stop.into(),
             rollouts: r.rollouts,
             seconds: r.seconds,
             faults: r.faults,
@@ -318,9 +346,13 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
         scenario: scenario.clone(),
         summary: SummaryJson {
             seeds: results.len(),
-            final_rfs: mean_final(results),
-            last_iteration_mean_rfs: mean_last_iteration(results),
-            heldout_rfs: mean_heldout(results),
+            final_score: mean_final(results),
+            last_iteration_mean: mean_last_iteration(results),
+            heldout: mean_heldout(results),
+            heldout_reward_ci95: Some(ci95_half_width(
+                &heldout_scores(results).iter().map(|s| s.reward).collect::<Vec<_>>(),
+            ))
+            .filter(|h| h.is_finite()),
             rollouts: results.iter().map(|r| r.rollouts).sum(),
             seconds: results.iter().map(|r| r.seconds).sum(),
         },

@@ -8,7 +8,7 @@ pub use json::*;
 
 use crate::SimSeries;
 use crate::inject::Injected;
-use crate::runner::{SeedResult, mean_final, mean_heldout, mean_last_iteration};
+use crate::runner::{Rfs, SeedResult, ci95_half_width, heldout_scores, mean_final, mean_heldout, mean_last_iteration};
 use crate::scenario::{Factor, Scenario};
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::score::Score;
@@ -105,35 +105,51 @@ pub fn paper_table(factor: Factor) -> Vec<(usize, f64, f64, f64)> {
 pub struct TableRow {
     /// Actions per iteration.
     pub actions: usize,
-    /// Mean final R, F, S.
-    pub final_rfs: [f64; 3],
+    /// Mean final R, F, S (best of the last iteration, on its own environments).
+    pub final_score: Rfs,
     /// Mean held-out R, F, S.
-    pub heldout_rfs: [f64; 3],
+    pub heldout: Rfs,
+    /// Half-width of the 95% confidence interval of the mean held-out R (NaN for one seed).
+    pub heldout_ci95: f64,
+    /// Rollouts of the row (learning and held-out, every seed).
+    pub rollouts: u64,
     /// Seeds.
     pub seeds: usize,
 }
 
-/// A markdown table of a case: the paper beside causal-probe (in-sample and held-out).
-pub fn markdown_table(factor: Factor, profile: &str, rows: &[TableRow]) -> String {
+/// A markdown table of a case: held-out R (the primary number) with its 95% confidence
+/// interval, the paper's numbers, then the final in-sample R, F, S.
+pub fn markdown_table(factor: Factor, rows: &[TableRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| actions | paper R | paper F | paper S | {profile} R | F | S | held-out R | F | S | seeds |"
+        "| actions | held-out R | 95% CI | held-out F | held-out S | paper R | paper F | paper S | final R | final F | final S | seeds | rollouts |"
     );
-    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(s, "|{}", " --- |".repeat(13));
     for row in rows {
         let paper = paper_table(factor).into_iter().find(|p| p.0 == row.actions);
         let p = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
-        let [r, f, si] = row.final_rfs;
-        let [hr, hf, hs] = row.heldout_rfs;
+        let (h, f) = (row.heldout, row.final_score);
+        let ci = if row.heldout_ci95.is_finite() {
+            format!("± {:.3}", row.heldout_ci95)
+        } else {
+            "-".into()
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {r:.3} | {f:.3} | {si:.3} | {hr:.3} | {hf:.3} | {hs:.3} | {} |",
+            "| {} | {:.3} | {ci} | {:.3} | {:.3} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {} | {} |",
             row.actions,
+            h.reward,
+            h.f1,
+            h.silhouette,
             p(paper.map(|x| x.1)),
             p(paper.map(|x| x.2)),
             p(paper.map(|x| x.3)),
-            row.seeds
+            f.reward,
+            f.f1,
+            f.silhouette,
+            row.seeds,
+            row.rollouts
         );
     }
     s
@@ -165,10 +181,16 @@ pub fn seeds_table(results: &[SeedResult]) -> String {
             r.seconds
         );
     }
-    let [fr, ff, fs] = mean_final(results);
-    let [mr, _, _] = mean_last_iteration(results);
-    let [hr, hf, hs] = mean_heldout(results);
-    let _ = writeln!(s, "mean | {fr:.3} {ff:.3} {fs:.3} | {mr:16.3} | {hr:>6.3} {hf:>5.3} {hs:>5.3} |");
+    let (f, m, h) = (mean_final(results), mean_last_iteration(results), mean_heldout(results));
+    let _ = writeln!(
+        s,
+        "mean | {:.3} {:.3} {:.3} | {:16.3} | {:>6.3} {:>5.3} {:>5.3} |",
+        f.reward, f.f1, f.silhouette, m.reward, h.reward, h.f1, h.silhouette
+    );
+    let ci = ci95_half_width(&heldout_scores(results).iter().map(|s| s.reward).collect::<Vec<_>>());
+    if ci.is_finite() {
+        let _ = writeln!(s, "95% confidence interval of the mean held-out R: ± {ci:.3}");
+    }
     for r in results {
         let _ = writeln!(s, "seed {} faults: {}", r.seed, faults_line(&r.faults));
         if r.injected != Injected::default() {

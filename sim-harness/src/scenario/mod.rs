@@ -8,6 +8,7 @@ mod resolve;
 mod sections;
 mod validate;
 
+pub use resolve::RunConfig;
 pub use sections::{CaseConfig, LearningConfig, ResponseConfig, SensorConfig, TrialConfig, WorldConfig};
 
 use crate::inject::FaultsConfig;

@@ -1,4 +1,5 @@
-//! A validated scenario resolved into the core's option structs.
+//! A validated scenario resolved, once, into the run configuration: the scenario as given (for
+//! the record and the harness's own sections) and the core's own option structs.
 
 use super::Scenario;
 use causal_probe_core::arm::ArmModel;
@@ -12,7 +13,7 @@ use causal_probe_core::trial::ExecOptions;
 
 impl Scenario {
     /// The trial plan for the core.
-    pub fn plan(&self) -> TrialPlan {
+    pub(super) fn plan(&self) -> TrialPlan {
         let t = &self.trial;
         let every = (t.rate_hz / t.sample_hz).round() as u32;
         let segment_ticks = (t.segment_seconds * t.rate_hz).round() as u32;
@@ -29,7 +30,7 @@ impl Scenario {
     }
 
     /// Execution options (IK defaults, the sensor, the monitor, the trial responses).
-    pub fn exec_options(&self) -> ExecOptions {
+    pub(super) fn exec_options(&self) -> ExecOptions {
         ExecOptions {
             sensor: SensorModel {
                 resolution: self.sensor.resolution as f32,
@@ -45,7 +46,7 @@ impl Scenario {
     }
 
     /// Learner options.
-    pub fn learner_options(&self) -> LearnerOptions {
+    pub(super) fn learner_options(&self) -> LearnerOptions {
         let l = &self.learning;
         LearnerOptions {
             iterations: l.iterations,
@@ -76,10 +77,82 @@ impl Scenario {
     }
 
     /// Applies the speed limit of the scenario to an arm model read from the URDF.
-    pub fn with_speed(&self, arm: ArmModel) -> ArmModel {
+    pub(super) fn with_speed(&self, arm: ArmModel) -> ArmModel {
         ArmModel {
             max_effector_speed: self.trial.max_speed as f32,
             ..arm
         }
+    }
+}
+
+/// A validated scenario and the core options resolved from it, once. It cannot be changed
+/// afterwards (no `DerefMut`), so the two never disagree; the harness's own sections are read
+/// through `Deref` to the [`Scenario`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunConfig {
+    scenario: Scenario,
+    plan: TrialPlan,
+    exec: ExecOptions,
+    learner: LearnerOptions,
+}
+
+impl Scenario {
+    /// Validates the scenario and resolves it into the run configuration.
+    ///
+    /// # Errors
+    /// The first bad field ([`Scenario::validate`]).
+    pub fn resolve(self) -> Result<RunConfig, super::ScenarioError> {
+        self.validate()?;
+        Ok(RunConfig {
+            plan: self.plan(),
+            exec: self.exec_options(),
+            learner: self.learner_options(),
+            scenario: self,
+        })
+    }
+}
+
+impl RunConfig {
+    /// The scenario as given (file, flags and profile applied): what results record.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The trial plan.
+    pub fn plan(&self) -> TrialPlan {
+        self.plan
+    }
+
+    /// Trial execution options.
+    pub fn exec(&self) -> ExecOptions {
+        self.exec
+    }
+
+    /// Learner options.
+    pub fn learner(&self) -> LearnerOptions {
+        self.learner
+    }
+
+    /// An arm model read from the URDF with the scenario's end-effector speed limit.
+    pub fn arm(&self, urdf_arm: ArmModel) -> ArmModel {
+        self.scenario.with_speed(urdf_arm)
+    }
+
+    /// The scenario changed by `edit` and resolved again (tests and studies that vary one
+    /// option).
+    ///
+    /// # Errors
+    /// The first bad field after the edit.
+    pub fn with(&self, edit: impl FnOnce(&mut Scenario)) -> Result<Self, super::ScenarioError> {
+        let mut s = self.scenario.clone();
+        edit(&mut s);
+        s.resolve()
+    }
+}
+
+impl core::ops::Deref for RunConfig {
+    type Target = Scenario;
+    fn deref(&self) -> &Scenario {
+        &self.scenario
     }
 }

@@ -102,30 +102,6 @@ impl Scenario {
                 &format!("must be even, in 2..={}", crate::ENVIRONMENTS),
             ));
         }
-        if l.iterations == 0 || l.iterations > crate::ITERATIONS {
-            return Err(self.err(
-                "learning.iterations",
-                l.iterations,
-                &format!("must be in 1..={}", crate::ITERATIONS),
-            ));
-        }
-        if l.first_actions > crate::ACTIONS || l.first_actions == 1 {
-            return Err(self.err(
-                "learning.first_actions",
-                l.first_actions,
-                &format!("must be 0 (same as actions) or in 2..={}", crate::ACTIONS),
-            ));
-        }
-        if l.rescore > l.actions.max(l.first_actions) {
-            return Err(self.err(
-                "learning.rescore",
-                l.rescore,
-                &format!("must be at most the actions per iteration ({})", l.actions.max(l.first_actions)),
-            ));
-        }
-        if l.actions < 2 || l.actions > crate::ACTIONS {
-            return Err(self.err("learning.actions", l.actions, &format!("must be in 2..={}", crate::ACTIONS)));
-        }
         if l.heldout_environments < 2 || l.heldout_environments > crate::HELDOUT || l.heldout_environments % 2 != 0 {
             return Err(self.err(
                 "learning.heldout_environments",
@@ -133,12 +109,9 @@ impl Scenario {
                 &format!("must be even, in 2..={}", crate::HELDOUT),
             ));
         }
-        if !(0.0..=1.0).contains(&l.alpha) {
-            return Err(self.err("learning.alpha", l.alpha, "must be in [0, 1]"));
-        }
-        if let Some(r) = l.target_reward {
-            if !r.is_finite() {
-                return Err(self.err("learning.target_reward", r, "must be finite"));
+        for (field, v) in [("learning.kmeans_tolerance", l.kmeans_tolerance), ("learning.alpha", l.alpha)] {
+            if !(v.is_finite() && v.abs() <= 1.0) {
+                return Err(self.err(field, v, "must be finite and in [0, 1]"));
             }
         }
         let samples = self.plan().samples;
@@ -157,29 +130,7 @@ impl Scenario {
         self.plan()
             .validate::<{ crate::WAYPOINTS }, { crate::SAMPLES }>()
             .map_err(|e| self.err("trial", "", &e.to_string()))?;
-        let learner = self.learner_options();
-        learner.cem.validate().map_err(|e| self.err("learning", "", &e.to_string()))?;
-        learner
-            .kmeans
-            .validate()
-            .and_then(|()| learner.kmeans.check_work(crate::HELDOUT, crate::SAMPLES))
-            .map_err(|e| self.err("learning.kmeans_restarts", l.kmeans_restarts, &e.to_string()))?;
-        for (field, v) in [("learning.kmeans_tolerance", l.kmeans_tolerance), ("learning.alpha", l.alpha)] {
-            if !(v.is_finite() && v.abs() <= 1.0) {
-                return Err(self.err(field, v, "must be finite and in [0, 1]"));
-            }
-        }
-        let r = &self.response;
-        if r.max_consecutive_failures == 0 || r.max_consecutive_failures > causal_probe_core::learner::MAX_CONSECUTIVE_FAILURES {
-            return Err(self.err(
-                "response.max_consecutive_failures",
-                r.max_consecutive_failures,
-                &format!("must be in 1..={}", causal_probe_core::learner::MAX_CONSECUTIVE_FAILURES),
-            ));
-        }
-        if r.draw_retries > causal_probe_core::fault::MAX_RETRIES {
-            return Err(self.err("response.draw_retries", r.draw_retries, "must be in 0..=8"));
-        }
+        self.learner_check()?;
         let urdf = self.urdf_path();
         if !urdf.is_file() {
             return Err(self.err(
@@ -192,6 +143,44 @@ impl Scenario {
             ));
         }
         Ok(())
+    }
+
+    /// The learner's options, checked by the core itself (the checks live there once), its
+    /// errors named by the file's fields; then the k-means work of the held-out evaluation.
+    fn learner_check(&self) -> Result<(), ScenarioError> {
+        use causal_probe_core::learner::LearnerError as E;
+        let o = self.learner_options();
+        let field = |core: &str| match core {
+            "max_consecutive_failures" | "draw_retries" => format!("response.{core}"),
+            "restarts" | "restarts x max_iterations" => "learning.kmeans_restarts".into(),
+            "max_iterations" | "tolerance" => format!("learning.kmeans_{core}"),
+            "low/high (within [-10, 10] m, low < high)" => "learning.action_low".into(),
+            other => format!("learning.{other}"),
+        };
+        let checked = o.validate::<{ crate::SAMPLES }, { crate::ENVIRONMENTS }, { crate::ACTIONS }, { crate::ITERATIONS }>();
+        let (name, value) = match checked {
+            Ok(()) => return self.heldout_work_check(),
+            Err(E::Option { field, value, .. }) => (field, value.to_string()),
+            Err(E::RealOption { field, value }) => (field, value.to_string()),
+            Err(E::Cem(causal_probe_core::cem::CemError::Option { field, value })) => (field, value.to_string()),
+            Err(E::KMeans(causal_probe_core::kmeans::KMeansError::Option { field })) => (field, String::new()),
+            Err(_) => ("", String::new()),
+        };
+        let e = checked.err().map(|e| e.to_string()).unwrap_or_default();
+        Err(ScenarioError {
+            field: field(name),
+            value,
+            reason: e,
+            ..self.err("", "", "")
+        })
+    }
+
+    fn heldout_work_check(&self) -> Result<(), ScenarioError> {
+        let l = &self.learning;
+        self.learner_options()
+            .kmeans
+            .check_work(crate::HELDOUT, crate::SAMPLES)
+            .map_err(|e| self.err("learning.kmeans_restarts", l.kmeans_restarts, &e.to_string()))
     }
 
     fn fault_check(&self) -> Result<(), ScenarioError> {

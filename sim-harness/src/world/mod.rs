@@ -9,7 +9,7 @@
 //! `scene` (building a trial's bodies), `servo` (the servo model), `rig` (the HAL traits),
 //! `probes` (read-outs for the validation tests).
 
-use crate::scenario::{Factor, Scenario};
+use crate::scenario::{Factor, RunConfig, Scenario};
 use causal_probe_core::arm::{ArmModel, JointAngles};
 use causal_probe_core::hal::{self, ControlClock, ErrorKind};
 use rapier3d::prelude::*;
@@ -119,7 +119,7 @@ pub struct WorldSpec {
     /// The arm asset.
     pub asset: Arc<ArmAsset>,
     /// The scenario.
-    pub scenario: Arc<Scenario>,
+    pub scenario: Arc<RunConfig>,
 }
 
 /// Live handles of a built world.
@@ -200,7 +200,7 @@ impl World {
 
     /// The arm model of the asset, with the scenario's speed limit.
     pub fn arm(&self) -> ArmModel {
-        self.spec.scenario.with_speed(self.spec.asset.arm)
+        self.spec.scenario.arm(self.spec.asset.arm)
     }
 
     fn live(&self) -> Result<&Live, SimError> {

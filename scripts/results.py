@@ -1,0 +1,300 @@
+#!/usr/bin/env python3
+"""The measured tables of docs/results.md, from compact per-seed summaries kept in results/.
+
+  scripts/results.py collect OUT_DIR ...   per-seed summaries of `causal-probe reproduce` output
+                                           folders (rows <case>-<profile>-<actions>/) and of
+                                           scripts/ablation.sh folders (out/ablation/<case>-
+                                           <actions>-<variant>/) into results/seeds.csv and
+                                           results/curves.csv (rows already there are replaced);
+                                           copies each case's clustered-series figure
+  scripts/results.py render [--check]      docs/results.md's generated blocks and the reward-curve
+                                           figures from results/ alone; --check only compares
+                                           the markdown (exit 1 when docs/results.md is stale)
+
+Formats: docs/results-format.md, "The results folder". Python 3 standard library, plus
+matplotlib for the figures (render without --check).
+"""
+import csv, json, math, pathlib, re, shutil, sys
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+RESULTS, DOCS = ROOT / "results", ROOT / "docs"
+FIGS = DOCS / "figures"
+SEED_FIELDS = ["table", "case", "profile", "actions", "seed", "heldout_r", "heldout_f", "heldout_s",
+               "final_r", "final_f", "final_s", "rollouts", "seconds", "commit"]
+CURVE_FIELDS = ["table", "case", "profile", "actions", "seed", "iteration", "best_r"]
+CASES = ["mass", "friction", "gravity"]
+PROFILES = {
+    "default": "default profile (1 mm sensor, options beyond the paper)",
+    "rescore": "default profile + `--rescore 2` (measured, not the default)",
+    "paper": "paper-faithful profile (exact positions, the paper's method)",
+}
+VARIANTS = {
+    "paper": "paper's method",
+    "keep-best": "+ keep the best action so far (`keep_best`)",
+    "hold": "+ no CEM update when every action tied (`hold_when_uninformative`)",
+    "first-40": "+ 40 actions in the uniform first iteration (`first_actions`)",
+    "rescore-2": "+ the best 2 actions of each iteration scored again on fresh environments (`rescore`)",
+    "all": "keep-best + hold + first-40 (the default profile)",
+    "all-rescore-2": "keep-best + hold + first-40 + rescore 2 (not the default)",
+}
+# Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
+T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
+        2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
+        2.045, 2.042]
+
+
+def paper_tables():
+    """The paper's Tables 2-4 from the one data file the program reads too."""
+    paper = {}
+    with open(ROOT / "assets" / "paper_tables.csv") as f:
+        for row in csv.DictReader(f):
+            paper[(row["case"], int(row["actions"]))] = tuple(float(row[k]) for k in ("reward", "f1", "silhouette"))
+    return paper
+
+
+def read_csv(path, fields):
+    if not path.exists():
+        return []
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    if rows and list(rows[0].keys()) != fields:
+        sys.exit(f"{path}: columns {list(rows[0].keys())}, expected {fields}")
+    return rows
+
+
+def write_csv(path, fields, rows):
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    tmp.replace(path)
+
+
+def row_key(r):
+    return (r["table"], r["case"], r["profile"], int(r["actions"]))
+
+
+def score(s):
+    """(R, F, S) of a stored score, zeros for a failed held-out run (as the program counts it)."""
+    if s is None:
+        return (0.0, 0.0, 0.0)
+    return (s["reward"], s["f1"] if s["f1"] is not None else 0.0, s["silhouette"])
+
+
+def folders(out):
+    """(table, case, profile, actions, folder) of every result folder under `out`."""
+    for f in sorted(out.glob("*-*-*/results.json")):
+        parts = f.parent.name.split("-", 2)
+        if parts[1].isdigit():  # scripts/ablation.sh: <case>-<actions>-<variant>
+            yield ("ablation", parts[0], parts[2], int(parts[1]), f.parent)
+        else:
+            yield ("reproduction", parts[0], parts[1], int(parts[2]), f.parent)
+
+
+def collect(outs):
+    seeds, curves = read_csv(RESULTS / "seeds.csv", SEED_FIELDS), read_csv(RESULTS / "curves.csv", CURVE_FIELDS)
+    new_seeds, new_curves, found = [], [], set()
+    for out in outs:
+        for table, case, profile, actions, folder in folders(out):
+            d = json.load(open(folder / "results.json"))
+            found.add((table, case, profile, actions))
+            commit = (d.get("provenance") or {}).get("commit") or ""
+            for run in d["runs"]:
+                head = {"table": table, "case": case, "profile": profile, "actions": actions, "seed": run["seed"]}
+                last = run["history"][-1]["best"] if run["history"] else None
+                h, fin = score(run["heldout"]), score(last)
+                new_seeds.append({**head, "heldout_r": h[0], "heldout_f": h[1], "heldout_s": h[2],
+                                  "final_r": fin[0], "final_f": fin[1], "final_s": fin[2],
+                                  "rollouts": run["rollouts"], "seconds": f"{run['seconds']:.1f}", "commit": commit})
+                for it in run["history"]:
+                    new_curves.append({**head, "iteration": it["iteration"], "best_r": it["best"]["reward"]})
+            series = folder / "clustered_series.png"
+            if table == "reproduction" and profile == "default" and series.exists():
+                shutil.copy(series, FIGS / f"series-{case}.png")
+    keep = lambda rows: [r for r in rows if row_key(r) not in found]
+    order = lambda r: (r["table"], CASES.index(r["case"]), r["profile"], int(r["actions"]), int(r["seed"]),
+                       int(r.get("iteration", 0)))
+    RESULTS.mkdir(exist_ok=True)
+    write_csv(RESULTS / "seeds.csv", SEED_FIELDS, sorted(keep(seeds) + new_seeds, key=order))
+    write_csv(RESULTS / "curves.csv", CURVE_FIELDS, sorted(keep(curves) + new_curves, key=order))
+    print(f"results/: {len(found)} rows collected, {len(new_seeds)} seeds")
+
+
+def stats(values):
+    """Mean and the half-width of its 95% confidence interval (None for one value)."""
+    n = len(values)
+    m = sum(values) / n
+    if n < 2:
+        return m, None
+    var = sum((v - m) ** 2 for v in values) / (n - 1)
+    return m, (T975[n - 2] if n - 2 < len(T975) else 1.960) * math.sqrt(var / n)
+
+
+def seed_list(seeds):
+    s = sorted(seeds)
+    return f"{s[0]}-{s[-1]}" if s == list(range(s[0], s[-1] + 1)) and len(s) > 1 else ",".join(map(str, s))
+
+
+def group(rows):
+    groups = {}
+    for r in rows:
+        groups.setdefault(row_key(r), []).append(r)
+    return groups
+
+
+def f3(v):
+    return f"{v:.3f}"
+
+
+def reproduction_md(groups, paper):
+    lines, verdicts, total_s = [], [], 0.0
+    for case in CASES:
+        for profile in PROFILES:
+            keys = sorted(k for k in groups if k[:3] == ("reproduction", case, profile))
+            if not keys:
+                continue
+            lines += [f"### {case}: {PROFILES[profile]}\n",
+                      "| actions | seeds | held-out R | 95% CI | held-out F | held-out S | paper R | paper F | paper S | final R | final F | final S | rollouts |",
+                      "|" + " --- |" * 13]
+            for k in keys:
+                rs = groups[k]
+                col = lambda name: [float(r[name]) for r in rs]
+                hr, ci = stats(col("heldout_r"))
+                p = paper.get((case, k[3]))
+                total_s += sum(col("seconds"))
+                lines.append("| " + " | ".join([
+                    str(k[3]), seed_list(int(r["seed"]) for r in rs), f3(hr), f"± {ci:.3f}" if ci is not None else "-",
+                    f3(stats(col("heldout_f"))[0]), f3(stats(col("heldout_s"))[0]),
+                    *([f3(v) for v in p] if p else ["-"] * 3),
+                    f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]), f3(stats(col("final_s"))[0]),
+                    f"{sum(int(r['rollouts']) for r in rs):,}"]) + " |")
+                if p and profile == "default":
+                    verdicts.append((case, k[3], hr, ci, stats(col("final_r"))[0], p[0]))
+            lines.append("")
+            lines.append(f"![{case} {profile}: mean best reward per iteration with its 95% band, paper's R marked]"
+                         f"(figures/curves-{case}-{profile}.png)\n")
+        if (FIGS / f"series-{case}.png").exists():
+            lines.append(f"![{case}: the best held-out seed's learned action, its held-out series coloured by cluster]"
+                         f"(figures/series-{case}.png)\n")
+    lines.append(f"Sum of the seeds' wall times in these tables: {total_s / 60:.0f} min (2-core machine, 2 threads).\n")
+    return lines, verdicts
+
+
+def verdict_md(verdicts):
+    """Where the default profile stands against the paper, row by row, in numbers."""
+    if not verdicts:
+        return []
+    above_h = [v for v in verdicts if v[2] > v[5]]
+    above_f = [v for v in verdicts if v[4] > v[5]]
+    clear = [v for v in verdicts if v[3] is not None and v[2] - v[3] > v[5]]
+    below = [v for v in verdicts if v[2] <= v[5]]
+    out = [f"Default profile against the paper's R, {len(verdicts)} rows: held-out R above it in "
+           f"{len(above_h)} ({len(clear)} with the whole 95% interval above), final R above it in {len(above_f)}."]
+    if below:
+        out.append("Held-out R at or below the paper's: " + "; ".join(
+            f"{c} {a} actions {f3(h)} vs {f3(p)}" for c, a, h, _, _, p in below) + ".")
+    return [" ".join(out), ""]
+
+
+def ablation_md(groups):
+    lines = []
+    for (table, case, _, actions) in sorted({(k[0], k[1], None, k[3]) for k in groups if k[0] == "ablation"},
+                                            key=lambda k: (CASES.index(k[1]), k[3])):
+        keys = [k for k in groups if k[:2] == (table, case) and k[3] == actions]
+        n = sorted({len(groups[k]) for k in keys})
+        lines += [f"**{case}, {actions} actions per iteration, {'/'.join(map(str, n))} seeds**\n",
+                  "| variant | held-out R | 95% CI | held-out F | held-out S | final R | final F | final S | rollouts |",
+                  "|" + " --- |" * 9]
+        for variant, label in VARIANTS.items():
+            rs = groups.get((table, case, variant, actions))
+            if not rs:
+                continue
+            col = lambda name: [float(r[name]) for r in rs]
+            hr, ci = stats(col("heldout_r"))
+            lines.append(f"| {label} | {f3(hr)} | {f'± {ci:.3f}' if ci is not None else '-'} | "
+                         f"{f3(stats(col('heldout_f'))[0])} | {f3(stats(col('heldout_s'))[0])} | "
+                         f"{f3(stats(col('final_r'))[0])} | {f3(stats(col('final_f'))[0])} | "
+                         f"{f3(stats(col('final_s'))[0])} | {sum(int(r['rollouts']) for r in rs):,} |")
+        lines.append("")
+    return lines
+
+
+def replace_block(text, name, lines):
+    start, end = f"<!-- {name} -->", f"<!-- /{name} -->"
+    if start not in text:
+        sys.exit(f"docs/results.md: no `{start}` marker")
+    block = start + "\n" + "\n".join(lines) + end
+    return re.sub(re.escape(start) + ".*?" + re.escape(end), lambda _: block, text, flags=re.S)
+
+
+def curves_figures(curves, paper):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+    for case in CASES:
+        for profile in PROFILES:
+            keys = sorted({row_key(r) for r in curves if row_key(r)[:3] == ("reproduction", case, profile)})
+            if not keys:
+                continue
+            fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+            seeds_seen = set()
+            for i, k in enumerate(keys):
+                rows = [r for r in curves if row_key(r) == k]
+                seeds = sorted({int(r["seed"]) for r in rows})
+                seeds_seen.update(seeds)
+                iters = sorted({int(r["iteration"]) for r in rows})
+                means, lo, hi = [], [], []
+                for it in iters:
+                    m, ci = stats([float(r["best_r"]) for r in rows if int(r["iteration"]) == it])
+                    means.append(m); lo.append(m - (ci or 0)); hi.append(m + (ci or 0))
+                color = f"C{i}"
+                ax.plot(iters, means, color=color, label=f"{k[3]} actions (seeds {seed_list(seeds)})")
+                ax.fill_between(iters, lo, hi, color=color, alpha=0.15)
+                if (case, k[3]) in paper:
+                    ax.plot([iters[-1]], [paper[(case, k[3])][0]], marker="*", markersize=12, color=color,
+                            linestyle="none")
+            ax.plot([], [], marker="*", color="gray", linestyle="none", label="paper's final R")
+            ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+            ax.set_xlabel("iteration")
+            ax.set_ylabel("best reward R of the iteration")
+            ax.set_title(f"{case}, {profile} profile: mean over seeds, 95% band")
+            ax.set_ylim(0.4, 1.02)
+            ax.grid(alpha=0.3)
+            ax.legend(loc="lower right", fontsize=8)
+            fig.tight_layout()
+            fig.savefig(FIGS / f"curves-{case}-{profile}.png")
+            plt.close(fig)
+
+
+def render(check):
+    paper = paper_tables()
+    seeds = read_csv(RESULTS / "seeds.csv", SEED_FIELDS)
+    if not seeds:
+        sys.exit("results/seeds.csv: missing or empty (run `scripts/results.py collect OUT_DIR ...` first)")
+    groups = group(seeds)
+    repro, verdicts = reproduction_md(groups, paper)
+    path = DOCS / "results.md"
+    text = path.read_text()
+    new = replace_block(text, "verdict", verdict_md(verdicts))
+    new = replace_block(new, "reproduction", repro)
+    new = replace_block(new, "ablation", ablation_md(groups))
+    if check:
+        if new != text:
+            sys.exit("docs/results.md is stale: run `scripts/results.py render`")
+        print("docs/results.md follows from results/")
+        return
+    path.write_text(new)
+    curves_figures(read_csv(RESULTS / "curves.csv", CURVE_FIELDS), paper)
+    print("docs/results.md and docs/figures/curves-*.png written from results/")
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    if args[:1] == ["collect"] and len(args) > 1:
+        collect([pathlib.Path(a) for a in args[1:]])
+    elif args[:1] == ["render"] and args[1:] in ([], ["--check"]):
+        render(args[1:] == ["--check"])
+    else:
+        sys.exit(__doc__)
