@@ -898,7 +898,9 @@ fn check_trial(
                     prop_assert_eq!(k, ErrorKind::NonFinite);
                 }
                 TrialError::Monitor(m) => prop_assert_eq!(k, m.check.kind()),
-                TrialError::Sizes { .. } => return Err(TestCaseError::fail(format!("sizes refused: {e:?}"))),
+                TrialError::Sizes { .. } | TrialError::OutOfOrder => {
+                    return Err(TestCaseError::fail(format!("execute's own loop refused: {e:?}")));
+                }
             }
             if rig.starts > 0 {
                 // Safe hold: the last command is the start or angles the rig measured, and

@@ -13,10 +13,14 @@ use crate::arm::{ArmError, ArmModel, JOINT_NAMES, JointAngles};
 use crate::fault::{FaultCounts, FaultPolicy, LimitError, MonitorLimits, check_range};
 use crate::hal::{self, ErrorKind, TrialRig};
 use crate::ik::{self, IkError, IkOptions, IkSolution};
-use crate::monitor::{Monitor, MonitorFault, Reading};
-use crate::series::{SensorError, SensorModel, Series};
+use crate::monitor::MonitorFault;
+use crate::series::{Sample, SensorError, SensorModel, Series};
 use crate::trajectory::{Action, ActionError, PlanError, TrialPlan};
+use core::convert::Infallible;
 use rand_core::Rng;
+
+mod machine;
+pub use machine::{Step, TickInput, TrialMachine};
 
 /// Bisection steps of the speed limiter.
 const LIMITER_STEPS: u32 = 24;
@@ -99,6 +103,8 @@ pub enum TrialError<E> {
     },
     /// The monitor detected a fault.
     Monitor(MonitorFault),
+    /// A [`TrialMachine`] call came out of its order (or after the trial ended).
+    OutOfOrder,
     /// The action or series sizes differ from those the executor's plan was checked for.
     Sizes {
         /// Displacement vectors of the action.
@@ -108,11 +114,26 @@ pub enum TrialError<E> {
     },
 }
 
+impl TrialError<Infallible> {
+    /// The same error as a `TrialError<E>` for any rig error type `E` (it holds none).
+    pub fn widen<E>(self) -> TrialError<E> {
+        match self {
+            Self::Hal(never) => match never {},
+            Self::Action(a) => TrialError::Action(a),
+            Self::Ik(e) => TrialError::Ik(e),
+            Self::NonFiniteTelemetry { what, tick, value } => TrialError::NonFiniteTelemetry { what, tick, value },
+            Self::Monitor(m) => TrialError::Monitor(m),
+            Self::OutOfOrder => TrialError::OutOfOrder,
+            Self::Sizes { waypoints, capacity } => TrialError::Sizes { waypoints, capacity },
+        }
+    }
+}
+
 impl<E: hal::Error> hal::Error for TrialError<E> {
     fn kind(&self) -> ErrorKind {
         match self {
             Self::Hal(e) => e.kind(),
-            Self::Action(_) | Self::Ik(_) | Self::Sizes { .. } => ErrorKind::InvalidConfig,
+            Self::Action(_) | Self::Ik(_) | Self::Sizes { .. } | Self::OutOfOrder => ErrorKind::InvalidConfig,
             Self::NonFiniteTelemetry { .. } => ErrorKind::NonFinite,
             Self::Monitor(m) => m.check.kind(),
         }
@@ -135,6 +156,7 @@ impl<E: core::fmt::Debug> core::fmt::Display for TrialError<E> {
                 write!(f, "non-finite telemetry {what:?} ({name}) = {value} at tick {tick}")
             }
             Self::Monitor(m) => write!(f, "{m}"),
+            Self::OutOfOrder => write!(f, "trial step called out of order or after the trial ended"),
             Self::Sizes { waypoints, capacity } => {
                 write!(
                     f,
@@ -244,20 +266,17 @@ impl Executor {
         R: TrialRig + ?Sized,
         N: Rng + ?Sized,
     {
-        action.validate().map_err(TrialError::Action)?;
-        if self.plan.validate::<W, T>() != Ok(self.ticks) {
-            return Err(TrialError::Sizes { waypoints: W, capacity: T });
-        }
+        let mut machine = self.trial::<W, T>(action).map_err(TrialError::widen)?;
         out.clear();
-        let mut held = self.start.angles;
-        let result = match rig.start_trial(&self.start.angles) {
-            Ok(()) => self.tick_loop(rig, action, noise, out, faults, &mut held),
+        let result = match rig.start_trial(&machine.start_angles()) {
+            Ok(()) => drive(&mut machine, rig, noise, faults),
             Err(e) => Err(TrialError::Hal(e)),
         };
+        *out = *machine.series();
         if result.is_err() {
             // Safe hold: the last measured angles that passed the monitor. A failing hold
             // command cannot be answered any better here; the original error is returned.
-            let _ = rig.command_angles(&held);
+            let _ = rig.command_angles(&machine.hold_angles());
         }
         result
     }
@@ -304,121 +323,47 @@ impl Executor {
         }
         result
     }
-
-    /// The tick loop of [`Executor::execute`]; `held` tracks the safe-hold angles.
-    fn tick_loop<R, N, const W: usize, const T: usize>(
-        &self,
-        rig: &mut R,
-        action: &Action<W>,
-        noise: &mut N,
-        out: &mut Series<T>,
-        faults: &mut FaultCounts,
-        held: &mut JointAngles,
-    ) -> Result<TrialReport, TrialError<R::Error>>
-    where
-        R: TrialRig + ?Sized,
-        N: Rng + ?Sized,
-    {
-        let (arm, plan) = (&self.arm, &self.plan);
-        let mut monitor = Monitor::new(self.options.monitor, self.options.policy, plan.dt);
-        // Where the object stands at the start: for the monitor only (not a sample), so that
-        // tracking is judged from the first tick. A missing or implausible answer is no fault
-        // here; the samples will tell.
-        match rig.object_position() {
-            Ok(p) => monitor.starting_object(p),
-            Err(e) if hal::Error::kind(&e).is_config() => return Err(TrialError::Hal(e)),
-            Err(_) => {}
-        }
-        let mut report = TrialReport::default();
-        let mut cmd = self.start.angles;
-        let mut cmd_p = self.start.reached;
-        let max_step = arm.max_effector_speed * plan.dt;
-        for tick in 1..=self.ticks {
-            let target = plan.target(action, tick);
-            let sol = ik::solve(arm, &target, &self.options.ik).map_err(TrialError::Ik)?;
-            if sol.projected {
-                report.projected_ticks = report.projected_ticks.saturating_add(1);
-                report.max_projection = report.max_projection.max(sol.distance);
-            }
-            // nalgebra `f32` vector subtraction: float math, it cannot panic.
-            #[allow(clippy::arithmetic_side_effects)]
-            let step = (sol.reached - cmd_p).norm();
-            if step > max_step {
-                cmd = limit_step(arm, &cmd, &cmd_p, &sol.angles, max_step);
-                cmd_p = arm.forward(&cmd);
-                report.limited_ticks = report.limited_ticks.saturating_add(1);
-            } else {
-                cmd = sol.angles;
-                cmd_p = sol.reached;
-            }
-            rig.command_angles(&cmd).map_err(TrialError::Hal)?;
-            rig.wait_tick().map_err(TrialError::Hal)?;
-            monitor.period(rig.last_period(), tick).map_err(TrialError::Monitor)?;
-            let state = rig.joint_state().map_err(TrialError::Hal)?;
-            check_finite(&state, tick)?;
-            if arm.within_limits(&state.angles, self.options.monitor.joint_margin) {
-                *held = state.angles;
-            }
-            let tracking = monitor.joints(arm, &state, &cmd, tick).map_err(TrialError::Monitor)?;
-            report.max_tracking_error = report.max_tracking_error.max(tracking);
-            report.max_joint_rate = state.rates.iter().fold(report.max_joint_rate, |m, r| m.max(r.abs()));
-            if tick.checked_rem(plan.sample_every) == Some(0) && out.len() < plan.samples {
-                self.sample(rig, &mut monitor, tick, noise, out, faults)?;
-            }
-            report.ticks = tick;
-        }
-        Ok(report)
-    }
-
-    /// Reads, judges and records one object sample (or bridges it).
-    fn sample<R, N, const T: usize>(
-        &self,
-        rig: &mut R,
-        monitor: &mut Monitor,
-        tick: u32,
-        noise: &mut N,
-        out: &mut Series<T>,
-        faults: &mut FaultCounts,
-    ) -> Result<(), TrialError<R::Error>>
-    where
-        R: TrialRig + ?Sized,
-        N: Rng + ?Sized,
-    {
-        let reading = match rig.object_position() {
-            Ok(p) => Ok(p),
-            Err(e) if hal::Error::kind(&e).is_config() => return Err(TrialError::Hal(e)),
-            Err(e) => Err(hal::Error::kind(&e)),
-        };
-        let sample = match monitor.object(reading, tick, faults).map_err(TrialError::Monitor)? {
-            Reading::Good(p) => self.options.sensor.measure(p, noise),
-            // The monitor bridges only after a good sample, so the series is not empty.
-            Reading::Bridged => out.samples().last().copied().unwrap_or_default(),
-        };
-        // Capacity was checked by validate: a full series cannot happen here.
-        let _ = out.push(sample);
-        Ok(())
-    }
 }
 
-/// `Err` for the first NaN or infinite joint angle or rate.
-fn check_finite<E>(state: &hal::JointState, tick: u32) -> Result<(), TrialError<E>> {
-    for (j, (&a, &r)) in state.angles.iter().zip(state.rates.iter()).enumerate() {
-        if !a.is_finite() {
-            return Err(TrialError::NonFiniteTelemetry {
-                what: Telemetry::JointAngle(j),
-                tick,
-                value: a,
-            });
+/// The host loop of [`Executor::execute`] over a [`TrialMachine`]: command, wait, then hand
+/// in the period, the joint state and (on sample ticks) the object reading, in that order.
+fn drive<R, N, const W: usize, const T: usize>(
+    machine: &mut TrialMachine<W, T>,
+    rig: &mut R,
+    noise: &mut N,
+    faults: &mut FaultCounts,
+) -> Result<TrialReport, TrialError<R::Error>>
+where
+    R: TrialRig + ?Sized,
+    N: Rng + ?Sized,
+{
+    let first = read_object(rig)?;
+    let mut cmd = machine.begin(first).map_err(TrialError::widen)?;
+    for _ in 0..machine.planned_ticks() {
+        rig.command_angles(&cmd).map_err(TrialError::Hal)?;
+        rig.wait_tick().map_err(TrialError::Hal)?;
+        machine.period(rig.last_period()).map_err(TrialError::widen)?;
+        let state = rig.joint_state().map_err(TrialError::Hal)?;
+        machine.joints(&state).map_err(TrialError::widen)?;
+        if machine.wants_object() {
+            let reading = read_object(rig)?;
+            machine.object(reading, noise, faults).map_err(TrialError::widen)?;
         }
-        if !r.is_finite() {
-            return Err(TrialError::NonFiniteTelemetry {
-                what: Telemetry::JointRate(j),
-                tick,
-                value: r,
-            });
+        match machine.advance().map_err(TrialError::widen)? {
+            Step::Command(next) => cmd = next,
+            Step::Done(report) => return Ok(report),
         }
     }
-    Ok(())
+    Err(TrialError::OutOfOrder)
+}
+
+/// The object's position, or the kind of a fault to judge; a configuration error ends the trial.
+fn read_object<R: TrialRig + ?Sized>(rig: &mut R) -> Result<Result<Sample, ErrorKind>, TrialError<R::Error>> {
+    match rig.object_position() {
+        Ok(p) => Ok(Ok(p)),
+        Err(e) if hal::Error::kind(&e).is_config() => Err(TrialError::Hal(e)),
+        Err(e) => Ok(Err(hal::Error::kind(&e))),
+    }
 }
 
 /// Joint command at most `max_step` (m) of end-effector travel from `from` towards `to`.

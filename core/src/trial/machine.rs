@@ -1,0 +1,441 @@
+//! A trial the host drives, one control period at a time: no loop, no clock, no HAL object.
+//!
+//! [`Executor::trial`] starts one for an action; the host moves the arm to
+//! [`TrialMachine::start_angles`], reads the object once and calls [`TrialMachine::begin`],
+//! which returns the first command. Then, every control period, after sending the command and
+//! waiting one period, the host hands in what it measured and gets the next command back,
+//! either in one call ([`TrialMachine::tick`]) or phase by phase ([`TrialMachine::period`],
+//! [`TrialMachine::joints`], [`TrialMachine::object`] when [`TrialMachine::wants_object`],
+//! [`TrialMachine::advance`]), until [`Step::Done`]; the series is then in
+//! [`TrialMachine::series`]. The fault monitor runs inside; after any error the host commands
+//! [`TrialMachine::hold_angles`] (the safe hold) and the machine accepts nothing more.
+
+use super::{Executor, Telemetry, TrialError, TrialReport, limit_step};
+use crate::Vec3;
+use crate::arm::JointAngles;
+use crate::fault::FaultCounts;
+use crate::hal::{self, ErrorKind, JointState};
+use crate::ik;
+use crate::monitor::{Monitor, Reading};
+use crate::series::{Sample, Series};
+use crate::trajectory::Action;
+use core::convert::Infallible;
+use rand_core::Rng;
+
+/// What the host does next.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Step {
+    /// Command these joint angles, then wait one control period.
+    Command(JointAngles),
+    /// The trial is over: the series is complete.
+    Done(TrialReport),
+}
+
+/// Everything the host measured in one control period, for [`TrialMachine::tick`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickInput {
+    /// The measured length of the period (s), when the host measures it.
+    pub period: Option<f32>,
+    /// Joint angles and rates read after the period.
+    pub joints: JointState,
+    /// The object's position (or why it could not be read); read only when
+    /// [`TrialMachine::wants_object`] said so, else ignored.
+    pub object: Result<Sample, ErrorKind>,
+}
+
+/// Where a trial is in its control period.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    /// Waiting for [`TrialMachine::begin`].
+    Start,
+    /// A command was returned: waiting for the period's measurement.
+    Period,
+    /// Waiting for the joint state.
+    Joints,
+    /// Waiting for the object reading of a sample tick.
+    Object,
+    /// Waiting for [`TrialMachine::advance`].
+    Advance,
+    /// Finished, or failed: nothing more is accepted.
+    Over,
+}
+
+/// One trial of `W` displacement vectors recording `T` samples, driven by the host.
+#[derive(Clone, Debug)]
+pub struct TrialMachine<const W: usize, const T: usize> {
+    exec: Executor,
+    action: Action<W>,
+    monitor: Monitor,
+    report: TrialReport,
+    series: Series<T>,
+    cmd: JointAngles,
+    cmd_p: Vec3,
+    held: JointAngles,
+    tick: u32,
+    phase: Phase,
+}
+
+impl Executor {
+    /// A host-driven trial of `action` (checked here: finite, within 10 m, sizes matching the
+    /// plan).
+    ///
+    /// # Errors
+    /// [`TrialError::Action`] or [`TrialError::Sizes`].
+    pub fn trial<const W: usize, const T: usize>(&self, action: &Action<W>) -> Result<TrialMachine<W, T>, TrialError<Infallible>> {
+        action.validate().map_err(TrialError::Action)?;
+        if self.plan.validate::<W, T>() != Ok(self.ticks) {
+            return Err(TrialError::Sizes { waypoints: W, capacity: T });
+        }
+        Ok(TrialMachine {
+            exec: *self,
+            action: *action,
+            monitor: Monitor::new(self.options.monitor, self.options.policy, self.plan.dt),
+            report: TrialReport::default(),
+            series: Series::new(),
+            cmd: self.start.angles,
+            cmd_p: self.start.reached,
+            held: self.start.angles,
+            tick: 0,
+            phase: Phase::Start,
+        })
+    }
+}
+
+impl<const W: usize, const T: usize> TrialMachine<W, T> {
+    /// Joint angles the arm must be at, at rest, when the trial begins.
+    pub fn start_angles(&self) -> JointAngles {
+        self.exec.start.angles
+    }
+
+    /// The safe hold: the last measured angles that passed the monitor (the start before any).
+    pub fn hold_angles(&self) -> JointAngles {
+        self.held
+    }
+
+    /// The samples recorded so far (all of them after [`Step::Done`]).
+    pub fn series(&self) -> &Series<T> {
+        &self.series
+    }
+
+    /// What happened so far.
+    pub fn report(&self) -> &TrialReport {
+        &self.report
+    }
+
+    /// The control tick the host is in (from 1 after [`TrialMachine::begin`]).
+    pub fn tick_number(&self) -> u32 {
+        self.tick
+    }
+
+    /// Control ticks of the whole trial.
+    pub fn planned_ticks(&self) -> u32 {
+        self.exec.ticks
+    }
+
+    /// Whether this period needs an object reading ([`TrialMachine::object`]).
+    pub fn wants_object(&self) -> bool {
+        self.phase == Phase::Object
+    }
+
+    /// Whether the trial is over (done or failed).
+    pub fn is_over(&self) -> bool {
+        self.phase == Phase::Over
+    }
+
+    /// Takes the object reading at the start (for the monitor only, not a sample: a missing
+    /// or implausible answer is no fault here) and returns the first command.
+    ///
+    /// # Errors
+    /// [`TrialError::OutOfOrder`] when not first; [`TrialError::Ik`].
+    pub fn begin(&mut self, object: Result<Sample, ErrorKind>) -> Result<JointAngles, TrialError<Infallible>> {
+        self.expect(Phase::Start)?;
+        if let Ok(p) = object {
+            self.monitor.starting_object(p);
+        }
+        self.next_command()
+    }
+
+    /// The measured length of the period that just ended (`None` if the host does not measure it).
+    ///
+    /// # Errors
+    /// [`TrialError::Monitor`] for an overrun; [`TrialError::OutOfOrder`].
+    pub fn period(&mut self, measured: Option<f32>) -> Result<(), TrialError<Infallible>> {
+        self.expect(Phase::Period)?;
+        let r = self.monitor.period(measured, self.tick).map_err(TrialError::Monitor);
+        self.then(r, Phase::Joints)
+    }
+
+    /// The joint state read after the period.
+    ///
+    /// # Errors
+    /// [`TrialError::NonFiniteTelemetry`], [`TrialError::Monitor`] (range, rate, off-track,
+    /// stuck), [`TrialError::OutOfOrder`].
+    pub fn joints(&mut self, state: &JointState) -> Result<(), TrialError<Infallible>> {
+        self.expect(Phase::Joints)?;
+        let r = self.judge_joints(state);
+        let plan = &self.exec.plan;
+        let sample_tick = self.tick.checked_rem(plan.sample_every) == Some(0) && self.series.len() < plan.samples;
+        self.then(r, if sample_tick { Phase::Object } else { Phase::Advance })
+    }
+
+    /// The object reading of a sample tick (only when [`TrialMachine::wants_object`]): judged,
+    /// measured through the sensor model with `noise`, or bridged; counted in `faults`.
+    ///
+    /// # Errors
+    /// [`TrialError::Monitor`] (a loss longer than the bridge, an implausible object);
+    /// [`TrialError::OutOfOrder`].
+    pub fn object<N: Rng + ?Sized>(
+        &mut self,
+        reading: Result<Sample, ErrorKind>,
+        noise: &mut N,
+        faults: &mut FaultCounts,
+    ) -> Result<(), TrialError<Infallible>> {
+        self.expect(Phase::Object)?;
+        let r = match self.monitor.object(reading, self.tick, faults) {
+            Ok(Reading::Good(p)) => Ok(self.exec.options.sensor.measure(p, noise)),
+            // The monitor bridges only after a good sample, so the series is not empty.
+            Ok(Reading::Bridged) => Ok(self.series.samples().last().copied().unwrap_or_default()),
+            Err(m) => Err(TrialError::Monitor(m)),
+        };
+        let r = r.map(|sample| {
+            // Capacity was checked by the plan's validation: a full series cannot happen here.
+            let _ = self.series.push(sample);
+        });
+        self.then(r, Phase::Advance)
+    }
+
+    /// Ends the period: the next command, or [`Step::Done`] after the last tick.
+    ///
+    /// # Errors
+    /// [`TrialError::Ik`]; [`TrialError::OutOfOrder`].
+    pub fn advance(&mut self) -> Result<Step, TrialError<Infallible>> {
+        self.expect(Phase::Advance)?;
+        self.report.ticks = self.tick;
+        if self.tick >= self.exec.ticks {
+            self.phase = Phase::Over;
+            return Ok(Step::Done(self.report));
+        }
+        self.next_command().map(Step::Command)
+    }
+
+    /// One whole period in one call: [`TrialMachine::period`], [`TrialMachine::joints`],
+    /// [`TrialMachine::object`] (if wanted) and [`TrialMachine::advance`].
+    ///
+    /// # Errors
+    /// The first of theirs.
+    pub fn tick<N: Rng + ?Sized>(
+        &mut self,
+        input: &TickInput,
+        noise: &mut N,
+        faults: &mut FaultCounts,
+    ) -> Result<Step, TrialError<Infallible>> {
+        self.period(input.period)?;
+        self.joints(&input.joints)?;
+        if self.wants_object() {
+            self.object(input.object, noise, faults)?;
+        }
+        self.advance()
+    }
+
+    fn expect(&mut self, phase: Phase) -> Result<(), TrialError<Infallible>> {
+        if self.phase == phase {
+            Ok(())
+        } else {
+            self.phase = Phase::Over;
+            Err(TrialError::OutOfOrder)
+        }
+    }
+
+    /// Moves to `next` on success; ends the trial on an error.
+    fn then(&mut self, r: Result<(), TrialError<Infallible>>, next: Phase) -> Result<(), TrialError<Infallible>> {
+        self.phase = if r.is_ok() { next } else { Phase::Over };
+        r
+    }
+
+    /// The command of the next tick: IK of the target, then the speed limiter.
+    fn next_command(&mut self) -> Result<JointAngles, TrialError<Infallible>> {
+        self.tick = self.tick.saturating_add(1);
+        let (arm, plan) = (&self.exec.arm, &self.exec.plan);
+        let target = plan.target(&self.action, self.tick);
+        let sol = match ik::solve(arm, &target, &self.exec.options.ik) {
+            Ok(s) => s,
+            Err(e) => {
+                self.phase = Phase::Over;
+                return Err(TrialError::Ik(e));
+            }
+        };
+        if sol.projected {
+            self.report.projected_ticks = self.report.projected_ticks.saturating_add(1);
+            self.report.max_projection = self.report.max_projection.max(sol.distance);
+        }
+        let max_step = arm.max_effector_speed * plan.dt;
+        // nalgebra `f32` vector subtraction: float math, it cannot panic.
+        #[allow(clippy::arithmetic_side_effects)]
+        let step = (sol.reached - self.cmd_p).norm();
+        if step > max_step {
+            self.cmd = limit_step(arm, &self.cmd, &self.cmd_p, &sol.angles, max_step);
+            self.cmd_p = arm.forward(&self.cmd);
+            self.report.limited_ticks = self.report.limited_ticks.saturating_add(1);
+        } else {
+            self.cmd = sol.angles;
+            self.cmd_p = sol.reached;
+        }
+        self.phase = Phase::Period;
+        Ok(self.cmd)
+    }
+
+    fn judge_joints(&mut self, state: &JointState) -> Result<(), TrialError<Infallible>> {
+        check_finite(state, self.tick)?;
+        let arm = &self.exec.arm;
+        if arm.within_limits(&state.angles, self.exec.options.monitor.joint_margin) {
+            self.held = state.angles;
+        }
+        let tracking = self.monitor.joints(arm, state, &self.cmd, self.tick).map_err(TrialError::Monitor)?;
+        self.report.max_tracking_error = self.report.max_tracking_error.max(tracking);
+        self.report.max_joint_rate = state.rates.iter().fold(self.report.max_joint_rate, |m, r| m.max(r.abs()));
+        Ok(())
+    }
+}
+
+/// `Err` for the first NaN or infinite joint angle or rate.
+fn check_finite(state: &hal::JointState, tick: u32) -> Result<(), TrialError<Infallible>> {
+    for (j, (&a, &r)) in state.angles.iter().zip(state.rates.iter()).enumerate() {
+        if !a.is_finite() {
+            return Err(TrialError::NonFiniteTelemetry {
+                what: Telemetry::JointAngle(j),
+                tick,
+                value: a,
+            });
+        }
+        if !r.is_finite() {
+            return Err(TrialError::NonFiniteTelemetry {
+                what: Telemetry::JointRate(j),
+                tick,
+                value: r,
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::ArmModel;
+    use crate::hal::JointServos;
+    use crate::testing::KinematicRig;
+    use crate::trajectory::TrialPlan;
+    use crate::trial::ExecOptions;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    fn exec() -> Executor {
+        let options = ExecOptions {
+            sensor: crate::series::SensorModel {
+                resolution: 1e-3,
+                noise_sigma: 2e-3,
+            },
+            ..ExecOptions::default()
+        };
+        Executor::new::<3, 50>(ArmModel::default(), TrialPlan::default(), options).unwrap()
+    }
+
+    const PUSH: Action<3> = Action {
+        steps: [[0.3, 0.1, -0.2], [0.2, -0.3, 0.1], [-0.1, 0.0, 0.2]],
+    };
+
+    /// The host's own loop: a kinematic arm (it is where it was commanded), one call a period.
+    fn host_loop(m: &mut TrialMachine<3, 50>, noise: &mut Xoshiro256PlusPlus, faults: &mut FaultCounts) -> TrialReport {
+        let mut cmd = m.begin(Ok([1.4, 0.0, 0.125])).unwrap();
+        loop {
+            let input = TickInput {
+                period: Some(1.0 / 240.0),
+                joints: JointState {
+                    angles: cmd,
+                    rates: [0.0; 3],
+                },
+                object: Ok([1.4, 0.0, 0.125]),
+            };
+            match m.tick(&input, noise, faults).unwrap() {
+                Step::Command(next) => cmd = next,
+                Step::Done(report) => return report,
+            }
+        }
+    }
+
+    #[test]
+    fn host_driven_trial_equals_execute_bit_for_bit() {
+        let e = exec();
+        let (mut faults_a, mut faults_b) = (FaultCounts::ZERO, FaultCounts::ZERO);
+        let mut rig = KinematicRig {
+            object: [1.4, 0.0, 0.125],
+            ..KinematicRig::default()
+        };
+        let mut out = Series::<50>::new();
+        let a = e
+            .execute(&mut rig, &PUSH, &mut Xoshiro256PlusPlus::seed_from_u64(5), &mut out, &mut faults_a)
+            .unwrap();
+        let mut m = e.trial::<3, 50>(&PUSH).unwrap();
+        let b = host_loop(&mut m, &mut Xoshiro256PlusPlus::seed_from_u64(5), &mut faults_b);
+        assert_eq!(a, b);
+        assert_eq!(b.ticks, 600);
+        assert_eq!(m.series(), &out);
+        assert_eq!(out.len(), 50);
+        assert_eq!(faults_a, faults_b);
+        assert!(m.is_over());
+        assert_eq!(m.advance(), Err(TrialError::OutOfOrder), "nothing is accepted after the end");
+    }
+
+    #[test]
+    fn calls_out_of_order_end_the_trial() {
+        let e = exec();
+        let mut m = e.trial::<3, 50>(&PUSH).unwrap();
+        assert_eq!(m.period(None), Err(TrialError::OutOfOrder), "period before begin");
+        assert!(m.is_over());
+        let mut m = e.trial::<3, 50>(&PUSH).unwrap();
+        m.begin(Ok([1.4, 0.0, 0.125])).unwrap();
+        let state = KinematicRig::default().joint_state().unwrap();
+        assert_eq!(m.joints(&state), Err(TrialError::OutOfOrder), "joints before period");
+        assert!(e.trial::<3, 50>(&Action { steps: [[f32::NAN; 3]; 3] }).is_err());
+        assert!(matches!(
+            e.trial::<2, 50>(&Action { steps: [[0.0; 3]; 2] }),
+            Err(TrialError::Sizes { .. })
+        ));
+    }
+
+    #[test]
+    fn a_fault_ends_the_trial_with_the_last_good_angles_as_the_hold() {
+        let e = exec();
+        let mut m = e.trial::<3, 50>(&PUSH).unwrap();
+        let mut cmd = m.begin(Ok([1.4, 0.0, 0.125])).unwrap();
+        let (mut noise, mut faults) = (Xoshiro256PlusPlus::seed_from_u64(1), FaultCounts::ZERO);
+        for _ in 0..10 {
+            let input = TickInput {
+                period: None,
+                joints: JointState {
+                    angles: cmd,
+                    rates: [0.0; 3],
+                },
+                object: Ok([1.4, 0.0, 0.125]),
+            };
+            let Step::Command(next) = m.tick(&input, &mut noise, &mut faults).unwrap() else {
+                panic!("done early")
+            };
+            cmd = next;
+        }
+        let good = m.hold_angles();
+        let bad = TickInput {
+            period: None,
+            joints: JointState {
+                angles: [f32::NAN, 0.0, 0.0],
+                rates: [0.0; 3],
+            },
+            object: Ok([1.4, 0.0, 0.125]),
+        };
+        let err = m.tick(&bad, &mut noise, &mut faults).unwrap_err();
+        assert!(matches!(err, TrialError::NonFiniteTelemetry { tick: 11, .. }), "{err:?}");
+        assert_eq!(m.hold_angles(), good);
+        assert!(good.iter().all(|a| a.is_finite()));
+        assert!(m.is_over());
+    }
+}
