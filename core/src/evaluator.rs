@@ -88,6 +88,22 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
             }
             return Ok(Scored::Failed(kind));
         }
+        self.finish(n, options, rng)
+    }
+
+    /// Scores the trials already in the first `n` buffers (series, classes, outcomes): a failed
+    /// trial fails the action, else the series are clustered and scored.
+    ///
+    /// # Errors
+    /// [`LearnerError::KMeans`] for series that cannot be clustered, `Option` for `n > N`.
+    pub fn finish<E, R: Rng + ?Sized>(&mut self, n: usize, options: &LearnerOptions, rng: &mut R) -> Result<Scored, LearnerError<E>> {
+        let (Some(series), Some(classes), Some(outcomes)) = (self.series.get(..n), self.classes.get(..n), self.outcomes.get(..n)) else {
+            return Err(LearnerError::Option {
+                field: "environments",
+                value: n,
+                limit: N,
+            });
+        };
         if let Some(kind) = outcomes.iter().find_map(|o| match o.status {
             TrialStatus::Failed(k) => Some(k),
             _ => None,

@@ -4,17 +4,21 @@
 //!
 //! Everything lives in the [`Learner`] value, sized by const generics: `W` vectors per action,
 //! `T` samples per series, `N` environments, `M` actions per iteration, `I` iterations of
-//! history. [`Learner::step`] runs one iteration, so flight software can interleave it with
-//! other work; [`Learner::run`] runs them all.
+//! history. Flight software can drive it one trial at a time ([`Learner::next_request`],
+//! [`Learner::submit_draw`], [`Learner::submit_trial`]: one trial per activation, over hours),
+//! or one iteration at a time through the batch interface ([`Learner::step`]), or all at
+//! once ([`Learner::run`]); the three give the same bits.
 
 mod options;
+mod requests;
 
 pub use options::{LearnerOptions, MAX_CONSECUTIVE_FAILURES};
+use requests::{Pass, Stage};
+pub use requests::{Request, Submitted};
 
 use crate::cem::{Cem, CemError};
-use crate::evaluator::draw;
 pub use crate::evaluator::{Evaluator, Scored};
-use crate::fault::{FaultCounts, FaultStop};
+use crate::fault::{FaultCounts, FaultStop, MAX_RETRIES};
 use crate::hal::{self, Environments, ErrorKind, TrialStatus};
 use crate::kmeans::KMeansError;
 use crate::score::Score;
@@ -175,6 +179,8 @@ pub struct Learner<const W: usize, const T: usize, const N: usize, const M: usiz
     stopped: Option<StopReason>,
     faults: FaultCounts,
     consecutive: u32,
+    stage: Stage,
+    pass: Pass<W, T, M>,
 }
 
 impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
@@ -200,6 +206,8 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             stopped: None,
             faults: FaultCounts::ZERO,
             consecutive: 0,
+            stage: Stage::Draw { failed: 0 },
+            pass: Pass::default(),
         })
     }
 
@@ -270,161 +278,46 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         self.stopped
     }
 
-    /// Runs one iteration.
+    /// Runs one iteration, answering each request through the batch interface (a whole
+    /// action at once): the same bits as a host answering trial by trial.
     ///
     /// # Errors
     /// [`LearnerError::Finished`] after the last iteration; [`LearnerError::Faults`] after too
-    /// many failed trials (or draws) in a row (state kept: `step` may be called again); a
-    /// configuration error of the batch; unclusterable series; a CEM error.
+    /// many failed trials (or draws) in a row (state kept: `step` may be called again, and
+    /// starts the iteration again); a configuration error of the batch; unclusterable series;
+    /// a CEM error.
     pub fn step<B, R>(&mut self, batch: &mut B, rng: &mut R) -> Result<Progress, LearnerError<B::Error>>
     where
         B: Environments + ?Sized,
         R: Rng + ?Sized,
     {
-        if self.stopped.is_some() {
-            return Err(LearnerError::Finished);
-        }
-        let iteration = crate::num::count_u32(self.history.len()).saturating_add(1);
-        let (m, n) = (self.options.actions_in(crate::num::u32_count(iteration)), self.options.environments);
-        let mut faults = FaultCounts::ZERO;
-        draw(batch, n, &self.options, &mut faults, &mut self.faults)?;
-        let actions = self.actions.get_mut(..m).unwrap_or(&mut []);
-        self.cem.sample(rng, actions);
-        if let (true, Some(best), Some(last)) = (self.options.keep_best, self.best_ever.as_ref(), actions.last_mut()) {
-            *last = best.action;
-        }
-        let mut best: Option<Learned<W, T>> = None;
-        let (mut sum_r, mut sum_f, mut sum_s, mut scored, mut failed) = (0.0f32, 0.0f32, 0.0f32, 0u32, 0u32);
-        let mut f1_known = true;
-        for i in 0..m {
-            let action = self.actions.get(i).copied().unwrap_or_default();
-            let outcome = self.eval.score(batch, &action, n, &self.options, rng)?;
-            self.account(n, &mut faults)?;
-            let (Some(reward), Some(kept)) = (self.rewards.get_mut(i), self.scores.get_mut(i)) else {
-                break;
+        // Requests of one iteration: two draws with their retries, M actions, M re-scores.
+        let most = M
+            .saturating_mul(2)
+            .saturating_add(2usize.saturating_mul(usize::from(MAX_RETRIES).saturating_add(1)));
+        for _ in 0..most {
+            let submitted = match self.next_request()? {
+                Request::Draw { count } => match batch.draw(count) {
+                    Err(e) if hal::Error::kind(&e).is_config() => {
+                        self.restart_iteration();
+                        return Err(LearnerError::Batch(e));
+                    }
+                    result => self.drawn(result.map_err(|e| hal::Error::kind(&e)), rng)?,
+                },
+                Request::Trial { action, .. } => {
+                    let scored = self.eval.score(batch, &action, self.options.environments, &self.options, rng);
+                    self.scored(scored)?
+                }
             };
-            *kept = None;
-            match outcome {
-                Scored::Ok(s) => {
-                    *reward = s.reward;
-                    *kept = Some(s);
-                    sum_s += s.silhouette;
-                    match s.f1 {
-                        Some(f) => sum_f += f,
-                        None => f1_known = false,
-                    }
-                    scored = scored.saturating_add(1);
-                    if best.as_ref().is_none_or(|b| s.reward > b.score.reward) {
-                        best = Some(self.eval.learned(&action, s, iteration));
-                    }
-                }
-                Scored::Failed(_) => {
-                    *reward = FAILED_REWARD;
-                    failed = failed.saturating_add(1);
-                }
-            }
-            sum_r += *reward;
-        }
-        if self.options.rescore > 0 && scored > 0 {
-            // (If every re-scored action fails on the second draw, the first pass's best stays.)
-            if let Some(b) = self.rescore(batch, rng, m, n, iteration, &mut faults)? {
-                best = Some(b);
+            if let Submitted::Iteration(progress) = submitted {
+                return Ok(progress);
             }
         }
-        self.cem
-            .update(self.actions.get(..m).unwrap_or(&[]), self.rewards.get(..m).unwrap_or(&[]))
-            .map_err(LearnerError::Cem)?;
-        let per = 1.0 / crate::num::u32_f32(scored.max(1));
-        let record = IterationRecord {
-            iteration,
-            best: best.map(|b| b.score).unwrap_or(Score {
-                reward: FAILED_REWARD,
-                ..Score::default()
-            }),
-            mean_reward: sum_r / crate::num::count_f32(m),
-            mean_f1: (f1_known && scored > 0).then_some(sum_f * per),
-            mean_silhouette: sum_s * per,
-            mean_sigma: self.cem.mean_sigma(),
-            failed,
-            faults,
-        };
-        self.history.push(record).map_err(|_| LearnerError::Option {
-            field: "iterations",
-            value: iteration as usize,
-            limit: I,
-        })?;
-        self.last_best = best;
-        if let Some(b) = best {
-            if self.best_ever.is_none_or(|e| b.score.reward > e.score.reward) {
-                self.best_ever = Some(b);
-            }
-        }
-        let reached = self.options.target_reward.is_some_and(|t| record.best.reward >= t);
-        self.stopped = if reached {
-            Some(StopReason::TargetReached)
-        } else if self.history.len() >= self.options.iterations {
-            Some(StopReason::Iterations)
-        } else {
-            None
-        };
-        Ok(self.stopped.map_or(Progress::Continue, Progress::Done))
-    }
-
-    /// Scores the best `rescore` of this iteration's `m` actions again on a fresh draw of `n`
-    /// environments; their rewards become the mean of both scores, and the best of them by
-    /// that mean is returned (its centroids from the second draw).
-    fn rescore<B, R>(
-        &mut self,
-        batch: &mut B,
-        rng: &mut R,
-        m: usize,
-        n: usize,
-        iteration: u32,
-        faults: &mut FaultCounts,
-    ) -> Result<Option<Learned<W, T>>, LearnerError<B::Error>>
-    where
-        B: Environments + ?Sized,
-        R: Rng + ?Sized,
-    {
-        draw(batch, n, &self.options, faults, &mut self.faults)?;
-        let mut done = [false; M];
-        let mut best: Option<Learned<W, T>> = None;
-        for _ in 0..self.options.rescore.min(m) {
-            // The highest first score not yet re-scored (bounded scan, no sorting buffer).
-            let mut pick: Option<(usize, Score)> = None;
-            for (i, (s, d)) in self.scores.iter().zip(done.iter()).take(m).enumerate() {
-                if let (Some(s), false) = (s, d) {
-                    if pick.is_none_or(|(_, p)| s.reward > p.reward) {
-                        pick = Some((i, *s));
-                    }
-                }
-            }
-            let Some((i, first)) = pick else { break };
-            if let Some(d) = done.get_mut(i) {
-                *d = true;
-            }
-            let action = self.actions.get(i).copied().unwrap_or_default();
-            let scored = self.eval.score(batch, &action, n, &self.options, rng)?;
-            self.account(n, faults)?;
-            let combined = match scored {
-                Scored::Ok(second) => Some(Score {
-                    reward: 0.5 * (first.reward + second.reward),
-                    f1: first.f1.zip(second.f1).map(|(a, b)| 0.5 * (a + b)),
-                    silhouette: 0.5 * (first.silhouette + second.silhouette),
-                    swapped: second.swapped,
-                }),
-                Scored::Failed(_) => None,
-            };
-            if let Some(r) = self.rewards.get_mut(i) {
-                *r = combined.map_or(FAILED_REWARD, |c| c.reward);
-            }
-            if let Some(c) = combined {
-                if best.as_ref().is_none_or(|b| c.reward > b.score.reward) {
-                    best = Some(self.eval.learned(&action, c, iteration));
-                }
-            }
-        }
-        Ok(best)
+        Err(LearnerError::Option {
+            field: "requests per iteration",
+            value: most,
+            limit: most,
+        })
     }
 
     /// Runs iterations until learning stops; returns why.

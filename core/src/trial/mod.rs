@@ -2,11 +2,13 @@
 //!
 //! [`Executor::new`] checks the arm, the plan and every option once, at the entry point, so a
 //! trial can only fail by the rig or by the action, never by its configuration.
-//! [`Executor::execute`] runs one attempt: the end-effector target moves in a straight line
-//! over each segment, then is held; IK runs every tick (projecting unreachable targets); the
-//! joint command is rate-limited to the arm's speed limit; the [`Monitor`] checks every tick;
-//! the object is sampled through the sensor model, bad samples bridged. On any error after the
-//! trial started it commands a safe hold. [`Executor::run_trial`] retries a failed attempt.
+//! [`Executor::trial`] starts a host-driven [`TrialMachine`]: the end-effector target moves
+//! in a straight line over each segment, then is held; IK runs every tick (projecting
+//! unreachable targets); the joint command is rate-limited to the arm's speed limit; the
+//! [`crate::monitor::Monitor`] checks every tick; the object is sampled through the sensor
+//! model, bad samples bridged. [`Executor::execute`] is a loop over it against a
+//! [`TrialRig`] that commands a safe hold on any error after the trial started;
+//! [`Executor::run_trial`] retries a failed attempt.
 
 use crate::Vec3;
 use crate::arm::{ArmError, ArmModel, JOINT_NAMES, JointAngles};
