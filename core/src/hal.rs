@@ -147,6 +147,32 @@ pub trait TrialSetup: ErrorType {
     fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), Self::Error>;
 }
 
+/// Choosing and presenting the objects of a run, one at a time (a rover: the next rocks in
+/// reach; a test bench: its environments). [`crate::sequential::Sequential`] asks for them.
+pub trait ObjectSelect: ErrorType {
+    /// Chooses `count` objects for the coming trials (fresh causal factors).
+    ///
+    /// # Errors
+    /// [`ErrorKind::OutOfRange`] when fewer objects are available; a device error.
+    fn select(&mut self, count: usize) -> Result<(), Self::Error>;
+
+    /// Presents chosen object `index` at the trial's start; returns its true class where
+    /// known (from 0), else `None`.
+    ///
+    /// # Errors
+    /// A device error (the object cannot be placed).
+    fn present(&mut self, index: usize) -> Result<Option<u8>, Self::Error>;
+}
+
+impl<T: ObjectSelect + ?Sized> ObjectSelect for &mut T {
+    fn select(&mut self, count: usize) -> Result<(), Self::Error> {
+        T::select(self, count)
+    }
+    fn present(&mut self, index: usize) -> Result<Option<u8>, Self::Error> {
+        T::present(self, index)
+    }
+}
+
 /// Everything [`crate::trial::Executor::execute`] needs from one rig.
 pub trait TrialRig: JointServos + ControlClock + ObjectSensor + TrialSetup {}
 impl<T: JointServos + ControlClock + ObjectSensor + TrialSetup + ?Sized> TrialRig for T {}

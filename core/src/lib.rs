@@ -14,7 +14,7 @@
 //! | [`arm`] | arm model: geometry, joint and torque limits, forward kinematics |
 //! | [`ik`] | closed-form inverse kinematics with projection onto the reachable set |
 //! | [`trajectory`] | an action, the trial plan and its straight-line targets |
-//! | [`trial`] | one monitored trial with safe hold and retries ([`trial::Executor`]) |
+//! | [`trial`] | one monitored trial with safe hold and retries ([`trial::Executor`]), host-driven tick by tick ([`trial::TrialMachine`]) or as a loop over a rig |
 //! | [`monitor`] | the per-tick fault checks and the bridging of bad object samples |
 //! | [`fault`] | monitor limits, the response policy, fault counters |
 //! | [`series`] | fixed-size time series of object positions, and the sensor model |
@@ -23,7 +23,8 @@
 //! | [`score`] | F1 with the best cluster-to-class mapping, silhouette, reward |
 //! | [`cem`] | the cross-entropy method with smoothing |
 //! | [`evaluator`] | scoring one action in the batch's environments (and the held-out set) |
-//! | [`learner`] | the loop: plan, roll out, cluster, score, update |
+//! | [`learner`] | the loop: plan, roll out, cluster, score, update (a whole iteration, or trial by trial) |
+//! | [`sequential`] | the batch interface on one real rig: the environments one after the other |
 //! | [`classify`] | use a learned action and its centroids on a new object |
 //! | [`rng`] | uniform and normal samplers on any `rand_core` generator |
 //! | `synthetic` | an analytic stand-in for physics, to test the learner without a simulator (feature `testing`) |
@@ -58,6 +59,7 @@ pub mod monitor;
 mod num;
 pub mod rng;
 pub mod score;
+pub mod sequential;
 pub mod series;
 #[cfg(any(test, feature = "testing"))]
 pub mod synthetic;
