@@ -36,6 +36,17 @@ pub enum ErrorKind {
 }
 
 impl ErrorKind {
+    /// Every kind, in a fixed order (the checkpoint layout stores a kind as its index here).
+    pub const ALL: [ErrorKind; 7] = [
+        ErrorKind::SensorLost,
+        ErrorKind::ActuatorFault,
+        ErrorKind::Timeout,
+        ErrorKind::OutOfRange,
+        ErrorKind::NonFinite,
+        ErrorKind::Other,
+        ErrorKind::InvalidConfig,
+    ];
+
     /// True for kinds that may be transient hardware faults: such a trial is retried after a
     /// safe hold, and counts towards the learner's consecutive-failure limit.
     pub const fn is_fault(self) -> bool {

@@ -67,6 +67,7 @@ pub mod synthetic;
 pub mod testing;
 pub mod trajectory;
 pub mod trial;
+mod wire;
 
 pub use nalgebra::Vector3;
 

@@ -99,15 +99,7 @@ fn bounded<T: Send + 'static>(what: &str, f: impl FnOnce() -> T + Send + 'static
 const TAME: f32 = 1e18;
 
 /// Every variant of [`ErrorKind`] this test knows (the enum is `#[non_exhaustive]`).
-const KINDS: [ErrorKind; 7] = [
-    ErrorKind::SensorLost,
-    ErrorKind::ActuatorFault,
-    ErrorKind::Timeout,
-    ErrorKind::OutOfRange,
-    ErrorKind::NonFinite,
-    ErrorKind::Other,
-    ErrorKind::InvalidConfig,
-];
+const KINDS: [ErrorKind; 7] = ErrorKind::ALL;
 
 /// True for a kind this test knows: an error of an unknown kind would not be "typed" for a
 /// caller that matches on the documented kinds.

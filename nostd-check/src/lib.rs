@@ -15,12 +15,13 @@
 
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::fault::FaultCounts;
+use causal_probe_core::hal::JointState;
 use causal_probe_core::learner::{Learner, LearnerOptions};
 use causal_probe_core::series::Series;
 use causal_probe_core::synthetic::SyntheticBatch;
 use causal_probe_core::testing::KinematicRig;
 use causal_probe_core::trajectory::{Action, TrialPlan};
-use causal_probe_core::trial::{ExecOptions, Executor};
+use causal_probe_core::trial::{ExecOptions, Executor, Step, TickInput};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -68,6 +69,71 @@ pub extern "C" fn causal_probe_selftest_trial(trials: u32, scale: f32) -> i32 {
         };
     }
     len
+}
+
+/// Runs the learning loop of [`causal_probe_selftest`] with a checkpoint after `at` steps,
+/// restored into a fresh learner that finishes the run; returns the final best reward times
+/// 1000 (the same as without the checkpoint), or -1 on error.
+#[allow(unsafe_code)] // `no_mangle` only: an exported C symbol, no unsafe operation.
+#[unsafe(no_mangle)]
+pub extern "C" fn causal_probe_selftest_checkpoint(seed: u64, at: u32) -> i32 {
+    let Ok(mut learner) = ReferenceLearner::new(LearnerOptions::default()) else {
+        return -1;
+    };
+    let mut batch = SyntheticBatch::<16>::new(seed);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    for _ in 0..at.min(20) {
+        if learner.step(&mut batch, &mut rng).is_err() {
+            return -1;
+        }
+    }
+    let mut buf = [0u8; ReferenceLearner::CHECKPOINT_SIZE];
+    if learner.checkpoint(&mut buf).is_err() {
+        return -1;
+    }
+    let Ok(mut restored) = ReferenceLearner::restore(&buf) else {
+        return -1;
+    };
+    if restored.run(&mut batch, &mut rng).is_err() {
+        return -1;
+    }
+    restored.last_best().map_or(-1, |b| (b.score.reward * 1000.0) as i32)
+}
+
+/// One host-driven trial on a kinematic arm (the host loop of a flight component's rate
+/// group); returns the samples recorded, or -1 on error.
+#[allow(unsafe_code)] // `no_mangle` only: an exported C symbol, no unsafe operation.
+#[unsafe(no_mangle)]
+pub extern "C" fn causal_probe_selftest_machine(scale: f32) -> i32 {
+    let Ok(exec) = Executor::new::<3, 50>(ArmModel::default(), TrialPlan::default(), ExecOptions::default()) else {
+        return -1;
+    };
+    let action = Action {
+        steps: [[0.3 * scale, 0.1, -0.4], [0.2, -0.4 * scale, 0.1], [-0.5, 0.2, 0.4 * scale]],
+    };
+    let Ok(mut trial) = exec.trial::<3, 50>(&action) else {
+        return -1;
+    };
+    let (mut noise, mut faults) = (Xoshiro256PlusPlus::seed_from_u64(7), FaultCounts::ZERO);
+    let Ok(mut cmd) = trial.begin(Ok([1.4, 0.0, 0.125])) else {
+        return -1;
+    };
+    for _ in 0..trial.planned_ticks() {
+        let input = TickInput {
+            period: None,
+            joints: JointState {
+                angles: cmd,
+                rates: [0.0; 3],
+            },
+            object: Ok([1.4, 0.0, 0.125]),
+        };
+        match trial.tick(&input, &mut noise, &mut faults) {
+            Ok(Step::Command(next)) => cmd = next,
+            Ok(Step::Done(_)) => return i32::try_from(trial.series().len()).unwrap_or(-1),
+            Err(_) => return -1,
+        }
+    }
+    -1
 }
 
 #[allow(unsafe_code)] // declaring the undefined symbol; calling it is safe (it never runs).

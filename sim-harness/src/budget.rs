@@ -12,7 +12,7 @@ use causal_probe_core::series::Series;
 use causal_probe_core::synthetic::SyntheticBatch;
 use causal_probe_core::testing::KinematicRig;
 use causal_probe_core::trajectory::{Action, TrialPlan};
-use causal_probe_core::trial::{ExecOptions, Executor};
+use causal_probe_core::trial::{ExecOptions, Executor, TrialMachine};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::hint::black_box;
@@ -36,6 +36,14 @@ pub fn sizes() -> Vec<(&'static str, usize)> {
         ("  Learned<W3,T50> (action + 2 centroids)", size_of::<Learned<WAYPOINTS, SAMPLES>>()),
         ("  Cem<W3>", size_of::<Cem<WAYPOINTS>>()),
         ("  IterationRecord", size_of::<IterationRecord>()),
+        (
+            "Learner checkpoint buffer (Learner::CHECKPOINT_SIZE, caller-provided)",
+            ReferenceLearner::CHECKPOINT_SIZE,
+        ),
+        (
+            "TrialMachine<W3,T50> (one host-driven trial)",
+            size_of::<TrialMachine<WAYPOINTS, SAMPLES>>(),
+        ),
         ("Series<T50>", size_of::<Series<SAMPLES>>()),
         ("Action<W3>", size_of::<Action<WAYPOINTS>>()),
         ("ArmModel", size_of::<ArmModel>()),

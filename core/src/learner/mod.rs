@@ -9,9 +9,11 @@
 //! or one iteration at a time through the batch interface ([`Learner::step`]), or all at
 //! once ([`Learner::run`]); the three give the same bits.
 
+mod checkpoint;
 mod options;
 mod requests;
 
+pub use checkpoint::{CHECKPOINT_MAGIC, CHECKPOINT_VERSION, CheckpointError};
 pub use options::{LearnerOptions, MAX_CONSECUTIVE_FAILURES};
 use requests::{Pass, Stage};
 pub use requests::{Request, Submitted};
@@ -63,6 +65,17 @@ pub struct Learned<const W: usize, const T: usize> {
     pub centroids: [Series<T>; 2],
     /// Iteration that found it, from 1.
     pub iteration: u32,
+}
+
+impl<const W: usize, const T: usize> Default for Learned<W, T> {
+    fn default() -> Self {
+        Self {
+            action: Action::default(),
+            score: Score::default(),
+            centroids: [Series::new(); 2],
+            iteration: 0,
+        }
+    }
 }
 
 impl<const W: usize, const T: usize> Learned<W, T> {

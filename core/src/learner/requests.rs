@@ -56,17 +56,17 @@ pub(super) enum Stage {
 /// The running sums of the iteration in progress.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Pass<const W: usize, const T: usize, const M: usize> {
-    best: Option<Learned<W, T>>,
-    rescored_best: Option<Learned<W, T>>,
-    sum_r: f32,
-    sum_f: f32,
-    sum_s: f32,
-    scored: u32,
-    failed: u32,
-    f1_known: bool,
-    faults: FaultCounts,
-    rescored: [bool; M],
-    rescores: usize,
+    pub(super) best: Option<Learned<W, T>>,
+    pub(super) rescored_best: Option<Learned<W, T>>,
+    pub(super) sum_r: f32,
+    pub(super) sum_f: f32,
+    pub(super) sum_s: f32,
+    pub(super) scored: u32,
+    pub(super) failed: u32,
+    pub(super) f1_known: bool,
+    pub(super) faults: FaultCounts,
+    pub(super) rescored: [bool; M],
+    pub(super) rescores: usize,
 }
 
 impl<const W: usize, const T: usize, const M: usize> Default for Pass<W, T, M> {

@@ -1,0 +1,539 @@
+//! Checkpoint and restore: the learner's whole state at any request boundary (between two
+//! trials, two draws or two iterations), written into a caller-provided buffer of
+//! [`Learner::CHECKPOINT_SIZE`] bytes and read back exactly, so that learning survives a power
+//! cycle. Layout: magic `CPLN`, format version, the five capacities, the payload length (all
+//! u32 little endian), the payload in the fixed layout of [`crate::wire`], then a CRC-32
+//! (ISO-HDLC) of everything before it.
+
+use super::requests::{Pass, Stage};
+use super::{IterationRecord, Learned, Learner, LearnerOptions, StopReason};
+use crate::evaluator::Evaluator;
+use crate::score::Score;
+use crate::wire::{Reader, Wire, WireError, Writer, wire_size_of_field, wire_struct};
+use crc::{CRC_32_ISO_HDLC, Crc};
+use heapless::Vec;
+
+/// First bytes of every checkpoint.
+pub const CHECKPOINT_MAGIC: [u8; 4] = *b"CPLN";
+/// Version of the checkpoint layout; a checkpoint of another version is refused.
+pub const CHECKPOINT_VERSION: u32 = 1;
+/// Magic, version, capacities W, T, N, M, I, payload length.
+const HEADER: usize = 4 + 4 + 5 * 4 + 4;
+const CRC: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+
+/// Why a checkpoint could not be written or restored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CheckpointError {
+    /// The buffer is smaller than [`Learner::CHECKPOINT_SIZE`].
+    BufferTooSmall {
+        /// Bytes needed.
+        needed: usize,
+        /// Bytes given.
+        given: usize,
+    },
+    /// The bytes do not start with [`CHECKPOINT_MAGIC`].
+    NotACheckpoint,
+    /// Written in another layout version.
+    Version {
+        /// The version found.
+        found: u32,
+    },
+    /// Written by a learner of other capacities (W, T, N, M, I).
+    Capacities,
+    /// The stored CRC does not match the bytes (corrupted).
+    Crc {
+        /// CRC stored in the checkpoint.
+        stored: u32,
+        /// CRC of the bytes.
+        computed: u32,
+    },
+    /// The payload does not decode, or its values break an invariant.
+    Invalid {
+        /// What was wrong.
+        what: &'static str,
+    },
+}
+
+impl From<WireError> for CheckpointError {
+    fn from(e: WireError) -> Self {
+        match e {
+            WireError::Truncated => Self::Invalid { what: "payload truncated" },
+            WireError::Invalid { what } => Self::Invalid { what },
+        }
+    }
+}
+
+impl core::fmt::Display for CheckpointError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::BufferTooSmall { needed, given } => write!(f, "checkpoint buffer of {given} bytes, {needed} needed"),
+            Self::NotACheckpoint => write!(f, "not a checkpoint (magic)"),
+            Self::Version { found } => write!(f, "checkpoint version {found}, this build reads {CHECKPOINT_VERSION}"),
+            Self::Capacities => write!(f, "checkpoint of a learner with other capacities"),
+            Self::Crc { stored, computed } => write!(f, "checkpoint corrupted: CRC {stored:08x} stored, {computed:08x} computed"),
+            Self::Invalid { what } => write!(f, "checkpoint invalid: {what}"),
+        }
+    }
+}
+
+wire_struct!(LearnerOptions {
+    iterations,
+    actions,
+    environments,
+    alpha,
+    target_reward,
+    kmeans,
+    cem,
+    first_actions,
+    keep_best,
+    rescore,
+    max_consecutive_failures,
+    draw_retries
+});
+wire_struct!(IterationRecord {
+    iteration,
+    best,
+    mean_reward,
+    mean_f1,
+    mean_silhouette,
+    mean_sigma,
+    failed,
+    faults
+});
+
+impl<const W: usize, const T: usize> Wire for Learned<W, T> {
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = crate::trajectory::Action::<W>::SIZE + Score::SIZE + <[crate::series::Series<T>; 2]>::SIZE + u32::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.action.put(w);
+        self.score.put(w);
+        self.centroids.put(w);
+        self.iteration.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        Ok(Self {
+            action: Wire::take(r)?,
+            score: Wire::take(r)?,
+            centroids: Wire::take(r)?,
+            iteration: Wire::take(r)?,
+        })
+    }
+}
+
+impl Wire for Option<StopReason> {
+    const SIZE: usize = 1;
+    fn put(&self, w: &mut Writer<'_>) {
+        let tag: u8 = match self {
+            None => 0,
+            Some(StopReason::Iterations) => 1,
+            Some(StopReason::TargetReached) => 2,
+        };
+        tag.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        match u8::take(r)? {
+            0 => Ok(None),
+            1 => Ok(Some(StopReason::Iterations)),
+            2 => Ok(Some(StopReason::TargetReached)),
+            _ => Err(WireError::Invalid { what: "stop reason" }),
+        }
+    }
+}
+
+/// Tag, failed draws, action, trials received, first score (unused fields zero).
+impl Wire for Stage {
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = 2 + 2 * usize::SIZE + Score::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        let (tag, failed, action, received, first) = match *self {
+            Self::Draw { failed } => (0u8, failed, 0, 0, Score::default()),
+            Self::Act { action, received } => (1, 0, action, received, Score::default()),
+            Self::RescoreDraw { failed } => (2, failed, 0, 0, Score::default()),
+            Self::Rescore { action, first, received } => (3, 0, action, received, first),
+        };
+        tag.put(w);
+        failed.put(w);
+        action.put(w);
+        received.put(w);
+        first.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let (tag, failed, action, received, first) = (u8::take(r)?, u8::take(r)?, usize::take(r)?, usize::take(r)?, Score::take(r)?);
+        match tag {
+            0 => Ok(Self::Draw { failed }),
+            1 => Ok(Self::Act { action, received }),
+            2 => Ok(Self::RescoreDraw { failed }),
+            3 => Ok(Self::Rescore { action, first, received }),
+            _ => Err(WireError::Invalid { what: "learner stage" }),
+        }
+    }
+}
+
+impl<const W: usize, const T: usize, const M: usize> Wire for Pass<W, T, M> {
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = 2 * Option::<Learned<W, T>>::SIZE
+        + 3 * f32::SIZE
+        + 2 * u32::SIZE
+        + bool::SIZE
+        + crate::fault::FaultCounts::SIZE
+        + <[bool; M]>::SIZE
+        + usize::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.best.put(w);
+        self.rescored_best.put(w);
+        [self.sum_r, self.sum_f, self.sum_s].put(w);
+        [self.scored, self.failed].put(w);
+        self.f1_known.put(w);
+        self.faults.put(w);
+        self.rescored.put(w);
+        self.rescores.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let (best, rescored_best) = (Wire::take(r)?, Wire::take(r)?);
+        let [sum_r, sum_f, sum_s] = <[f32; 3]>::take(r)?;
+        let [scored, failed] = <[u32; 2]>::take(r)?;
+        Ok(Self {
+            best,
+            rescored_best,
+            sum_r,
+            sum_f,
+            sum_s,
+            scored,
+            failed,
+            f1_known: Wire::take(r)?,
+            faults: Wire::take(r)?,
+            rescored: Wire::take(r)?,
+            rescores: Wire::take(r)?,
+        })
+    }
+}
+
+impl<const T: usize, const N: usize> Wire for Evaluator<T, N> {
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = <[crate::series::Series<T>; N]>::SIZE
+        + <[Option<u8>; N]>::SIZE
+        + crate::kmeans::Clustering::<N, 2, T>::SIZE
+        + <[crate::hal::TrialOutcome; N]>::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.series.put(w);
+        self.classes.put(w);
+        self.clustering.put(w);
+        self.outcomes.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        Ok(Self {
+            series: Wire::take(r)?,
+            classes: Wire::take(r)?,
+            clustering: Wire::take(r)?,
+            outcomes: Wire::take(r)?,
+        })
+    }
+}
+
+/// The history: every slot of the capacity, then the length.
+fn put_history<const I: usize>(h: &Vec<IterationRecord, I>, w: &mut Writer<'_>) {
+    let mut all = [IterationRecord::default(); I];
+    for (dst, src) in all.iter_mut().zip(h.iter()) {
+        *dst = *src;
+    }
+    all.put(w);
+    h.len().put(w);
+}
+
+fn take_history<const I: usize>(r: &mut Reader<'_>) -> Result<Vec<IterationRecord, I>, WireError> {
+    let all = <[IterationRecord; I]>::take(r)?;
+    let len = usize::take(r)?;
+    let mut h = Vec::new();
+    for rec in all.get(..len).ok_or(WireError::Invalid { what: "history length" })? {
+        h.push(*rec).map_err(|_| WireError::Invalid { what: "history length" })?;
+    }
+    Ok(h)
+}
+
+impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
+    #[allow(clippy::arithmetic_side_effects)]
+    const PAYLOAD: usize = LearnerOptions::SIZE
+        + crate::cem::Cem::<W>::SIZE
+        + <[crate::trajectory::Action<W>; M]>::SIZE
+        + <[f32; M]>::SIZE
+        + <[Option<Score>; M]>::SIZE
+        + Evaluator::<T, N>::SIZE
+        + <[IterationRecord; I]>::SIZE
+        + usize::SIZE
+        + 2 * Option::<Learned<W, T>>::SIZE
+        + Option::<StopReason>::SIZE
+        + crate::fault::FaultCounts::SIZE
+        + u32::SIZE
+        + Stage::SIZE
+        + Pass::<W, T, M>::SIZE;
+
+    /// Bytes of a checkpoint of this learner (a compile-time constant).
+    #[allow(clippy::arithmetic_side_effects)]
+    pub const CHECKPOINT_SIZE: usize = HEADER + Self::PAYLOAD + 4;
+
+    fn capacities() -> [u32; 5] {
+        [W, T, N, M, I].map(|c| u32::try_from(c).unwrap_or(u32::MAX))
+    }
+
+    /// Writes the whole state into `buf`; returns the bytes written
+    /// ([`Learner::CHECKPOINT_SIZE`]). Valid between any two requests.
+    ///
+    /// # Errors
+    /// [`CheckpointError::BufferTooSmall`].
+    pub fn checkpoint(&self, buf: &mut [u8]) -> Result<usize, CheckpointError> {
+        let (needed, given) = (Self::CHECKPOINT_SIZE, buf.len());
+        let too_small = CheckpointError::BufferTooSmall { needed, given };
+        let (body, _) = buf.split_at_mut_checked(needed.saturating_sub(4)).ok_or(too_small)?;
+        let mut w = Writer::new(body);
+        w.bytes(&CHECKPOINT_MAGIC);
+        CHECKPOINT_VERSION.put(&mut w);
+        Self::capacities().put(&mut w);
+        u32::try_from(Self::PAYLOAD).unwrap_or(u32::MAX).put(&mut w);
+        self.options.put(&mut w);
+        self.cem.put(&mut w);
+        self.actions.put(&mut w);
+        self.rewards.put(&mut w);
+        self.scores.put(&mut w);
+        self.eval.put(&mut w);
+        put_history(&self.history, &mut w);
+        self.last_best.put(&mut w);
+        self.best_ever.put(&mut w);
+        self.stopped.put(&mut w);
+        self.faults.put(&mut w);
+        self.consecutive.put(&mut w);
+        self.stage.put(&mut w);
+        self.pass.put(&mut w);
+        let written = w.finish().ok_or(too_small)?;
+        let crc = CRC.checksum(buf.get(..written).ok_or(too_small)?);
+        let tail = buf.get_mut(written..written.saturating_add(4)).ok_or(too_small)?;
+        for (d, s) in tail.iter_mut().zip(crc.to_le_bytes()) {
+            *d = s;
+        }
+        Ok(written.saturating_add(4))
+    }
+
+    /// A learner restored exactly from a checkpoint (continue with [`Learner::next_request`]
+    /// or [`Learner::step`]).
+    ///
+    /// # Errors
+    /// [`CheckpointError`]: too short, not a checkpoint, another version or capacities, a CRC
+    /// mismatch, or values that break an invariant (checked options included).
+    pub fn restore(buf: &[u8]) -> Result<Self, CheckpointError> {
+        let needed = Self::CHECKPOINT_SIZE;
+        let bytes = buf
+            .get(..needed)
+            .ok_or(CheckpointError::BufferTooSmall { needed, given: buf.len() })?;
+        let mut r = Reader::new(bytes);
+        if r.bytes::<4>()? != CHECKPOINT_MAGIC {
+            return Err(CheckpointError::NotACheckpoint);
+        }
+        let found = u32::take(&mut r)?;
+        if found != CHECKPOINT_VERSION {
+            return Err(CheckpointError::Version { found });
+        }
+        if <[u32; 5]>::take(&mut r)? != Self::capacities() || usize::try_from(u32::take(&mut r)?).ok() != Some(Self::PAYLOAD) {
+            return Err(CheckpointError::Capacities);
+        }
+        let (body, tail) = bytes
+            .split_at_checked(needed.saturating_sub(4))
+            .ok_or(CheckpointError::Invalid { what: "CRC" })?;
+        let stored = u32::from_le_bytes(tail.try_into().map_err(|_| CheckpointError::Invalid { what: "CRC" })?);
+        let computed = CRC.checksum(body);
+        if stored != computed {
+            return Err(CheckpointError::Crc { stored, computed });
+        }
+        let learner = Self::take_payload(&mut r)?;
+        learner.check()?;
+        Ok(learner)
+    }
+
+    fn take_payload(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        Ok(Self {
+            options: Wire::take(r)?,
+            cem: Wire::take(r)?,
+            actions: Wire::take(r)?,
+            rewards: Wire::take(r)?,
+            scores: Wire::take(r)?,
+            eval: Wire::take(r)?,
+            history: take_history(r)?,
+            last_best: Wire::take(r)?,
+            best_ever: Wire::take(r)?,
+            stopped: Wire::take(r)?,
+            faults: Wire::take(r)?,
+            consecutive: Wire::take(r)?,
+            stage: Wire::take(r)?,
+            pass: Wire::take(r)?,
+        })
+    }
+
+    /// The invariants a restored learner must hold beyond what decoding checked.
+    fn check(&self) -> Result<(), CheckpointError> {
+        self.options
+            .validate::<T, N, M, I>()
+            .map_err(|_| CheckpointError::Invalid { what: "learner options" })?;
+        let (n, m) = (self.options.environments, self.options.actions_in(1).max(self.options.actions));
+        let stage_ok = match self.stage {
+            Stage::Draw { failed } | Stage::RescoreDraw { failed } => failed <= self.options.draw_retries,
+            Stage::Act { action, received } | Stage::Rescore { action, received, .. } => action < m && received < n,
+        };
+        if !stage_ok || self.history.len() > self.options.iterations || self.pass.rescores > m {
+            return Err(CheckpointError::Invalid { what: "learner stage" });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hal::{Environments, ErrorKind, TrialOutcome};
+    use crate::learner::{LearnerError, Request};
+    use crate::series::Series;
+    use crate::synthetic::SyntheticBatch;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    type L = Learner<3, 50, 8, 12, 5>;
+    const SIZE: usize = L::CHECKPOINT_SIZE;
+
+    fn options() -> LearnerOptions {
+        let mut o = LearnerOptions {
+            iterations: 5,
+            actions: 6,
+            environments: 8,
+            first_actions: 10,
+            keep_best: true,
+            rescore: 2,
+            ..LearnerOptions::default()
+        };
+        o.cem.hold_when_uninformative = true;
+        o
+    }
+
+    /// Answers one request of `l` (the synthetic batch runs a whole action at its first trial).
+    fn answer(
+        l: &mut L,
+        batch: &mut SyntheticBatch<8>,
+        rng: &mut Xoshiro256PlusPlus,
+        held: &mut ([Series<50>; 8], [Option<u8>; 8], [TrialOutcome; 8]),
+    ) -> Result<(), LearnerError<ErrorKind>> {
+        match l.next_request()? {
+            Request::Draw { count } => l.submit_draw(batch.draw(count), rng).map(|_| ()),
+            Request::Trial { environment, action } => {
+                if environment == 0 {
+                    batch
+                        .run(&action, &mut held.0, &mut held.1, &mut held.2)
+                        .map_err(LearnerError::Batch)?;
+                }
+                let (s, c, o) = (held.0[environment], held.1[environment], held.2[environment]);
+                l.submit_trial(environment, &s, c, o, rng).map(|_| ())
+            }
+        }
+    }
+
+    #[test]
+    fn restoring_at_every_request_boundary_gives_the_uninterrupted_bits() {
+        let mut a = L::new(options()).unwrap();
+        a.run(&mut SyntheticBatch::<8>::new(11), &mut Xoshiro256PlusPlus::seed_from_u64(11))
+            .unwrap();
+        let mut b = L::new(options()).unwrap();
+        let (mut batch, mut rng) = (SyntheticBatch::<8>::new(11), Xoshiro256PlusPlus::seed_from_u64(11));
+        let mut held = ([Series::new(); 8], [None; 8], [TrialOutcome::default(); 8]);
+        let (mut buf, mut again) = ([0u8; SIZE], [0u8; SIZE]);
+        let mut boundaries = 0;
+        while b.stopped().is_none() {
+            answer(&mut b, &mut batch, &mut rng, &mut held).unwrap();
+            assert_eq!(b.checkpoint(&mut buf), Ok(SIZE));
+            b = L::restore(&buf).unwrap();
+            b.checkpoint(&mut again).unwrap();
+            assert!(buf == again, "restored state differs at boundary {boundaries}");
+            boundaries += 1;
+        }
+        assert!(boundaries > 5 * 8 * 6, "{boundaries} boundaries");
+        assert_eq!(a.history(), b.history());
+        assert_eq!(
+            (a.last_best(), a.best_ever(), a.cem(), a.faults()),
+            (b.last_best(), b.best_ever(), b.cem(), b.faults())
+        );
+    }
+
+    fn midway() -> [u8; SIZE] {
+        let mut l = L::new(options()).unwrap();
+        let (mut batch, mut rng) = (SyntheticBatch::<8>::new(3), Xoshiro256PlusPlus::seed_from_u64(3));
+        let mut held = ([Series::new(); 8], [None; 8], [TrialOutcome::default(); 8]);
+        for _ in 0..100 {
+            answer(&mut l, &mut batch, &mut rng, &mut held).unwrap();
+        }
+        let mut buf = [0u8; SIZE];
+        l.checkpoint(&mut buf).unwrap();
+        buf
+    }
+
+    /// `buf` with its CRC recomputed (to reach the checks behind it).
+    fn resealed(mut buf: [u8; SIZE]) -> [u8; SIZE] {
+        let crc = CRC.checksum(&buf[..SIZE - 4]);
+        buf[SIZE - 4..].copy_from_slice(&crc.to_le_bytes());
+        buf
+    }
+
+    #[test]
+    fn corrupted_truncated_or_foreign_buffers_are_typed_errors() {
+        let good = midway();
+        assert!(L::restore(&good).is_ok());
+        let mut small = [0u8; 100];
+        assert_eq!(
+            L::new(options()).unwrap().checkpoint(&mut small),
+            Err(CheckpointError::BufferTooSmall { needed: SIZE, given: 100 })
+        );
+        assert_eq!(
+            L::restore(&good[..SIZE - 1]).unwrap_err(),
+            CheckpointError::BufferTooSmall {
+                needed: SIZE,
+                given: SIZE - 1
+            }
+        );
+        let mut magic = good;
+        magic[0] = b'X';
+        assert_eq!(L::restore(&magic).unwrap_err(), CheckpointError::NotACheckpoint);
+        let mut version = good;
+        version[4] = 2;
+        assert_eq!(L::restore(&version).unwrap_err(), CheckpointError::Version { found: 2 });
+        let other = Learner::<3, 50, 8, 12, 6>::restore(&good);
+        assert!(
+            matches!(other, Err(CheckpointError::BufferTooSmall { .. } | CheckpointError::Capacities)),
+            "{other:?}"
+        );
+        // Every single flipped bit anywhere is caught, never a panic.
+        for i in 0..SIZE {
+            let mut bad = good;
+            bad[i] ^= 0x10;
+            assert!(L::restore(&bad).is_err(), "byte {i} flipped went unnoticed");
+        }
+    }
+
+    #[test]
+    fn a_sealed_buffer_with_broken_invariants_is_refused() {
+        let good = midway();
+        // The first series of the evaluator: its length field sits after its 50 samples.
+        let series0 = HEADER
+            + LearnerOptions::SIZE
+            + crate::cem::Cem::<3>::SIZE
+            + <[crate::trajectory::Action<3>; 12]>::SIZE
+            + <[f32; 12]>::SIZE
+            + <[Option<Score>; 12]>::SIZE;
+        let len_at = series0 + 50 * 12;
+        assert_eq!(&good[len_at + 1..len_at + 8], &[0; 7], "the length field is where the layout says");
+        let mut bad = good;
+        bad[len_at] = 51;
+        assert_eq!(
+            L::restore(&resealed(bad)).unwrap_err(),
+            CheckpointError::Invalid { what: "series length" }
+        );
+        let mut bad = good;
+        bad[HEADER] = 0; // options.iterations = 0 (low byte of a small count)
+        assert_eq!(
+            L::restore(&resealed(bad)).unwrap_err(),
+            CheckpointError::Invalid { what: "learner options" }
+        );
+    }
+}

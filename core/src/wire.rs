@@ -1,0 +1,356 @@
+//! A fixed-layout binary form of the core's plain data, for checkpoints: every value of a type
+//! takes exactly [`Wire::SIZE`] bytes (little endian), so the size of a whole learner's state
+//! is a compile-time constant, and decoding checks every invariant (lengths within their
+//! capacities, known enum tags) instead of trusting the bytes.
+
+use crate::cem::{Cem, CemOptions};
+use crate::fault::FaultCounts;
+use crate::hal::{ErrorKind, TrialOutcome, TrialStatus};
+use crate::kmeans::{Clustering, KMeansOptions};
+use crate::score::Score;
+use crate::series::Series;
+use crate::trajectory::Action;
+
+/// Why bytes could not be decoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WireError {
+    /// The bytes ended early.
+    Truncated,
+    /// A value is out of its range (a length beyond its capacity, an unknown tag).
+    Invalid {
+        /// What was being read.
+        what: &'static str,
+    },
+}
+
+/// Writes into a byte slice; writing past its end is recorded, not a panic.
+pub(crate) struct Writer<'a> {
+    buf: &'a mut [u8],
+    pos: usize,
+    overflow: bool,
+}
+
+impl<'a> Writer<'a> {
+    pub(crate) fn new(buf: &'a mut [u8]) -> Self {
+        Self {
+            buf,
+            pos: 0,
+            overflow: false,
+        }
+    }
+
+    pub(crate) fn bytes(&mut self, b: &[u8]) {
+        let end = self.pos.saturating_add(b.len());
+        match self.buf.get_mut(self.pos..end) {
+            Some(dst) => {
+                for (d, s) in dst.iter_mut().zip(b) {
+                    *d = *s;
+                }
+            }
+            None => self.overflow = true,
+        }
+        self.pos = end;
+    }
+
+    /// Bytes written, or `None` if the slice was too short.
+    pub(crate) fn finish(self) -> Option<usize> {
+        (!self.overflow).then_some(self.pos)
+    }
+}
+
+/// Reads from a byte slice.
+pub(crate) struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    pub(crate) fn new(buf: &'a [u8]) -> Self {
+        Self { buf, pos: 0 }
+    }
+
+    pub(crate) fn bytes<const K: usize>(&mut self) -> Result<[u8; K], WireError> {
+        let end = self.pos.saturating_add(K);
+        let src = self.buf.get(self.pos..end).ok_or(WireError::Truncated)?;
+        self.pos = end;
+        let mut out = [0u8; K];
+        for (d, s) in out.iter_mut().zip(src) {
+            *d = *s;
+        }
+        Ok(out)
+    }
+}
+
+/// A type with a fixed-size binary form.
+pub(crate) trait Wire: Sized {
+    /// Bytes of every value.
+    const SIZE: usize;
+    /// Writes the value.
+    fn put(&self, w: &mut Writer<'_>);
+    /// Reads a value, checking its invariants.
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError>;
+}
+
+fn invalid<T>(what: &'static str) -> Result<T, WireError> {
+    Err(WireError::Invalid { what })
+}
+
+impl Wire for u8 {
+    const SIZE: usize = 1;
+    fn put(&self, w: &mut Writer<'_>) {
+        w.bytes(&[*self]);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        Ok(r.bytes::<1>()?[0])
+    }
+}
+
+impl Wire for bool {
+    const SIZE: usize = 1;
+    fn put(&self, w: &mut Writer<'_>) {
+        u8::from(*self).put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        match u8::take(r)? {
+            0 => Ok(false),
+            1 => Ok(true),
+            _ => invalid("bool"),
+        }
+    }
+}
+
+impl Wire for u32 {
+    const SIZE: usize = 4;
+    fn put(&self, w: &mut Writer<'_>) {
+        w.bytes(&self.to_le_bytes());
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        Ok(u32::from_le_bytes(r.bytes()?))
+    }
+}
+
+/// As a u64, whatever the target's pointer width (a 32-bit target refuses what it cannot hold).
+impl Wire for usize {
+    const SIZE: usize = 8;
+    fn put(&self, w: &mut Writer<'_>) {
+        w.bytes(&u64::try_from(*self).unwrap_or(u64::MAX).to_le_bytes());
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        usize::try_from(u64::from_le_bytes(r.bytes()?)).or_else(|_| invalid("usize"))
+    }
+}
+
+impl Wire for f32 {
+    const SIZE: usize = 4;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.to_bits().put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        Ok(f32::from_bits(u32::take(r)?))
+    }
+}
+
+/// A tag byte, then the value or zeros: the same size either way.
+impl<T: Wire + Default> Wire for Option<T> {
+    const SIZE: usize = 1 + T::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.is_some().put(w);
+        self.as_ref().unwrap_or(&T::default()).put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let some = bool::take(r)?;
+        let v = T::take(r)?;
+        Ok(some.then_some(v))
+    }
+}
+
+impl<T: Wire + Copy + Default, const N: usize> Wire for [T; N] {
+    // Evaluated at compile time: an overflow is a build error, not a runtime one.
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = N * T::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        for v in self {
+            v.put(w);
+        }
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let mut out = [T::default(); N];
+        for v in &mut out {
+            *v = T::take(r)?;
+        }
+        Ok(out)
+    }
+}
+
+/// Fields in order, each with its own [`Wire`] form.
+macro_rules! wire_struct {
+    ($ty:ty { $($field:ident),+ }) => {
+        impl Wire for $ty {
+            #[allow(clippy::arithmetic_side_effects)]
+            const SIZE: usize = 0 $(+ wire_size_of_field(|v: &$ty| &v.$field))+;
+            fn put(&self, w: &mut Writer<'_>) {
+                $(self.$field.put(w);)+
+            }
+            fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+                Ok(Self { $($field: Wire::take(r)?),+ })
+            }
+        }
+    };
+}
+pub(crate) use wire_struct;
+
+/// The [`Wire::SIZE`] of a field, named through an accessor (for [`wire_struct`]).
+pub(crate) const fn wire_size_of_field<S, F: Wire>(_: fn(&S) -> &F) -> usize {
+    F::SIZE
+}
+
+wire_struct!(Score {
+    reward,
+    f1,
+    silhouette,
+    swapped
+});
+wire_struct!(FaultCounts {
+    sensor_lost,
+    actuator_fault,
+    timeout,
+    out_of_range,
+    non_finite,
+    other,
+    bridged,
+    retries,
+    failed_trials
+});
+wire_struct!(TrialOutcome { status, faults });
+wire_struct!(KMeansOptions {
+    restarts,
+    max_iterations,
+    tolerance
+});
+wire_struct!(CemOptions {
+    low,
+    high,
+    elite_fraction,
+    min_elites,
+    smoothing,
+    sigma_floor,
+    hold_when_uninformative
+});
+
+impl<const W: usize> Wire for Action<W> {
+    const SIZE: usize = <[[f32; 3]; W]>::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.steps.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        Ok(Self { steps: Wire::take(r)? })
+    }
+}
+
+const KINDS: [ErrorKind; 7] = ErrorKind::ALL;
+
+impl Wire for ErrorKind {
+    const SIZE: usize = 1;
+    fn put(&self, w: &mut Writer<'_>) {
+        let i = KINDS.iter().position(|k| k == self).unwrap_or(usize::MAX);
+        u8::try_from(i).unwrap_or(u8::MAX).put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        KINDS
+            .get(usize::from(u8::take(r)?))
+            .copied()
+            .ok_or(WireError::Invalid { what: "error kind" })
+    }
+}
+
+/// Tag (0 not run, 1 ok, 2 failed) and the failure's kind (0 otherwise).
+impl Wire for TrialStatus {
+    const SIZE: usize = 2;
+    fn put(&self, w: &mut Writer<'_>) {
+        let (tag, kind) = match self {
+            Self::NotRun => (0u8, ErrorKind::SensorLost),
+            Self::Ok => (1, ErrorKind::SensorLost),
+            Self::Failed(k) => (2, *k),
+        };
+        tag.put(w);
+        kind.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let (tag, kind) = (u8::take(r)?, ErrorKind::take(r)?);
+        match tag {
+            0 => Ok(Self::NotRun),
+            1 => Ok(Self::Ok),
+            2 => Ok(Self::Failed(kind)),
+            _ => invalid("trial status"),
+        }
+    }
+}
+
+/// The whole capacity, then the length (at most the capacity).
+impl<const T: usize> Wire for Series<T> {
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = <[[f32; 3]; T]>::SIZE + usize::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        let mut all = [[0.0f32; 3]; T];
+        for (dst, src) in all.iter_mut().zip(self.samples()) {
+            *dst = *src;
+        }
+        all.put(w);
+        self.len().put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let all = <[[f32; 3]; T]>::take(r)?;
+        let len = usize::take(r)?;
+        let mut s = Series::new();
+        for sample in all.get(..len).ok_or(WireError::Invalid { what: "series length" })? {
+            s.push(*sample).or_else(|_| invalid("series length"))?;
+        }
+        Ok(s)
+    }
+}
+
+impl<const N: usize, const K: usize, const T: usize> Wire for Clustering<N, K, T> {
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = <[u8; N]>::SIZE + usize::SIZE + <[Series<T>; K]>::SIZE + <[usize; K]>::SIZE + f32::SIZE + u32::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.labels.put(w);
+        self.len.put(w);
+        self.centroids.put(w);
+        self.sizes.put(w);
+        self.inertia.put(w);
+        self.iterations.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let c = Self {
+            labels: Wire::take(r)?,
+            len: Wire::take(r)?,
+            centroids: Wire::take(r)?,
+            sizes: Wire::take(r)?,
+            inertia: Wire::take(r)?,
+            iterations: Wire::take(r)?,
+        };
+        let labels_ok = c.labels.iter().all(|&l| usize::from(l) < K);
+        if c.len > N || !labels_ok || c.sizes.iter().any(|&s| s > N) {
+            return invalid("clustering");
+        }
+        Ok(c)
+    }
+}
+
+impl<const W: usize> Wire for Cem<W> {
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = CemOptions::SIZE + 2 * Action::<W>::SIZE + u32::SIZE;
+    fn put(&self, w: &mut Writer<'_>) {
+        self.options().put(w);
+        self.mean.put(w);
+        self.sigma.put(w);
+        self.updates.put(w);
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let mut cem = Cem::new(CemOptions::take(r)?).or_else(|_| invalid("CEM options"))?;
+        cem.mean = Wire::take(r)?;
+        cem.sigma = Wire::take(r)?;
+        cem.updates = Wire::take(r)?;
+        Ok(cem)
+    }
+}
