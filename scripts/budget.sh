@@ -18,6 +18,16 @@ score=$(count score 20 score_once)
 trial=$(count trial 5 trial_once)
 cap=$(count kmeans-cap 3 kmeans_cap_once)
 tick=$(( trial / 600 ))
+# The C API: the static library linked into the C flight application (text size beside an
+# empty C program's, to show what the library adds) and the app's own stack measurement.
+cargo rustc -q -p causal-probe-ffi --profile nostd --features panic-handler --crate-type staticlib
+gcc -std=c11 -O2 -Icore/ffi/include -o target/nostd/flight_app core/ffi/examples/flight_app.c \
+  target/nostd/libcausal_probe_ffi.a -lm -lpthread -Wl,--gc-sections
+printf 'int main(void) { return 0; }\n' | gcc -O2 -x c -o target/nostd/empty_app - -Wl,--gc-sections
+text_app=$(size -A target/nostd/flight_app | awk '$1 == ".text" {print $2}')
+text_empty=$(size -A target/nostd/empty_app | awk '$1 == ".text" {print $2}')
+app_out=$(target/nostd/flight_app)
+c_stack=$(echo "$app_out" | awk '/stack high-water/ {print $(NF-1)}')
 {
   echo "# Resource budget of the core"
   echo
@@ -45,7 +55,20 @@ tick=$(( trial / 600 ))
     printf "The k-means work cap bounds the worst case of one fit at about %.0f ms there.\n", c / 200e3
   }'
   echo
+  echo "## Through the C API (\`core/ffi\`, x86-64, gcc -O2, \`--gc-sections\`)"
+  echo
+  echo "| measure | value |"
+  echo "| --- | --- |"
+  echo "| \`.text\` of the C flight app (\`core/ffi/examples/flight_app.c\` + the library + libm) | $text_app bytes |"
+  echo "| \`.text\` of an empty C program, same flags | $text_empty bytes |"
+  echo "| stack high-water of the app's learning thread (two learning runs, one restore) | $c_stack bytes |"
+  echo
+  echo "The app's stack high-water is dominated by building the learner (\`cp_learner_init\`,"
+  echo "\`cp_learner_restore\`), which constructs it by value before moving it into the caller's"
+  echo "memory (restore then decodes in place); requests themselves use the stack measured above."
+  echo "It is above the 16 KiB target: constructing in place is the open step."
+  echo
   echo "Zero heap: \`tests/tests/no_heap.rs\` counts allocations during a whole learner run (0). The"
-  echo "no_std build: \`nostd-check\` (\`.ci/run\`)."
+  echo "no_std build: the C API library \`core/ffi\` (\`.ci/run\`)."
 } > docs/budget.md
 cat docs/budget.md

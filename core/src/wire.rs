@@ -89,6 +89,12 @@ pub(crate) trait Wire: Sized {
     fn put(&self, w: &mut Writer<'_>);
     /// Reads a value, checking its invariants.
     fn take(r: &mut Reader<'_>) -> Result<Self, WireError>;
+    /// Reads a value into `self` (large types override it to decode in place, without a
+    /// temporary copy on the stack).
+    fn take_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
+        *self = Self::take(r)?;
+        Ok(())
+    }
 }
 
 fn invalid<T>(what: &'static str) -> Result<T, WireError> {
@@ -179,6 +185,12 @@ impl<T: Wire + Copy + Default, const N: usize> Wire for [T; N] {
             *v = T::take(r)?;
         }
         Ok(out)
+    }
+    fn take_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
+        for v in self.iter_mut() {
+            v.take_into(r)?;
+        }
+        Ok(())
     }
 }
 

@@ -228,6 +228,12 @@ impl<const T: usize, const N: usize> Wire for Evaluator<T, N> {
             outcomes: Wire::take(r)?,
         })
     }
+    fn take_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
+        self.series.take_into(r)?;
+        self.classes.take_into(r)?;
+        self.clustering.take_into(r)?;
+        self.outcomes.take_into(r)
+    }
 }
 
 /// The history: every slot of the capacity, then the length.
@@ -319,6 +325,42 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     /// [`CheckpointError`]: too short, not a checkpoint, another version or capacities, a CRC
     /// mismatch, or values that break an invariant (checked options included).
     pub fn restore(buf: &[u8]) -> Result<Self, CheckpointError> {
+        let options = Self::checkpoint_options(buf)?;
+        let mut learner = Self::new(options).map_err(|_| CheckpointError::Invalid { what: "learner options" })?;
+        learner.restore_into(buf)?;
+        Ok(learner)
+    }
+
+    /// The options a checkpoint holds (after checking its header and CRC): what a learner to
+    /// [`Learner::restore_into`] is first built with.
+    ///
+    /// # Errors
+    /// As [`Learner::restore`].
+    pub fn checkpoint_options(buf: &[u8]) -> Result<LearnerOptions, CheckpointError> {
+        let mut r = Self::verified(buf)?;
+        Ok(LearnerOptions::take(&mut r)?)
+    }
+
+    /// Restores a checkpoint into this learner, decoding in place (no copy of the learner on
+    /// the stack: for small stacks). On an error the learner holds part of the checkpoint and
+    /// reports itself finished; build it again before use.
+    ///
+    /// # Errors
+    /// As [`Learner::restore`].
+    pub fn restore_into(&mut self, buf: &[u8]) -> Result<(), CheckpointError> {
+        let mut r = Self::verified(buf)?;
+        let result = self
+            .take_payload_into(&mut r)
+            .map_err(CheckpointError::from)
+            .and_then(|()| self.check());
+        if result.is_err() {
+            self.stopped = Some(StopReason::Iterations);
+        }
+        result
+    }
+
+    /// A reader at the payload of a checkpoint whose header and CRC are right.
+    fn verified(buf: &[u8]) -> Result<Reader<'_>, CheckpointError> {
         let needed = Self::CHECKPOINT_SIZE;
         let bytes = buf
             .get(..needed)
@@ -342,28 +384,24 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         if stored != computed {
             return Err(CheckpointError::Crc { stored, computed });
         }
-        let learner = Self::take_payload(&mut r)?;
-        learner.check()?;
-        Ok(learner)
+        Ok(r)
     }
 
-    fn take_payload(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        Ok(Self {
-            options: Wire::take(r)?,
-            cem: Wire::take(r)?,
-            actions: Wire::take(r)?,
-            rewards: Wire::take(r)?,
-            scores: Wire::take(r)?,
-            eval: Wire::take(r)?,
-            history: take_history(r)?,
-            last_best: Wire::take(r)?,
-            best_ever: Wire::take(r)?,
-            stopped: Wire::take(r)?,
-            faults: Wire::take(r)?,
-            consecutive: Wire::take(r)?,
-            stage: Wire::take(r)?,
-            pass: Wire::take(r)?,
-        })
+    fn take_payload_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
+        self.options.take_into(r)?;
+        self.cem.take_into(r)?;
+        self.actions.take_into(r)?;
+        self.rewards.take_into(r)?;
+        self.scores.take_into(r)?;
+        self.eval.take_into(r)?;
+        self.history = take_history(r)?;
+        self.last_best.take_into(r)?;
+        self.best_ever.take_into(r)?;
+        self.stopped.take_into(r)?;
+        self.faults.take_into(r)?;
+        self.consecutive.take_into(r)?;
+        self.stage.take_into(r)?;
+        self.pass.take_into(r)
     }
 
     /// The invariants a restored learner must hold beyond what decoding checked.
