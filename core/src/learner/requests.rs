@@ -69,6 +69,19 @@ pub(super) struct Pass<const W: usize, const T: usize, const M: usize> {
     pub(super) rescores: usize,
 }
 
+impl<const W: usize, const T: usize, const M: usize> Pass<W, T, M> {
+    /// Back to an empty pass, in place (no copy of the pass on the stack).
+    fn reset(&mut self) {
+        self.best = None;
+        self.rescored_best = None;
+        (self.sum_r, self.sum_f, self.sum_s) = (0.0, 0.0, 0.0);
+        (self.scored, self.failed, self.f1_known) = (0, 0, true);
+        self.faults = FaultCounts::ZERO;
+        self.rescored.fill(false);
+        self.rescores = 0;
+    }
+}
+
 impl<const W: usize, const T: usize, const M: usize> Default for Pass<W, T, M> {
     fn default() -> Self {
         Self {
@@ -354,7 +367,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             self.restart_iteration();
             return Err(LearnerError::Cem(e));
         }
-        let p = self.pass;
+        let p = &self.pass;
         let per = 1.0 / crate::num::u32_f32(p.scored.max(1));
         let record = IterationRecord {
             iteration,
@@ -377,10 +390,10 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                 limit: I,
             });
         }
-        self.last_best = p.best;
-        if let Some(b) = p.best {
-            if self.best_ever.is_none_or(|e| b.score.reward > e.score.reward) {
-                self.best_ever = Some(b);
+        self.last_best = self.pass.best;
+        if let Some(b) = &self.pass.best {
+            if self.best_ever.as_ref().is_none_or(|e| b.score.reward > e.score.reward) {
+                self.best_ever = self.pass.best;
             }
         }
         let reached = self.options.target_reward.is_some_and(|t| record.best.reward >= t);
@@ -398,6 +411,6 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     /// Back to the start of an iteration (after its end, or after an error cut it short).
     pub(super) fn restart_iteration(&mut self) {
         self.stage = Stage::Draw { failed: 0 };
-        self.pass = Pass::default();
+        self.pass.reset();
     }
 }
