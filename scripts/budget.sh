@@ -26,6 +26,7 @@ gcc -std=c11 -O2 -Icore/ffi/include -o target/nostd/flight_app core/ffi/examples
 printf 'int main(void) { return 0; }\n' | gcc -O2 -x c -o target/nostd/empty_app - -Wl,--gc-sections
 text_app=$(size -A target/nostd/flight_app | awk '$1 == ".text" {print $2}')
 text_empty=$(size -A target/nostd/empty_app | awk '$1 == ".text" {print $2}')
+rodata_app=$(size -A target/nostd/flight_app | awk '$1 == ".rodata" {print $2}')
 app_out=$(target/nostd/flight_app)
 c_stack=$(echo "$app_out" | awk '/stack high-water/ {print $(NF-1)}')
 {
@@ -61,12 +62,13 @@ c_stack=$(echo "$app_out" | awk '/stack high-water/ {print $(NF-1)}')
   echo "| --- | --- |"
   echo "| \`.text\` of the C flight app (\`core/ffi/examples/flight_app.c\` + the library + libm) | $text_app bytes |"
   echo "| \`.text\` of an empty C program, same flags | $text_empty bytes |"
+  echo "| \`.rodata\` of the C flight app (includes the blank learner, \`Learner::BLANK\`, copied into the caller's memory by \`cp_learner_init\`/\`_restore\`) | $rodata_app bytes |"
   echo "| stack high-water of the app's learning thread (two learning runs, one restore) | $c_stack bytes |"
   echo
-  echo "The app's stack high-water is dominated by building the learner (\`cp_learner_init\`,"
-  echo "\`cp_learner_restore\`), which constructs it by value before moving it into the caller's"
-  echo "memory (restore then decodes in place); requests themselves use the stack measured above."
-  echo "It is above the 16 KiB target: constructing in place is the open step."
+  echo "\`cp_learner_init\` and \`cp_learner_restore\` never hold a learner on the stack: they copy the"
+  echo "constant blank learner from read-only data into the caller's memory, set it up in place"
+  echo "(\`Learner::reset\`) and decode a checkpoint in place (\`Learner::restore_into\`); before"
+  echo "that change the same app peaked at 64,328 bytes (154,216 before restore decoded in place)."
   echo
   echo "Zero heap: \`tests/tests/no_heap.rs\` counts allocations during a whole learner run (0). The"
   echo "no_std build: the C API library \`core/ffi\` (\`.ci/run\`)."

@@ -31,18 +31,22 @@ pub struct CemOptions {
     pub hold_when_uninformative: bool,
 }
 
-impl Default for CemOptions {
+impl CemOptions {
     /// docs/scenario.md: box [-0.5, 0.5] m, 20% elites (at least 2), beta 0.7, floor 1e-3.
+    pub const DEFAULT: Self = Self {
+        low: -0.5,
+        high: 0.5,
+        elite_fraction: 0.2,
+        min_elites: 2,
+        smoothing: 0.7,
+        sigma_floor: 1e-3,
+        hold_when_uninformative: false,
+    };
+}
+
+impl Default for CemOptions {
     fn default() -> Self {
-        Self {
-            low: -0.5,
-            high: 0.5,
-            elite_fraction: 0.2,
-            min_elites: 2,
-            smoothing: 0.7,
-            sigma_floor: 1e-3,
-            hold_when_uninformative: false,
-        }
+        Self::DEFAULT
     }
 }
 
@@ -158,6 +162,17 @@ impl<const W: usize> Cem<W> {
             sigma: Action { steps: [[sigma; 3]; W] },
             updates: 0,
         })
+    }
+
+    /// A distribution of zeros with these options, unchecked: a placeholder that
+    /// [`Cem::new`] replaces before use (for building a learner in place).
+    pub(crate) const fn placeholder(options: CemOptions) -> Self {
+        Self {
+            options,
+            mean: Action { steps: [[0.0; 3]; W] },
+            sigma: Action { steps: [[0.0; 3]; W] },
+            updates: 0,
+        }
     }
 
     /// The options.

@@ -25,14 +25,19 @@ pub struct Evaluator<const T: usize, const N: usize> {
     pub outcomes: [TrialOutcome; N],
 }
 
+impl<const T: usize, const N: usize> Evaluator<T, N> {
+    /// Empty buffers.
+    pub const NEW: Self = Self {
+        series: [Series::new(); N],
+        classes: [None; N],
+        clustering: Clustering::NEW,
+        outcomes: [TrialOutcome::NONE; N],
+    };
+}
+
 impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
     fn default() -> Self {
-        Self {
-            series: [Series::new(); N],
-            classes: [None; N],
-            clustering: Clustering::default(),
-            outcomes: [TrialOutcome::default(); N],
-        }
+        Self::NEW
     }
 }
 

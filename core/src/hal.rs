@@ -239,6 +239,14 @@ pub struct TrialOutcome {
     pub faults: FaultCounts,
 }
 
+impl TrialOutcome {
+    /// Not run, no faults (the default).
+    pub const NONE: Self = Self {
+        status: TrialStatus::NotRun,
+        faults: FaultCounts::ZERO,
+    };
+}
+
 /// The batch interface the learner runs against.
 pub trait Environments: ErrorType {
     /// Draws `count` fresh environments (new causal factors); the learner calls it once per

@@ -21,14 +21,18 @@ pub struct KMeansOptions {
     pub tolerance: f32,
 }
 
-impl Default for KMeansOptions {
+impl KMeansOptions {
     /// docs/scenario.md: 4 restarts, at most 50 iterations, tolerance 1e-6.
+    pub const DEFAULT: Self = Self {
+        restarts: 4,
+        max_iterations: 50,
+        tolerance: 1e-6,
+    };
+}
+
+impl Default for KMeansOptions {
     fn default() -> Self {
-        Self {
-            restarts: 4,
-            max_iterations: 50,
-            tolerance: 1e-6,
-        }
+        Self::DEFAULT
     }
 }
 
@@ -151,16 +155,21 @@ pub struct Clustering<const N: usize, const K: usize, const T: usize> {
     pub iterations: u32,
 }
 
+impl<const N: usize, const K: usize, const T: usize> Clustering<N, K, T> {
+    /// An empty clustering (no series yet).
+    pub const NEW: Self = Self {
+        labels: [0; N],
+        len: 0,
+        centroids: [Series::new(); K],
+        sizes: [0; K],
+        inertia: f32::INFINITY,
+        iterations: 0,
+    };
+}
+
 impl<const N: usize, const K: usize, const T: usize> Default for Clustering<N, K, T> {
     fn default() -> Self {
-        Self {
-            labels: [0; N],
-            len: 0,
-            centroids: [Series::new(); K],
-            sizes: [0; K],
-            inertia: f32::INFINITY,
-            iterations: 0,
-        }
+        Self::NEW
     }
 }
 

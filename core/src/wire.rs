@@ -168,6 +168,14 @@ impl<T: Wire + Default> Wire for Option<T> {
         let v = T::take(r)?;
         Ok(some.then_some(v))
     }
+    fn take_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
+        let some = bool::take(r)?;
+        self.get_or_insert_with(T::default).take_into(r)?;
+        if !some {
+            *self = None;
+        }
+        Ok(())
+    }
 }
 
 impl<T: Wire + Copy + Default, const N: usize> Wire for [T; N] {

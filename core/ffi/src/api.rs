@@ -297,6 +297,22 @@ fn status(r: Result<(), CpStatus>) -> CpStatus {
     r.err().unwrap_or(CpStatus::CpOk)
 }
 
+/// The blank learner, copied into the caller's memory from here (read-only data), so that no
+/// copy of the learner is ever made on the caller's stack.
+static BLANK: CoreLearner = CoreLearner::BLANK;
+
+/// Puts a blank learner and `rng` at `place` (checked by [`place`]) and returns it.
+fn place_blank<'a>(place: *mut CpLearner, rng: HostRng) -> &'a mut CpLearner {
+    // SAFETY: `place` is non-null, aligned and large enough for a `CpLearner` and writable
+    // (checked by `place`); `BLANK` is a valid learner that does not overlap the caller's
+    // memory; after both fields are written the `CpLearner` is valid and exclusively ours.
+    unsafe {
+        core::ptr::copy_nonoverlapping(&raw const BLANK, &raw mut (*place).learner, 1);
+        (&raw mut (*place).rng).write(rng);
+        &mut *place
+    }
+}
+
 /// Bytes of memory a learner needs.
 #[unsafe(no_mangle)]
 pub extern "C" fn cp_learner_size() -> usize {
@@ -358,16 +374,9 @@ pub unsafe extern "C" fn cp_learner_init(
         Ok(p) => p,
         Err(s) => return s,
     };
-    match CoreLearner::new(options.core()) {
-        Ok(learner) => {
-            let value = CpLearner {
-                learner,
-                rng: HostRng::from_u64(seed),
-            };
-            // SAFETY: `place` is non-null, aligned and large enough (checked), and writable.
-            unsafe { place.write(value) };
-            CpStatus::CpOk
-        }
+    let placed = place_blank(place, HostRng::from_u64(seed));
+    match placed.learner.reset(options.core()) {
+        Ok(()) => CpStatus::CpOk,
         Err(e) => CpStatus::of_learner(&e),
     }
 }
@@ -659,16 +668,9 @@ pub unsafe extern "C" fn cp_learner_restore(mem: *mut core::ffi::c_void, size: u
         if u32::from_le_bytes(crc) != RNG_CRC.checksum(&state) {
             return Err(CpStatus::CpBadCheckpoint);
         }
-        let learner = CoreLearner::new(options).map_err(|_| CpStatus::CpBadCheckpoint)?;
-        let value = CpLearner {
-            learner,
-            rng: HostRng::from_bytes(&state),
-        };
-        // SAFETY: `place` is non-null, aligned and large enough (checked), and writable.
-        unsafe { place.write(value) };
-        // SAFETY: just written above: a valid, exclusively borrowed `CpLearner`.
-        let placed = unsafe { &mut *place };
-        // Decoded in place: no second copy of the learner on the caller's stack.
+        let placed = place_blank(place, HostRng::from_bytes(&state));
+        placed.learner.reset(options).map_err(|_| CpStatus::CpBadCheckpoint)?;
+        // Decoded in place: no copy of the learner on the caller's stack.
         placed.learner.restore_into(core_part).map_err(bad)
     })())
 }

@@ -118,6 +118,12 @@ impl<const W: usize, const T: usize> Wire for Learned<W, T> {
             iteration: Wire::take(r)?,
         })
     }
+    fn take_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
+        self.action.take_into(r)?;
+        self.score.take_into(r)?;
+        self.centroids.take_into(r)?;
+        self.iteration.take_into(r)
+    }
 }
 
 impl Wire for Option<StopReason> {
@@ -206,6 +212,16 @@ impl<const W: usize, const T: usize, const M: usize> Wire for Pass<W, T, M> {
             rescores: Wire::take(r)?,
         })
     }
+    fn take_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
+        self.best.take_into(r)?;
+        self.rescored_best.take_into(r)?;
+        [self.sum_r, self.sum_f, self.sum_s] = <[f32; 3]>::take(r)?;
+        [self.scored, self.failed] = <[u32; 2]>::take(r)?;
+        self.f1_known.take_into(r)?;
+        self.faults.take_into(r)?;
+        self.rescored.take_into(r)?;
+        self.rescores.take_into(r)
+    }
 }
 
 impl<const T: usize, const N: usize> Wire for Evaluator<T, N> {
@@ -246,14 +262,19 @@ fn put_history<const I: usize>(h: &Vec<IterationRecord, I>, w: &mut Writer<'_>) 
     h.len().put(w);
 }
 
-fn take_history<const I: usize>(r: &mut Reader<'_>) -> Result<Vec<IterationRecord, I>, WireError> {
-    let all = <[IterationRecord; I]>::take(r)?;
-    let len = usize::take(r)?;
-    let mut h = Vec::new();
-    for rec in all.get(..len).ok_or(WireError::Invalid { what: "history length" })? {
-        h.push(*rec).map_err(|_| WireError::Invalid { what: "history length" })?;
+/// The history, decoded in place: every slot of the capacity, then cut to the stored length.
+fn take_history_into<const I: usize>(h: &mut Vec<IterationRecord, I>, r: &mut Reader<'_>) -> Result<(), WireError> {
+    h.clear();
+    for _ in 0..I {
+        h.push(IterationRecord::take(r)?)
+            .map_err(|_| WireError::Invalid { what: "history length" })?;
     }
-    Ok(h)
+    let len = usize::take(r)?;
+    if len > I {
+        return Err(WireError::Invalid { what: "history length" });
+    }
+    h.truncate(len);
+    Ok(())
 }
 
 impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
@@ -394,7 +415,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         self.rewards.take_into(r)?;
         self.scores.take_into(r)?;
         self.eval.take_into(r)?;
-        self.history = take_history(r)?;
+        take_history_into(&mut self.history, r)?;
         self.last_best.take_into(r)?;
         self.best_ever.take_into(r)?;
         self.stopped.take_into(r)?;
@@ -512,6 +533,23 @@ mod tests {
         let crc = CRC.checksum(&buf[..SIZE - 4]);
         buf[SIZE - 4..].copy_from_slice(&crc.to_le_bytes());
         buf
+    }
+
+    #[test]
+    fn a_blank_learner_reset_in_place_is_a_new_one() {
+        let (mut a, mut b) = ([0u8; SIZE], [0u8; SIZE]);
+        L::new(options()).unwrap().checkpoint(&mut a).unwrap();
+        let mut blank = L::BLANK;
+        assert!(blank.stopped().is_some(), "a blank learner reports itself finished");
+        blank.reset(options()).unwrap();
+        blank.checkpoint(&mut b).unwrap();
+        assert!(a == b, "BLANK + reset differs from new");
+        let bad = LearnerOptions {
+            iterations: 0,
+            ..options()
+        };
+        assert!(blank.reset(bad).is_err());
+        assert!(blank.stopped().is_some(), "a failed reset leaves the learner finished");
     }
 
     #[test]

@@ -204,6 +204,8 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     /// [`LearnerError::RealOption`] for a bad alpha or target, [`LearnerError::Cem`]. The error
     /// holds no batch error; [`LearnerError::widen`] converts it for any batch.
     pub fn new(options: LearnerOptions) -> Result<Self, LearnerError<Infallible>> {
+        // Built in the return slot (no local copy of the learner on the stack); the state
+        // equals `BLANK` after `reset` (tested, byte for byte through the checkpoint form).
         options.validate::<T, N, M, I>()?;
         let cem = Cem::new(options.cem).map_err(LearnerError::Cem)?;
         Ok(Self {
@@ -212,7 +214,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             actions: [Action::default(); M],
             rewards: [0.0; M],
             scores: [None; M],
-            eval: Evaluator::default(),
+            eval: Evaluator::NEW,
             history: Vec::new(),
             last_best: None,
             best_ever: None,
@@ -220,8 +222,51 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             faults: FaultCounts::ZERO,
             consecutive: 0,
             stage: Stage::Draw { failed: 0 },
-            pass: Pass::default(),
+            pass: Pass::NEW,
         })
+    }
+
+    /// A learner that is set up only by [`Learner::reset`] (until then it reports itself
+    /// finished): a constant, so that a host can copy it into static memory and set it up
+    /// there, without a copy of the learner on its stack.
+    pub const BLANK: Self = Self {
+        options: LearnerOptions::PAPER,
+        cem: Cem::placeholder(LearnerOptions::PAPER.cem),
+        actions: [Action { steps: [[0.0; 3]; W] }; M],
+        rewards: [0.0; M],
+        scores: [None; M],
+        eval: Evaluator::NEW,
+        history: Vec::new(),
+        last_best: None,
+        best_ever: None,
+        stopped: Some(StopReason::Iterations),
+        faults: FaultCounts::ZERO,
+        consecutive: 0,
+        stage: Stage::Draw { failed: 0 },
+        pass: Pass::NEW,
+    };
+
+    /// Sets the learner up afresh with `options`, in place: the state of [`Learner::new`].
+    ///
+    /// # Errors
+    /// As [`Learner::new`]; the learner is then left finished.
+    pub fn reset(&mut self, options: LearnerOptions) -> Result<(), LearnerError<Infallible>> {
+        self.stopped = Some(StopReason::Iterations);
+        options.validate::<T, N, M, I>()?;
+        self.cem = Cem::new(options.cem).map_err(LearnerError::Cem)?;
+        self.options = options;
+        self.actions.fill(Action::default());
+        self.rewards.fill(0.0);
+        self.scores.fill(None);
+        self.eval = Evaluator::NEW;
+        self.history.clear();
+        self.last_best = None;
+        self.best_ever = None;
+        self.faults = FaultCounts::ZERO;
+        self.consecutive = 0;
+        self.restart_iteration();
+        self.stopped = None;
+        Ok(())
     }
 
     /// Every fault counted so far, in total (iterations cut short by an error included).

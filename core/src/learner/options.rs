@@ -45,23 +45,28 @@ pub struct LearnerOptions {
 /// Cap on [`LearnerOptions::max_consecutive_failures`].
 pub const MAX_CONSECUTIVE_FAILURES: u32 = 1024;
 
+impl LearnerOptions {
+    /// The paper's method (docs/scenario.md): 20 iterations, 20 actions, 16 environments,
+    /// alpha 0.3, no target, none of the options beyond the paper.
+    pub const PAPER: Self = Self {
+        iterations: 20,
+        actions: 20,
+        environments: 16,
+        alpha: 0.3,
+        target_reward: None,
+        kmeans: KMeansOptions::DEFAULT,
+        cem: CemOptions::DEFAULT,
+        first_actions: 0,
+        keep_best: false,
+        rescore: 0,
+        max_consecutive_failures: 8,
+        draw_retries: 2,
+    };
+}
+
 impl Default for LearnerOptions {
-    /// docs/scenario.md: 20 iterations, 20 actions, 16 environments, alpha 0.3, no target.
     fn default() -> Self {
-        Self {
-            iterations: 20,
-            actions: 20,
-            environments: 16,
-            alpha: 0.3,
-            target_reward: None,
-            kmeans: KMeansOptions::default(),
-            cem: CemOptions::default(),
-            first_actions: 0,
-            keep_best: false,
-            rescore: 0,
-            max_consecutive_failures: 8,
-            draw_retries: 2,
-        }
+        Self::PAPER
     }
 }
 

@@ -70,6 +70,21 @@ pub(super) struct Pass<const W: usize, const T: usize, const M: usize> {
 }
 
 impl<const W: usize, const T: usize, const M: usize> Pass<W, T, M> {
+    /// An empty pass.
+    pub(super) const NEW: Self = Self {
+        best: None,
+        rescored_best: None,
+        sum_r: 0.0,
+        sum_f: 0.0,
+        sum_s: 0.0,
+        scored: 0,
+        failed: 0,
+        f1_known: true,
+        faults: FaultCounts::ZERO,
+        rescored: [false; M],
+        rescores: 0,
+    };
+
     /// Back to an empty pass, in place (no copy of the pass on the stack).
     fn reset(&mut self) {
         self.best = None;
@@ -84,19 +99,7 @@ impl<const W: usize, const T: usize, const M: usize> Pass<W, T, M> {
 
 impl<const W: usize, const T: usize, const M: usize> Default for Pass<W, T, M> {
     fn default() -> Self {
-        Self {
-            best: None,
-            rescored_best: None,
-            sum_r: 0.0,
-            sum_f: 0.0,
-            sum_s: 0.0,
-            scored: 0,
-            failed: 0,
-            f1_known: true,
-            faults: FaultCounts::ZERO,
-            rescored: [false; M],
-            rescores: 0,
-        }
+        Self::NEW
     }
 }
 
