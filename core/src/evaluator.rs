@@ -72,11 +72,7 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         let (Some(series), Some(classes), Some(outcomes)) =
             (self.series.get_mut(..n), self.classes.get_mut(..n), self.outcomes.get_mut(..n))
         else {
-            return Err(LearnerError::Option {
-                field: "environments",
-                value: n,
-                limit: N,
-            });
+            return Err(beyond_capacity(n, N));
         };
         outcomes.fill(TrialOutcome::default());
         if let Err(e) = batch.run(action, series, classes, outcomes) {
@@ -103,11 +99,7 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
     /// [`LearnerError::KMeans`] for series that cannot be clustered, `Option` for `n > N`.
     pub fn finish<E, R: Rng + ?Sized>(&mut self, n: usize, options: &LearnerOptions, rng: &mut R) -> Result<Scored, LearnerError<E>> {
         let (Some(series), Some(classes), Some(outcomes)) = (self.series.get(..n), self.classes.get(..n), self.outcomes.get(..n)) else {
-            return Err(LearnerError::Option {
-                field: "environments",
-                value: n,
-                limit: N,
-            });
+            return Err(beyond_capacity(n, N));
         };
         if let Some(kind) = outcomes.iter().find_map(|o| match o.status {
             TrialStatus::Failed(k) => Some(k),
@@ -141,11 +133,7 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         R: Rng + ?Sized,
     {
         if !(2..=N).contains(&n) {
-            return Err(LearnerError::Option {
-                field: "environments",
-                value: n,
-                limit: N,
-            });
+            return Err(beyond_capacity(n, N));
         }
         let (mut drawn, mut total) = (FaultCounts::ZERO, FaultCounts::ZERO);
         draw(batch, n, options, &mut drawn, &mut total)?;
@@ -197,4 +185,13 @@ pub(crate) fn draw<B: Environments + ?Sized>(
         consecutive: u32::from(options.draw_retries).saturating_add(1),
         counts: *total,
     }))
+}
+
+/// `n` environments asked of buffers that hold `limit`.
+fn beyond_capacity<E>(n: usize, limit: usize) -> LearnerError<E> {
+    LearnerError::Option {
+        field: "environments",
+        value: n,
+        limit,
+    }
 }

@@ -655,7 +655,6 @@ pub unsafe extern "C" fn cp_learner_restore(mem: *mut core::ffi::c_void, size: u
             .split_at_checked(CoreLearner::CHECKPOINT_SIZE)
             .ok_or(CpStatus::CpBadCheckpoint)?;
         let bad = |_: CheckpointError| CpStatus::CpBadCheckpoint;
-        let options = CoreLearner::checkpoint_options(core_part).map_err(bad)?;
         let tail = rest.get(..36).ok_or(CpStatus::CpBadCheckpoint)?;
         let mut state = [0u8; 32];
         for (d, s) in state.iter_mut().zip(tail) {
@@ -669,8 +668,7 @@ pub unsafe extern "C" fn cp_learner_restore(mem: *mut core::ffi::c_void, size: u
             return Err(CpStatus::CpBadCheckpoint);
         }
         let placed = place_blank(place, HostRng::from_bytes(&state));
-        placed.learner.reset(options).map_err(|_| CpStatus::CpBadCheckpoint)?;
-        // Decoded in place: no copy of the learner on the caller's stack.
+        // Decoded in place over the blank learner: no copy of it on the caller's stack.
         placed.learner.restore_into(core_part).map_err(bad)
     })())
 }

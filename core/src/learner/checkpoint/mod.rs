@@ -346,25 +346,15 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     /// [`CheckpointError`]: too short, not a checkpoint, another version or capacities, a CRC
     /// mismatch, or values that break an invariant (checked options included).
     pub fn restore(buf: &[u8]) -> Result<Self, CheckpointError> {
-        let options = Self::checkpoint_options(buf)?;
-        let mut learner = Self::new(options).map_err(|_| CheckpointError::Invalid { what: "learner options" })?;
+        let mut learner = Self::BLANK;
         learner.restore_into(buf)?;
         Ok(learner)
     }
 
-    /// The options a checkpoint holds (after checking its header and CRC): what a learner to
-    /// [`Learner::restore_into`] is first built with.
-    ///
-    /// # Errors
-    /// As [`Learner::restore`].
-    pub fn checkpoint_options(buf: &[u8]) -> Result<LearnerOptions, CheckpointError> {
-        let mut r = Self::verified(buf)?;
-        Ok(LearnerOptions::take(&mut r)?)
-    }
-
-    /// Restores a checkpoint into this learner, decoding in place (no copy of the learner on
-    /// the stack: for small stacks). On an error the learner holds part of the checkpoint and
-    /// reports itself finished; build it again before use.
+    /// Restores a checkpoint into this learner (any learner, [`Learner::BLANK`] included: every
+    /// field is overwritten), decoding in place (no copy of the learner on the stack: for small
+    /// stacks). On an error the learner holds part of the checkpoint and reports itself
+    /// finished; build it again before use.
     ///
     /// # Errors
     /// As [`Learner::restore`].
