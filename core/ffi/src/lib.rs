@@ -15,10 +15,12 @@
 mod api;
 mod rng;
 mod trial;
+mod types;
 
 pub use api::*;
 pub use rng::HostRng;
 pub use trial::*;
+pub use types::*;
 
 #[cfg(all(feature = "panic-handler", not(test)))]
 unsafe extern "C" {

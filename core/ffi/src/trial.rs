@@ -1,8 +1,9 @@
 //! The host-driven trial: the reference arm, plan and execution options, advanced once per
 //! control period by the host.
 
-use crate::api::{CP_SAMPLES, CP_WAYPOINTS, CpFaultCounts, CpStatus, action_of, place};
+use crate::api::{action_of, place};
 use crate::rng::HostRng;
+use crate::types::{CP_SAMPLES, CP_WAYPOINTS, CpFaultCounts, CpStatus};
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::hal::{self, JointState};
