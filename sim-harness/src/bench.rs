@@ -66,7 +66,8 @@ impl hal::Error for BenchError {
     }
 }
 
-fn request(msg: String) -> BenchError {
+/// A bad request to a bench (learning stops).
+pub(crate) fn request(msg: String) -> BenchError {
     BenchError {
         env: None,
         error: TrialError::Hal(SimError::Request(msg)),
@@ -229,8 +230,9 @@ impl SimBench {
         r
     }
 
-    /// The sensor-noise generator of one environment's rollout number `run`.
-    fn noise(env: &Environment, run: u64) -> Xoshiro256PlusPlus {
+    /// The sensor-noise generator of one environment's rollout number `run` (the flight side
+    /// of a HIL link seeds its trials the same way, from the plant's truth).
+    pub fn noise(env: &Environment, run: u64) -> Xoshiro256PlusPlus {
         Xoshiro256PlusPlus::seed_from_u64(env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
@@ -389,11 +391,25 @@ impl SimBench {
     }
 }
 
+/// The batch's slices have one entry per environment.
+pub(crate) fn check_batch(n: usize, series: usize, classes: usize, outcomes: usize) -> Result<(), BenchError> {
+    if series != n || classes != n || outcomes != n {
+        return Err(request(format!("{series} series for {n} environments")));
+    }
+    Ok(())
+}
+
+/// A draw has at least two environments (one per class).
+pub(crate) fn check_draw(count: usize) -> Result<(), BenchError> {
+    if count < 2 {
+        return Err(request(format!("{count} environments: at least 2 are needed")));
+    }
+    Ok(())
+}
+
 impl Environments for SimBench {
     fn draw(&mut self, count: usize) -> Result<(), BenchError> {
-        if count < 2 {
-            return Err(request(format!("{count} environments: at least 2 are needed")));
-        }
+        check_draw(count)?;
         let half = count / 2;
         let envs = (0..count).map(|i| self.draw_environment(u8::from(i >= half))).collect();
         self.set_environments(envs);
@@ -407,10 +423,7 @@ impl Environments for SimBench {
         classes: &mut [Option<u8>],
         outcomes: &mut [TrialOutcome],
     ) -> Result<(), BenchError> {
-        let n = self.envs.len();
-        if series.len() != n || classes.len() != n || outcomes.len() != n {
-            return Err(request(format!("{} series for {n} environments", series.len())));
-        }
+        check_batch(self.envs.len(), series.len(), classes.len(), outcomes.len())?;
         self.runs += 1;
         let run = self.runs;
         for (c, env) in classes.iter_mut().zip(self.envs.iter()) {

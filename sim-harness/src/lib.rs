@@ -9,6 +9,7 @@
 //! | [`scenario`] | scenario files -> validated configuration |
 //! | [`checkpoint`] | results.json after every seed; `--resume` refuses edited files |
 //! | [`inject`] | deterministic fault injection around a rig |
+//! | [`link`] | HIL over a socket: the plant server and the flight side |
 //! | [`world`] | one rapier world (arm from the URDF, cube, ground, rover) as a per-trial rig |
 //! | [`bench`](mod@bench) | the batch interface over many worlds: factor sampling, parallel rollouts |
 //! | [`runner`] | seeds of the learner, held-out scoring, results |
@@ -22,6 +23,7 @@ pub mod bench;
 pub mod budget;
 pub mod checkpoint;
 pub mod inject;
+pub mod link;
 pub mod output;
 pub mod phases;
 pub mod plot;

@@ -6,7 +6,7 @@ mod commands;
 
 use causal_probe_sim::output;
 use clap::{Parser, Subcommand};
-use commands::{bench, budget as budget_cmd, classify, reproduce, run};
+use commands::{bench, budget as budget_cmd, classify, flight, plant, reproduce, run};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -35,6 +35,10 @@ enum Command {
     Workload(budget_cmd::WorkloadArgs),
     /// Rollouts/s, physics steps/s, share of time in the physics step, time to score an action.
     Bench(bench::BenchArgs),
+    /// Serve one simulated rover over a HIL link (a Unix socket or TCP; docs/hil.md).
+    Plant(plant::PlantArgs),
+    /// Run the learner over a HIL link to a plant; writes the same outputs as `run`.
+    Flight(flight::FlightArgs),
 }
 
 /// On SIGINT or SIGTERM: wait for the file being written, say how to go on, exit 130.
@@ -68,6 +72,8 @@ fn main() -> ExitCode {
         Command::Budget(a) => budget_cmd::execute(&a),
         Command::Workload(a) => budget_cmd::workload(&a),
         Command::Bench(a) => bench::execute(&a),
+        Command::Plant(a) => plant::execute(&a),
+        Command::Flight(a) => flight::execute(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,6 +7,7 @@ use crate::scenario::{RunConfig, Scenario};
 use crate::world::{ArmAsset, SimError};
 use crate::{HELDOUT, SAMPLES, SimLearned, SimLearner, SimSeries};
 use causal_probe_core::fault::{FaultCounts, FaultStop};
+use causal_probe_core::hal::Environments;
 use causal_probe_core::learner::{Evaluator, IterationRecord, LearnerError, Progress, Scored, StopReason};
 use causal_probe_core::score::Score;
 use rand_core::SeedableRng;
@@ -124,6 +125,34 @@ pub fn load_asset(scenario: &Scenario) -> Result<Arc<ArmAsset>, RunError> {
         .map_err(RunError::Sim)
 }
 
+/// What a learning run needs of a bench beyond the batch interface: the simulated bench in
+/// this process, or a plant over a HIL link.
+pub trait Bench: Environments<Error = BenchError> {
+    /// The current environments (after a draw and a batch).
+    fn environments(&self) -> &[Environment];
+    /// The latest failed trial and its reason.
+    fn last_failure(&self) -> Option<&BenchError>;
+    /// Faults the harness injected (zero when none).
+    fn injected(&self) -> Injected;
+    /// Rollouts run so far.
+    fn rollouts(&self) -> u64;
+}
+
+impl Bench for SimBench {
+    fn environments(&self) -> &[Environment] {
+        SimBench::environments(self)
+    }
+    fn last_failure(&self) -> Option<&BenchError> {
+        SimBench::last_failure(self)
+    }
+    fn injected(&self) -> Injected {
+        SimBench::injected(self)
+    }
+    fn rollouts(&self) -> u64 {
+        self.rollout_counter().load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
 /// Runs the learner for one seed, calling `on_iteration` after each iteration.
 ///
 /// # Errors
@@ -132,16 +161,30 @@ pub fn run_seed(
     scenario: &RunConfig,
     asset: &Arc<ArmAsset>,
     seed: u64,
-    mut on_iteration: impl FnMut(&IterationRecord),
+    on_iteration: impl FnMut(&IterationRecord),
 ) -> Result<SeedResult, RunError> {
     let started = Instant::now();
     let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed).map_err(RunError::Sim)?;
-    let counter = bench.rollout_counter();
+    learn_seed(&mut bench, scenario, seed, on_iteration, started)
+}
+
+/// Runs the learner for one seed on `bench` (fresh for this seed) and scores its final best
+/// action on held-out environments; `started` is when the seed began.
+///
+/// # Errors
+/// [`RunError`] when the learner cannot run or the bench fails fatally.
+pub fn learn_seed<B: Bench>(
+    bench: &mut B,
+    scenario: &RunConfig,
+    seed: u64,
+    mut on_iteration: impl FnMut(&IterationRecord),
+    started: Instant,
+) -> Result<SeedResult, RunError> {
     let options = scenario.learner();
     let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options).map_err(LearnerError::widen)?);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let stop = loop {
-        let progress = match learner.step(&mut bench, &mut rng) {
+        let progress = match learner.step(&mut *bench, &mut rng) {
             Ok(p) => p,
             Err(LearnerError::Faults(stop)) => {
                 return Err(RunError::Faults {
@@ -161,7 +204,7 @@ pub fn run_seed(
     let final_best = learner.last_best().copied();
     let mut faults = *learner.faults();
     let heldout = match &final_best {
-        Some(b) => evaluate_heldout(&mut bench, b, scenario, &mut rng, &mut faults)?,
+        Some(b) => evaluate_heldout(bench, b, scenario, &mut rng, &mut faults)?,
         None if learner.best_ever().is_none() => {
             return Err(RunError::NothingLearned {
                 failed: learner.history().iter().map(|h| h.failed).sum(),
@@ -184,7 +227,7 @@ pub fn run_seed(
         best_ever: learner.best_ever().copied(),
         stop,
         heldout,
-        rollouts: counter.load(std::sync::atomic::Ordering::Relaxed),
+        rollouts: bench.rollouts(),
         seconds: started.elapsed().as_secs_f64(),
         faults,
         injected: bench.injected(),
@@ -196,8 +239,8 @@ pub fn run_seed(
 ///
 /// # Errors
 /// [`RunError::Learner`] for a fatal bench error.
-pub fn evaluate_heldout(
-    bench: &mut SimBench,
+pub fn evaluate_heldout<B: Bench>(
+    bench: &mut B,
     learned: &SimLearned,
     scenario: &RunConfig,
     rng: &mut Xoshiro256PlusPlus,
@@ -205,7 +248,7 @@ pub fn evaluate_heldout(
 ) -> Result<HeldOut, RunError> {
     let n = scenario.learning.heldout_environments;
     let mut eval: Box<Evaluator<SAMPLES, HELDOUT>> = Box::default();
-    let scored = eval.evaluate(bench, &learned.action, n, &scenario.learner(), rng)?;
+    let scored = eval.evaluate(&mut *bench, &learned.action, n, &scenario.learner(), rng)?;
     for o in &eval.outcomes[..n] {
         faults.add(&o.faults);
     }

@@ -119,8 +119,15 @@ pub enum TrialError<E> {
 impl TrialError<Infallible> {
     /// The same error as a `TrialError<E>` for any rig error type `E` (it holds none).
     pub fn widen<E>(self) -> TrialError<E> {
+        self.map_hal(|never| match never {})
+    }
+}
+
+impl<E> TrialError<E> {
+    /// The same error with the rig's error converted by `f` (for a rig wrapped in another).
+    pub fn map_hal<F>(self, f: impl FnOnce(E) -> F) -> TrialError<F> {
         match self {
-            Self::Hal(never) => match never {},
+            Self::Hal(e) => TrialError::Hal(f(e)),
             Self::Action(a) => TrialError::Action(a),
             Self::Ik(e) => TrialError::Ik(e),
             Self::NonFiniteTelemetry { what, tick, value } => TrialError::NonFiniteTelemetry { what, tick, value },

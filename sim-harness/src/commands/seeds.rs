@@ -1,7 +1,8 @@
 //! Running a scenario's seeds with progress and a checkpoint after each, and writing a run's
 //! outputs (results.json, history.csv, figures).
 
-use causal_probe_sim::runner::{self, SeedResult};
+use causal_probe_core::learner::IterationRecord;
+use causal_probe_sim::runner::{self, RunError, SeedResult};
 use causal_probe_sim::scenario::{RunConfig, Scenario};
 use causal_probe_sim::{checkpoint, output, plot, report};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -57,6 +58,21 @@ pub fn run_seeds_after(
     checkpoint: Option<&Path>,
 ) -> Result<Vec<SeedResult>, String> {
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
+    run_seeds_with(s, seeds, label, earlier, checkpoint, |seed, on_iteration| {
+        runner::run_seed(s, &asset, seed, on_iteration)
+    })
+}
+
+/// Runs seeds `0..seeds` with `run_one` (the bench in this process, or a plant over a link),
+/// reusing `earlier` and checkpointing as [`run_seeds_after`].
+pub fn run_seeds_with(
+    s: &RunConfig,
+    seeds: u64,
+    label: &str,
+    earlier: Vec<SeedResult>,
+    checkpoint: Option<&Path>,
+    mut run_one: impl FnMut(u64, &mut dyn FnMut(&IterationRecord)) -> Result<SeedResult, RunError>,
+) -> Result<Vec<SeedResult>, String> {
     let l = &s.learning;
     let o = s.learner();
     let per_seed = rollouts_per_seed(s);
@@ -69,9 +85,8 @@ pub fn run_seeds_after(
             results.push(earlier.swap_remove(i));
             continue;
         }
-        let on_iteration =
-            |r: &causal_probe_core::learner::IterationRecord| pb.inc((o.evaluations_in(r.iteration as usize) * l.environments) as u64);
-        let r = runner::run_seed(s, &asset, seed, on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
+        let mut on_iteration = |r: &IterationRecord| pb.inc((o.evaluations_in(r.iteration as usize) * l.environments) as u64);
+        let r = run_one(seed, &mut on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
         pb.inc(l.heldout_environments as u64);
         results.push(r);
         if let Some(dir) = checkpoint {

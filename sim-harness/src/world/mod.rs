@@ -50,6 +50,13 @@ pub enum SimError {
     },
     /// A request the bench cannot serve.
     Request(String),
+    /// A fault of the HIL link, or the plant's error seen through it.
+    Link {
+        /// Its portable kind.
+        kind: ErrorKind,
+        /// What happened.
+        what: String,
+    },
     /// A fault injected by [`crate::inject::FaultyRig`].
     Injected {
         /// Its kind.
@@ -67,6 +74,7 @@ impl fmt::Display for SimError {
             Self::Asset { file, reason } => write!(f, "{file}: {reason}"),
             Self::Request(r) => write!(f, "{r}"),
             Self::Injected { kind, tick } => write!(f, "injected fault: {kind} at tick {tick}"),
+            Self::Link { kind, what } => write!(f, "link: {what} ({kind})"),
         }
     }
 }
@@ -79,7 +87,7 @@ impl hal::Error for SimError {
             Self::Escaped { .. } => ErrorKind::OutOfRange,
             Self::NonFinite { .. } => ErrorKind::NonFinite,
             Self::Asset { .. } | Self::Request(_) => ErrorKind::InvalidConfig,
-            Self::Injected { kind, .. } => *kind,
+            Self::Injected { kind, .. } | Self::Link { kind, .. } => *kind,
         }
     }
 }

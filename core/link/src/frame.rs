@@ -1,0 +1,223 @@
+//! Frames: `seq (u16 LE) | postcard message | CRC-32 (LE)`, COBS-encoded and ended by a zero
+//! byte, so a receiver finds the next frame after any corruption.
+
+use crc::{CRC_32_ISO_HDLC, Crc};
+use serde::{Deserialize, Serialize};
+
+/// Largest encoded message (bytes).
+pub const MAX_PAYLOAD: usize = 64;
+/// Sequence number and CRC around a message.
+const OVERHEAD: usize = 6;
+/// Largest frame on the wire, delimiter included.
+pub const MAX_FRAME: usize = cobs::max_encoding_length(MAX_PAYLOAD + OVERHEAD) + 1;
+
+const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+
+/// Why a frame could not be made or read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameError {
+    /// The message does not fit [`MAX_PAYLOAD`].
+    Encode,
+    /// More than [`MAX_FRAME`] bytes without a delimiter.
+    TooLong,
+    /// Not valid COBS, or shorter than a sequence number and a CRC.
+    Malformed,
+    /// The CRC does not match: a byte was corrupted.
+    Crc,
+    /// The CRC matches but the message is not one of this version's.
+    Decode,
+}
+
+/// Encodes `msg` with sequence number `seq` into `out`; returns the frame's length.
+///
+/// # Errors
+/// [`FrameError::Encode`] when the message does not fit.
+pub fn encode<M: Serialize>(seq: u16, msg: &M, out: &mut [u8; MAX_FRAME]) -> Result<usize, FrameError> {
+    let mut raw = [0u8; MAX_PAYLOAD + OVERHEAD];
+    let (head, body) = raw.split_at_mut(2);
+    head.copy_from_slice(&seq.to_le_bytes());
+    let len = postcard::to_slice(msg, body.get_mut(..MAX_PAYLOAD).ok_or(FrameError::Encode)?)
+        .map_err(|_| FrameError::Encode)?
+        .len();
+    let end = len.checked_add(2).ok_or(FrameError::Encode)?;
+    let crc = CRC32.checksum(raw.get(..end).ok_or(FrameError::Encode)?);
+    let with_crc = end.checked_add(4).ok_or(FrameError::Encode)?;
+    raw.get_mut(end..with_crc)
+        .ok_or(FrameError::Encode)?
+        .copy_from_slice(&crc.to_le_bytes());
+    let n = cobs::try_encode(raw.get(..with_crc).ok_or(FrameError::Encode)?, out).map_err(|_| FrameError::Encode)?;
+    *out.get_mut(n).ok_or(FrameError::Encode)? = 0;
+    n.checked_add(1).ok_or(FrameError::Encode)
+}
+
+/// Decodes one frame (`frame` without its delimiter, decoded in place) into its sequence
+/// number and message.
+///
+/// # Errors
+/// [`FrameError::Malformed`], [`FrameError::Crc`] or [`FrameError::Decode`].
+pub fn decode<M: for<'de> Deserialize<'de>>(frame: &mut [u8]) -> Result<(u16, M), FrameError> {
+    let n = cobs::decode_in_place(frame).map_err(|_| FrameError::Malformed)?;
+    let body_end = n.checked_sub(4).filter(|e| *e >= 2).ok_or(FrameError::Malformed)?;
+    let raw = frame.get(..n).ok_or(FrameError::Malformed)?;
+    let (body, crc) = raw.split_at(body_end);
+    let mut crc_bytes = [0u8; 4];
+    crc_bytes.copy_from_slice(crc);
+    if CRC32.checksum(body) != u32::from_le_bytes(crc_bytes) {
+        return Err(FrameError::Crc);
+    }
+    let (head, msg) = body.split_at(2);
+    let seq = u16::from_le_bytes([head.first().copied().unwrap_or(0), head.get(1).copied().unwrap_or(0)]);
+    let (m, rest) = postcard::take_from_bytes(msg).map_err(|_| FrameError::Decode)?;
+    if !rest.is_empty() {
+        return Err(FrameError::Decode);
+    }
+    Ok((seq, m))
+}
+
+/// Bytes received but not yet used, and the search for the next delimiter.
+#[derive(Clone, Debug)]
+pub struct FrameBuffer {
+    buf: [u8; 2 * MAX_FRAME],
+    len: usize,
+}
+
+impl Default for FrameBuffer {
+    fn default() -> Self {
+        Self {
+            buf: [0; 2 * MAX_FRAME],
+            len: 0,
+        }
+    }
+}
+
+impl FrameBuffer {
+    /// The free space to read into; call [`FrameBuffer::filled`] with the bytes read.
+    pub fn space(&mut self) -> &mut [u8] {
+        self.buf.get_mut(self.len..).unwrap_or(&mut [])
+    }
+
+    /// Records `n` bytes read into [`FrameBuffer::space`].
+    pub fn filled(&mut self, n: usize) {
+        self.len = self.len.saturating_add(n).min(self.buf.len());
+    }
+
+    /// Drops every byte held (after a reset of the link).
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Takes the next complete frame into `out` (without its delimiter) and returns its
+    /// length, `Ok(None)` when no frame is complete yet.
+    ///
+    /// # Errors
+    /// [`FrameError::TooLong`] when the bytes up to the next delimiter (or all bytes held,
+    /// with none) exceed a frame; they are dropped.
+    pub fn take(&mut self, out: &mut [u8; MAX_FRAME]) -> Result<Option<usize>, FrameError> {
+        let held = self.buf.get(..self.len).unwrap_or(&[]);
+        let Some(end) = held.iter().position(|b| *b == 0) else {
+            if self.len >= MAX_FRAME {
+                self.len = 0;
+                return Err(FrameError::TooLong);
+            }
+            return Ok(None);
+        };
+        let result = match (held.get(..end), out.get_mut(..end)) {
+            (Some(src), Some(dst)) => {
+                dst.copy_from_slice(src);
+                Ok(Some(end))
+            }
+            _ => Err(FrameError::TooLong),
+        };
+        let next = end.saturating_add(1);
+        self.buf.copy_within(next..self.len, 0);
+        self.len = self.len.saturating_sub(next);
+        result
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::{Reply, Request, Snapshot, WireKind};
+
+    fn roundtrip<M: Serialize + for<'de> Deserialize<'de> + PartialEq + core::fmt::Debug>(m: M) {
+        let mut f = [0u8; MAX_FRAME];
+        let n = encode(7, &m, &mut f).unwrap();
+        assert_eq!(f[n - 1], 0);
+        assert!(!f[..n - 1].contains(&0), "COBS leaves no zero inside a frame");
+        let (seq, back): (u16, M) = decode(&mut f[..n - 1]).unwrap();
+        assert_eq!((seq, back), (7, m));
+    }
+
+    #[test]
+    fn a_frame_is_at_most_72_bytes_as_docs_hil_md_says() {
+        assert_eq!(MAX_FRAME, 72);
+    }
+
+    #[test]
+    fn every_message_round_trips_and_fits() {
+        roundtrip(Request::Hello {
+            version: 1,
+            setup: u32::MAX,
+        });
+        roundtrip(Request::Command { angles: [0.0, -1.5, 2.25] });
+        roundtrip(Request::Tick);
+        roundtrip(Reply::State(Snapshot {
+            joints: Ok(([1.0, f32::MAX, -0.0], [0.5; 3])),
+            object: Err(WireKind(3)),
+            period_us: Some(u32::MAX),
+        }));
+        roundtrip(Reply::Presented {
+            class: Some(1),
+            truth: Some(crate::protocol::Truth {
+                factor: 1e300,
+                noise_seed: u64::MAX,
+            }),
+        });
+    }
+
+    #[test]
+    fn a_corrupted_byte_fails_the_crc_or_the_framing() {
+        let mut f = [0u8; MAX_FRAME];
+        let n = encode(3, &Request::StartTrial { angles: [0.1, 0.2, 0.3] }, &mut f).unwrap();
+        for i in 0..n - 1 {
+            for flip in [1u8, 0x80] {
+                let mut g = f;
+                g[i] ^= flip;
+                if g[i] == 0 {
+                    continue; // a new delimiter: the receiver sees two short frames instead
+                }
+                let r: Result<(u16, Request), _> = decode(&mut g[..n - 1]);
+                assert!(
+                    matches!(r, Err(FrameError::Crc | FrameError::Malformed)),
+                    "byte {i} ^ {flip:#x}: {r:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_buffer_splits_frames_and_drops_overlong_garbage() {
+        let mut fb = FrameBuffer::default();
+        let mut f = [0u8; MAX_FRAME];
+        let a = encode(1, &Request::Tick, &mut f).unwrap();
+        let mut two = [0u8; 2 * MAX_FRAME];
+        two[..a].copy_from_slice(&f[..a]);
+        two[a..2 * a].copy_from_slice(&f[..a]);
+        let space = fb.space();
+        space[..2 * a].copy_from_slice(&two[..2 * a]);
+        fb.filled(2 * a);
+        let mut out = [0u8; MAX_FRAME];
+        for _ in 0..2 {
+            let n = fb.take(&mut out).unwrap().unwrap();
+            let (seq, m): (u16, Request) = decode(&mut out[..n]).unwrap();
+            assert_eq!((seq, m), (1, Request::Tick));
+        }
+        assert_eq!(fb.take(&mut out), Ok(None));
+        let space = fb.space();
+        space[..MAX_FRAME].fill(0x55);
+        fb.filled(MAX_FRAME);
+        assert_eq!(fb.take(&mut out), Err(FrameError::TooLong));
+        assert_eq!(fb.take(&mut out), Ok(None), "the garbage is gone");
+    }
+}

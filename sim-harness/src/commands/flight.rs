@@ -1,0 +1,138 @@
+//! `causal-probe flight`: the learner over a HIL link to `causal-probe plant`, the
+//! environments one after the other on the single plant; writes the same outputs as `run`.
+
+use super::args::{LearningArgs, ScenarioArgs, load_scenario, plural};
+use super::seeds::{run_seeds_with, write_run_outputs};
+use causal_probe_core::trial::Executor;
+use causal_probe_link::LinkStats;
+use causal_probe_sim::link::flight::{FlightRig, LinkBench};
+use causal_probe_sim::link::transport::{Address, Connector, LinkTiming};
+use causal_probe_sim::runner::{self, RunError};
+use causal_probe_sim::{SAMPLES, WAYPOINTS, checkpoint, link, output, report};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Flags of `flight`.
+#[derive(clap::Args)]
+pub struct FlightArgs {
+    /// The plant: unix:PATH or tcp:HOST:PORT.
+    #[arg(long)]
+    pub link: Address,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub learning: LearningArgs,
+    /// Seeds 0..S.
+    #[arg(long, default_value_t = 4)]
+    pub seeds: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/flight")]
+    pub out: PathBuf,
+    /// Keep the seeds an earlier run wrote to --out and run only the missing ones.
+    #[arg(long)]
+    pub resume: bool,
+    /// Longest wait for a reply (ms): the tick deadline.
+    #[arg(long, default_value_t = 500)]
+    pub reply_timeout_ms: u64,
+    /// Longest wait for the plant to (re)appear (s).
+    #[arg(long, default_value_t = 10.0)]
+    pub reconnect_s: f64,
+}
+
+/// Runs `flight`.
+///
+/// # Errors
+/// A bad scenario or flag, a plant that is missing or of another version or scenario, a
+/// failed seed.
+pub fn execute(args: &FlightArgs) -> Result<(), String> {
+    if args.seeds == 0 {
+        return Err("--seeds must be at least 1".into());
+    }
+    if !args.scenario.faults.is_empty() {
+        return Err(
+            "--fault: hardware faults are injected in-process by `run`; over a link, inject link faults at the plant (--link-fault)".into(),
+        );
+    }
+    if !(args.reconnect_s.is_finite() && args.reconnect_s >= 0.0) || args.reply_timeout_ms == 0 {
+        return Err(format!(
+            "--reply-timeout-ms {} / --reconnect-s {}: need a timeout of at least 1 ms and a finite wait >= 0",
+            args.reply_timeout_ms, args.reconnect_s
+        ));
+    }
+    let s = load_scenario(&args.scenario, &args.learning)?;
+    output::prepare_dir(&args.out)?;
+    let earlier = if args.resume {
+        checkpoint::earlier_seeds(&args.out.join("results.json"), &s, args.seeds)?
+    } else {
+        Vec::new()
+    };
+    let asset = runner::load_asset(&s).map_err(|e| e.to_string())?;
+    let exec = Executor::new::<WAYPOINTS, SAMPLES>(s.arm(asset.arm), s.plan(), s.exec())
+        .map_err(|e| format!("trial configuration refused by the core: {e}"))?;
+    let timing = LinkTiming {
+        reply_timeout: Duration::from_millis(args.reply_timeout_ms),
+        reconnect: Duration::from_secs_f64(args.reconnect_s),
+    };
+    let mut rig = FlightRig::new(Connector::new(args.link.clone(), timing), link::setup_id(&s));
+    let info = rig.connect().map_err(|e| connect_error(&args.link, &e))?;
+    println!(
+        "causal-probe flight: case {} over {} ({} Hz, {}), {} actions x {} iterations x {} environments, {}",
+        s.case.name,
+        args.link,
+        info.tick_hz,
+        if info.realtime { "real time" } else { "lock-stepped" },
+        s.learning.actions,
+        s.learning.iterations,
+        s.learning.environments,
+        plural(args.seeds, "seed")
+    );
+    let started = Instant::now();
+    let label = format!("{} {} over the link", s.case.name, s.learning.actions);
+    let results = run_seeds_with(&s, args.seeds, &label, earlier, Some(&args.out), |seed, on_iteration| {
+        let t = Instant::now();
+        let mut bench = LinkBench::new(&mut rig, &s, exec, seed).map_err(RunError::Sim)?;
+        runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
+    })?;
+    print!("{}", report::seeds_table(&results));
+    let title = format!(
+        "{}: {} actions per iteration over the link, {}",
+        s.case.name,
+        s.learning.actions,
+        plural(args.seeds, "seed")
+    );
+    write_run_outputs(&s, &results, &args.out, &title)?;
+    let secs = started.elapsed().as_secs_f64();
+    println!("{}", link_summary(rig.stats(), secs));
+    Ok(())
+}
+
+/// The error for a plant that cannot be reached or does not fit.
+fn connect_error(addr: &Address, e: &causal_probe_link::LinkError<link::transport::IoError>) -> String {
+    use causal_probe_link::LinkError as L;
+    match e {
+        L::Io(io) => format!("--link {addr}: {io}"),
+        L::Version { ours, theirs } => format!("--link {addr}: the plant speaks protocol version {theirs}, this flight side {ours}"),
+        L::Setup { ours, theirs } => format!(
+            "--link {addr}: the plant simulates another scenario (setup {theirs:08x}, this flight side expects {ours:08x}): give both the same --case/--scenario/--profile"
+        ),
+        other => format!("--link {addr}: handshake failed: {other:?}"),
+    }
+}
+
+/// One line on the link's traffic and faults.
+fn link_summary(st: &LinkStats, secs: f64) -> String {
+    format!(
+        "link: {} frames out ({} B), {} in ({} B) in {secs:.1} s ({:.0} replies/s); faults: {} timeouts, {} corrupt frames, {} late replies dropped, {} sequence gaps, {} disconnects, {} handshakes after a fault",
+        st.frames_out,
+        st.bytes_out,
+        st.frames_in,
+        st.bytes_in,
+        st.frames_in as f64 / secs,
+        st.timeouts,
+        st.corrupt,
+        st.stale,
+        st.gaps,
+        st.disconnects,
+        st.resyncs
+    )
+}

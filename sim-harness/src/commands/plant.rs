@@ -1,0 +1,121 @@
+//! `causal-probe plant`: serve one simulated rover over a HIL link (docs/hil.md).
+
+use super::args::{LearningArgs, ScenarioArgs, load_scenario};
+use causal_probe_sim::link::faults::{LinkFaults, LinkFaultsConfig};
+use causal_probe_sim::link::plant::{SimPlant, serve_connection};
+use causal_probe_sim::link::transport::{Address, Stream};
+use causal_probe_sim::runner;
+use std::net::TcpListener;
+use std::os::unix::net::UnixListener;
+use std::time::Instant;
+
+/// Flags of `plant`.
+#[derive(clap::Args)]
+pub struct PlantArgs {
+    /// Where to listen: unix:PATH or tcp:HOST:PORT.
+    #[arg(long)]
+    pub listen: Address,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Pace ticks in real time at the plan's rate (240 Hz) instead of one step per tick message.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Inject link faults: NAME=VALUE, repeatable (drop_request, drop_reply, corrupt_reply,
+    /// delay_reply: probabilities; delay_ms; exit_after: replies; seed).
+    #[arg(long = "link-fault", value_name = "NAME=VALUE")]
+    pub link_faults: Vec<String>,
+    /// Serve one connection, then exit (default: serve connections until killed).
+    #[arg(long)]
+    pub once: bool,
+}
+
+enum Listener {
+    Unix(UnixListener),
+    Tcp(TcpListener),
+}
+
+impl Listener {
+    fn bind(addr: &Address) -> Result<Self, String> {
+        let bound = match addr {
+            Address::Unix(p) => {
+                if p.exists() {
+                    // A socket left by a plant that died; anything else is not ours to remove.
+                    let is_socket =
+                        std::os::unix::fs::FileTypeExt::is_socket(&std::fs::metadata(p).map_err(|e| e.to_string())?.file_type());
+                    if !is_socket {
+                        return Err(format!("--listen {addr}: {} exists and is not a socket", p.display()));
+                    }
+                    std::fs::remove_file(p).map_err(|e| format!("--listen {addr}: {e}"))?;
+                }
+                UnixListener::bind(p).map(Self::Unix)
+            }
+            Address::Tcp(a) => TcpListener::bind(a).map(Self::Tcp),
+        };
+        bound.map_err(|e| format!("--listen {addr}: {e}"))
+    }
+
+    fn accept(&self) -> std::io::Result<Stream> {
+        match self {
+            Self::Unix(l) => l.accept().map(|(s, _)| Stream::Unix(s)),
+            Self::Tcp(l) => l.accept().and_then(|(s, _)| {
+                s.set_nodelay(true)?;
+                Ok(Stream::Tcp(s))
+            }),
+        }
+    }
+}
+
+/// Runs `plant`.
+///
+/// # Errors
+/// A bad scenario or flag, an address it cannot listen on.
+pub fn execute(args: &PlantArgs) -> Result<(), String> {
+    if !args.scenario.faults.is_empty() {
+        return Err("--fault: the plant does not inject hardware faults (yet); inject link faults with --link-fault".into());
+    }
+    let config = load_scenario(&args.scenario, &LearningArgs::default())?;
+    let faults = LinkFaultsConfig::parse(&args.link_faults)?;
+    let asset = runner::load_asset(&config).map_err(|e| e.to_string())?;
+    let listener = Listener::bind(&args.listen)?;
+    let mut plant = SimPlant::new(config.clone(), asset, args.realtime);
+    let mut faults = LinkFaults::new(faults);
+    let started = Instant::now();
+    eprintln!(
+        "plant: serving case {} ({}) on {}, setup {:08x}, protocol version {}",
+        config.case.name,
+        if args.realtime { "real time" } else { "lock-stepped" },
+        args.listen,
+        causal_probe_sim::link::setup_id(&config),
+        causal_probe_link::VERSION
+    );
+    loop {
+        let stream = match listener.accept() {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("plant: accept failed: {e}");
+                continue;
+            }
+        };
+        eprintln!("plant: [{:.3} s] flight side connected", started.elapsed().as_secs_f64());
+        let stats = serve_connection(stream, &mut plant, &mut faults, started);
+        eprintln!(
+            "plant: [{:.3} s] connection closed: {} trials so far; frames in {} ({} B), out {} ({} B), bad frames {}, gaps {}, handshakes {}; injected {:?} (dropped requests, dropped/corrupted/delayed replies)",
+            started.elapsed().as_secs_f64(),
+            plant.trials,
+            stats.frames_in,
+            stats.bytes_in,
+            stats.frames_out,
+            stats.bytes_out,
+            stats.corrupt,
+            stats.gaps,
+            stats.resyncs,
+            faults.injected
+        );
+        if let Some(p) = plant.pacer() {
+            eprintln!("plant: real time: {}", p.summary());
+        }
+        if args.once {
+            return Ok(());
+        }
+    }
+}

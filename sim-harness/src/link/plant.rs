@@ -1,0 +1,225 @@
+//! The simulated plant of a HIL link: one rover (the same rapier world as `run`) served over a
+//! socket, lock-stepped (one physics step per tick message) or paced in real time; objects
+//! are drawn exactly as the in-process bench draws them, from the seed of `Begin`.
+
+use super::faults::LinkFaults;
+use super::pacer::Pacer;
+use super::transport::{Accepted, Stream};
+use crate::bench::{Environment, SimBench};
+use crate::scenario::RunConfig;
+use crate::world::{ArmAsset, SimError, World, WorldSpec};
+use causal_probe_core::hal::{self, ControlClock, Environments, ErrorKind, JointServos, ObjectSensor, TrialSetup};
+use causal_probe_link::plant::{Dispatcher, Event, Plant};
+use causal_probe_link::protocol::{Reply, Request, Snapshot, Truth, WireKind};
+use causal_probe_link::{Endpoint, LinkIoError, LinkStats, frame};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// One simulated rover behind a link.
+pub struct SimPlant {
+    config: RunConfig,
+    asset: Arc<ArmAsset>,
+    bench: Option<SimBench>,
+    presented: Option<Environment>,
+    world: Option<World>,
+    pacer: Option<Pacer>,
+    setup: u32,
+    /// Trials started.
+    pub trials: u64,
+}
+
+impl SimPlant {
+    /// A plant for `config`; `realtime` paces ticks at the plan's rate.
+    pub fn new(config: RunConfig, asset: Arc<ArmAsset>, realtime: bool) -> Self {
+        let pacer = realtime.then(|| Pacer::new(f64::from(config.plan().dt)));
+        Self {
+            setup: super::setup_id(&config),
+            config,
+            asset,
+            bench: None,
+            presented: None,
+            world: None,
+            pacer,
+            trials: 0,
+        }
+    }
+
+    /// The real-time pacer, when pacing.
+    pub fn pacer(&self) -> Option<&Pacer> {
+        self.pacer.as_ref()
+    }
+
+    fn world(&mut self) -> Result<&mut World, ErrorKind> {
+        self.world.as_mut().ok_or_else(|| refuse("no trial started"))
+    }
+
+    fn snapshot(world: &mut World, period_us: Option<u32>) -> Snapshot {
+        let kind = |e: SimError| WireKind::from(hal::Error::kind(&e));
+        Snapshot {
+            joints: world.joint_state().map(|j| (j.angles, j.rates)).map_err(kind),
+            object: world.object_position().map_err(kind),
+            period_us,
+        }
+    }
+}
+
+/// Logs a refused request and returns its kind.
+fn refuse(why: &str) -> ErrorKind {
+    eprintln!("plant: refused: {why}");
+    ErrorKind::InvalidConfig
+}
+
+/// Logs a simulation error and returns its kind.
+fn sim_error(e: &SimError) -> ErrorKind {
+    let kind = hal::Error::kind(e);
+    eprintln!("plant: {e} ({kind})");
+    kind
+}
+
+impl Plant for SimPlant {
+    fn clock(&self) -> (u16, bool) {
+        let hz = (1.0 / self.config.plan().dt).round() as u16;
+        (hz, self.pacer.is_some())
+    }
+
+    fn setup(&self) -> u32 {
+        self.setup
+    }
+
+    fn begin(&mut self, seed: u64) {
+        self.bench = SimBench::with_asset(&self.config, Arc::clone(&self.asset), seed).ok();
+        (self.presented, self.world) = (None, None);
+    }
+
+    fn draw(&mut self, count: u16) -> Result<(), ErrorKind> {
+        let bench = self.bench.as_mut().ok_or_else(|| refuse("draw before begin"))?;
+        self.presented = None;
+        bench.draw(usize::from(count)).map_err(|e| {
+            eprintln!("plant: draw {count}: {e}");
+            hal::Error::kind(&e)
+        })
+    }
+
+    fn present(&mut self, index: u16) -> Result<(Option<u8>, Option<Truth>), ErrorKind> {
+        let bench = self.bench.as_ref().ok_or_else(|| refuse("present before begin"))?;
+        let env = *bench
+            .environments()
+            .get(usize::from(index))
+            .ok_or_else(|| refuse(&format!("object {index} was not drawn")))?;
+        self.presented = Some(env);
+        let truth = Truth {
+            factor: env.factor,
+            noise_seed: env.seed,
+        };
+        Ok((Some(env.class), Some(truth)))
+    }
+
+    fn start_trial(&mut self, angles: [f32; 3]) -> Result<Snapshot, ErrorKind> {
+        let env = self.presented.ok_or_else(|| refuse("trial before an object was presented"))?;
+        let spec = WorldSpec {
+            asset: Arc::clone(&self.asset),
+            scenario: Arc::new(self.config.clone()),
+        };
+        let mut world = World::new(spec, env.params);
+        world.start_trial(&angles).map_err(|e| sim_error(&e))?;
+        self.trials += 1;
+        if let Some(p) = &mut self.pacer {
+            p.start();
+        }
+        let snap = Self::snapshot(&mut world, None);
+        self.world = Some(world);
+        Ok(snap)
+    }
+
+    fn command(&mut self, angles: [f32; 3]) -> Result<(), ErrorKind> {
+        // A hold commanded after a fault, before the next trial, has no arm to move yet.
+        match self.world.as_mut() {
+            Some(w) => w.command_angles(&angles).map_err(|e| sim_error(&e)),
+            None => Ok(()),
+        }
+    }
+
+    fn tick(&mut self) -> Result<Snapshot, ErrorKind> {
+        let period = self.pacer.as_mut().map(Pacer::wait);
+        let world = self.world()?;
+        world.wait_tick().map_err(|e| sim_error(&e))?;
+        Ok(Self::snapshot(world, period))
+    }
+}
+
+/// Serves one connection until the flight side closes it; returns the link's counts.
+///
+/// # Errors
+/// Only a plant exit injected by `faults` (`exit_after`) ends the process; I/O errors end
+/// the connection and are logged.
+pub fn serve_connection(stream: Stream, plant: &mut SimPlant, faults: &mut LinkFaults, started: Instant) -> LinkStats {
+    let mut ep = Endpoint::new(Accepted(stream));
+    let mut dispatcher = Dispatcher::default();
+    let log = |what: &str| eprintln!("plant: [{:.3} s] {what}", started.elapsed().as_secs_f64());
+    loop {
+        let (seq, req) = match ep.recv::<Request>() {
+            Ok(m) => m,
+            Err(LinkIoError::Frame(e)) => {
+                log(&format!("dropped a bad frame: {e:?}"));
+                continue;
+            }
+            Err(LinkIoError::Closed) => return ep.stats,
+            Err(LinkIoError::Io(e)) => {
+                log(&format!("connection failed: {e}"));
+                return ep.stats;
+            }
+        };
+        if faults.drop_request() {
+            log(&format!("injected: dropped request {seq} ({req:?})"));
+            continue;
+        }
+        let (reply, event) = dispatcher.handle(plant, seq, req);
+        log_event(&log, seq, &event, &mut ep.stats, plant.setup);
+        if let Some(reply) = reply {
+            send(&mut ep, seq, &reply, faults, &log);
+        }
+    }
+}
+
+fn log_event(log: &impl Fn(&str), seq: u16, event: &Event, stats: &mut LinkStats, plant_setup: u32) {
+    match event {
+        Event::Served => {}
+        Event::Hello => {
+            stats.resyncs += 1;
+            log(&format!("handshake (seq {seq})"));
+        }
+        Event::Version(v) => log(&format!(
+            "refused a flight side of protocol version {v} (this plant speaks {})",
+            causal_probe_link::VERSION
+        )),
+        Event::Gap { expected, got } => {
+            stats.gaps += 1;
+            log(&format!("sequence gap: expected {expected}, got {got}"));
+        }
+        Event::Setup(theirs) => log(&format!(
+            "refused a flight side expecting setup {theirs:08x}: this plant simulates {:08x} (another scenario)",
+            plant_setup
+        )),
+        Event::Refused(k) => log(&format!("request {seq} refused: {k}")),
+    }
+}
+
+/// Encodes and sends `reply`, through the injected faults.
+fn send(ep: &mut Endpoint<Accepted>, seq: u16, reply: &Reply, faults: &mut LinkFaults, log: &impl Fn(&str)) {
+    let mut f = [0u8; frame::MAX_FRAME];
+    let Ok(n) = frame::encode(seq, reply, &mut f) else {
+        log(&format!("reply {seq} does not fit a frame"));
+        return;
+    };
+    let action = faults.on_reply(&mut f[..n]);
+    if let Some(what) = action.logged() {
+        log(&format!("injected: {what} (reply {seq})"));
+    }
+    if action.dropped() {
+        return;
+    }
+    if let Err(e) = ep.send_raw(&f[..n]) {
+        log(&format!("reply {seq} not sent: {e:?}"));
+    }
+    faults.after_reply();
+}

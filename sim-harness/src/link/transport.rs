@@ -1,0 +1,250 @@
+//! The bench's end of a HIL link: a Unix socket or a TCP connection as an `embedded-io`
+//! stream, with a read timeout (the tick deadline) and, on the flight side, a reconnection
+//! that waits for a plant that died to come back.
+
+use std::io::{Read as _, Write as _};
+use std::net::TcpStream;
+use std::os::unix::net::UnixStream;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Where a link goes: `unix:PATH` or `tcp:HOST:PORT`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Address {
+    /// A Unix socket's path.
+    Unix(PathBuf),
+    /// A TCP address.
+    Tcp(String),
+}
+
+impl std::str::FromStr for Address {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.split_once(':') {
+            Some(("unix", p)) if !p.is_empty() => Ok(Self::Unix(PathBuf::from(p))),
+            Some(("tcp", a)) if a.rsplit_once(':').is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) => {
+                Ok(Self::Tcp(a.to_string()))
+            }
+            _ => Err(format!("link address {s:?}: expected unix:PATH or tcp:HOST:PORT")),
+        }
+    }
+}
+
+impl std::fmt::Display for Address {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Unix(p) => write!(f, "unix:{}", p.display()),
+            Self::Tcp(a) => write!(f, "tcp:{a}"),
+        }
+    }
+}
+
+/// A connected socket of either kind.
+#[derive(Debug)]
+pub enum Stream {
+    /// A Unix socket.
+    Unix(UnixStream),
+    /// A TCP connection (Nagle off: a frame goes out at once).
+    Tcp(TcpStream),
+}
+
+impl Stream {
+    /// Connects to `addr` once.
+    ///
+    /// # Errors
+    /// The socket's error.
+    pub fn connect(addr: &Address) -> std::io::Result<Self> {
+        match addr {
+            Address::Unix(p) => UnixStream::connect(p).map(Self::Unix),
+            Address::Tcp(a) => {
+                let s = TcpStream::connect(a)?;
+                s.set_nodelay(true)?;
+                Ok(Self::Tcp(s))
+            }
+        }
+    }
+
+    /// Sets the read timeout (`None`: block).
+    ///
+    /// # Errors
+    /// The socket's error.
+    pub fn set_read_timeout(&self, t: Option<Duration>) -> std::io::Result<()> {
+        match self {
+            Self::Unix(s) => s.set_read_timeout(t),
+            Self::Tcp(s) => s.set_read_timeout(t),
+        }
+    }
+
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        match self {
+            Self::Unix(s) => s.read(buf),
+            Self::Tcp(s) => s.read(buf),
+        }
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        match self {
+            Self::Unix(s) => s.write_all(buf),
+            Self::Tcp(s) => s.write_all(buf),
+        }
+    }
+}
+
+/// An I/O error of the link, with the `embedded-io` kind the flight side sees.
+#[derive(Debug)]
+pub struct IoError(pub std::io::Error);
+
+impl std::fmt::Display for IoError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for IoError {}
+
+impl embedded_io::Error for IoError {
+    fn kind(&self) -> embedded_io::ErrorKind {
+        use std::io::ErrorKind as K;
+        match self.0.kind() {
+            K::WouldBlock | K::TimedOut => embedded_io::ErrorKind::TimedOut,
+            K::BrokenPipe => embedded_io::ErrorKind::BrokenPipe,
+            K::ConnectionReset => embedded_io::ErrorKind::ConnectionReset,
+            K::ConnectionRefused => embedded_io::ErrorKind::ConnectionRefused,
+            K::NotConnected => embedded_io::ErrorKind::NotConnected,
+            K::Interrupted => embedded_io::ErrorKind::Interrupted,
+            _ => embedded_io::ErrorKind::Other,
+        }
+    }
+}
+
+/// How the flight side's stream behaves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkTiming {
+    /// Longest wait for a reply (the tick deadline).
+    pub reply_timeout: Duration,
+    /// Longest wait for the plant to accept a connection (at the start, or after it died).
+    pub reconnect: Duration,
+}
+
+/// The flight side's stream: connects on first use, and again after the connection broke.
+#[derive(Debug)]
+pub struct Connector {
+    addr: Address,
+    timing: LinkTiming,
+    stream: Option<Stream>,
+    /// Connections made (the first one included).
+    pub connections: u64,
+}
+
+impl Connector {
+    /// A stream to `addr`, not yet connected.
+    pub fn new(addr: Address, timing: LinkTiming) -> Self {
+        Self {
+            addr,
+            timing,
+            stream: None,
+            connections: 0,
+        }
+    }
+
+    /// The connected stream, connecting (and waiting up to the reconnect time) if needed.
+    fn stream(&mut self) -> Result<&mut Stream, IoError> {
+        if self.stream.is_none() {
+            let deadline = Instant::now() + self.timing.reconnect;
+            let s = loop {
+                match Stream::connect(&self.addr) {
+                    Ok(s) => break s,
+                    Err(e) if Instant::now() >= deadline => {
+                        return Err(IoError(std::io::Error::new(
+                            e.kind(),
+                            format!("no plant at {} after {:.1} s: {e}", self.addr, self.timing.reconnect.as_secs_f64()),
+                        )));
+                    }
+                    Err(_) => std::thread::sleep(Duration::from_millis(20)),
+                }
+            };
+            s.set_read_timeout(Some(self.timing.reply_timeout)).map_err(IoError)?;
+            self.connections += 1;
+            if self.connections > 1 {
+                eprintln!("flight: link: reconnected to {} (connection {})", self.addr, self.connections);
+            }
+            self.stream = Some(s);
+        }
+        self.stream.as_mut().ok_or_else(|| IoError(std::io::Error::other("not connected")))
+    }
+}
+
+impl embedded_io::ErrorType for Connector {
+    type Error = IoError;
+}
+
+impl embedded_io::Read for Connector {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, IoError> {
+        let r = self.stream()?.read(buf);
+        match r {
+            Ok(0) => {
+                self.stream = None; // the plant closed or died: reconnect at the next write
+                Ok(0)
+            }
+            Ok(n) => Ok(n),
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => Err(IoError(e)),
+            Err(e) => {
+                self.stream = None;
+                Err(IoError(e))
+            }
+        }
+    }
+}
+
+impl embedded_io::Write for Connector {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, IoError> {
+        let r = self.stream()?.write_all(buf);
+        r.map(|()| buf.len()).map_err(|e| {
+            self.stream = None;
+            IoError(e)
+        })
+    }
+
+    fn flush(&mut self) -> Result<(), IoError> {
+        Ok(())
+    }
+}
+
+/// The plant's side of one accepted connection (reads block: the plant waits for requests).
+#[derive(Debug)]
+pub struct Accepted(pub Stream);
+
+impl embedded_io::ErrorType for Accepted {
+    type Error = IoError;
+}
+
+impl embedded_io::Read for Accepted {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, IoError> {
+        self.0.read(buf).map_err(IoError)
+    }
+}
+
+impl embedded_io::Write for Accepted {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, IoError> {
+        self.0.write_all(buf).map(|()| buf.len()).map_err(IoError)
+    }
+
+    fn flush(&mut self) -> Result<(), IoError> {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn addresses_parse_or_say_what_is_wrong() {
+        assert_eq!("unix:/tmp/p.sock".parse(), Ok(Address::Unix("/tmp/p.sock".into())));
+        assert_eq!("tcp:127.0.0.1:7000".parse(), Ok(Address::Tcp("127.0.0.1:7000".into())));
+        for bad in ["unix:", "tcp:127.0.0.1", "tcp:host:port", "serial:/dev/ttyS0", "/tmp/p.sock"] {
+            let e = bad.parse::<Address>().unwrap_err();
+            assert!(e.contains(bad) && e.contains("unix:PATH"), "{e}");
+        }
+    }
+}
