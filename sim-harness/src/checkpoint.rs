@@ -25,7 +25,17 @@ pub fn earlier_seeds(file: &Path, s: &Scenario, seeds: u64) -> Result<Vec<SeedRe
     if !file.exists() {
         return Ok(Vec::new());
     }
-    let refuse = |why: String| format!("{}: {why}: cannot resume (remove it or run without --resume)", file.display());
+    let runs = stored_seeds(file, s).map_err(|e| format!("{e}: cannot resume (remove it or run without --resume)"))?;
+    Ok(runs.into_iter().filter(|r| r.seed < seeds).collect())
+}
+
+/// Every seed `file` (a `results.json` of scenario `s`) holds, checked: this version, this
+/// scenario, its checksum, its summary.
+///
+/// # Errors
+/// The file (named) is unreadable, not a results file, of another version or scenario, or edited.
+pub fn stored_seeds(file: &Path, s: &Scenario) -> Result<Vec<SeedResult>, String> {
+    let refuse = |why: String| format!("{}: {why}", file.display());
     let stored = report::read_results(file)?;
     if stored.version != env!("CARGO_PKG_VERSION") {
         return Err(refuse(format!(
@@ -45,7 +55,7 @@ pub fn earlier_seeds(file: &Path, s: &Scenario, seeds: u64) -> Result<Vec<SeedRe
         .map(|r| report::seed_from_json(r).map_err(|e| format!("{}: {e}", file.display())))
         .collect::<Result<_, _>>()?;
     verify(&stored, &runs).map_err(refuse)?;
-    Ok(runs.into_iter().filter(|r| r.seed < seeds).collect())
+    Ok(runs)
 }
 
 /// Checks a stored file against its checksum and its summary against its runs.

@@ -5,7 +5,8 @@ use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
 use clap::ValueEnum;
 use std::path::PathBuf;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Profile {
     /// 1 mm sensor and the measured best learner options (the scenario file as it is).
     Default,

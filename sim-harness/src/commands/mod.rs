@@ -2,8 +2,12 @@
 
 pub mod args;
 pub mod bench;
+pub mod best_plot;
 pub mod budget;
 pub mod classify;
+pub mod merge;
+pub mod plan;
 pub mod reproduce;
 pub mod run;
 pub mod seeds;
+pub mod shard;

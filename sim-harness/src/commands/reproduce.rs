@@ -1,13 +1,17 @@
 //! `causal-probe reproduce`: the paper's Tables 2-4, every row a run of its own folder.
 
 use super::args::{LearningArgs, Profile, ScenarioArgs, load_scenario, plural};
-use super::seeds::{rollouts_per_seed, run_seeds_after, write_run_outputs};
+use super::best_plot::BestPlot;
+use super::plan::{Flags, Plan, Row, ShardSpec};
+use super::seeds::{rollouts_per_seed, run_seeds_after, write_row_outputs};
+use super::{merge, shard};
 use causal_probe_core::hal::{Environments, TrialOutcome};
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::report::{self, TableRow};
+use causal_probe_sim::runner::SeedResult;
 use causal_probe_sim::scenario::{Factor, RunConfig};
 use causal_probe_sim::{ENVIRONMENTS, SimAction, SimSeries, checkpoint, output, plot, runner};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Flags of `reproduce`.
@@ -39,7 +43,18 @@ pub struct ReproduceArgs {
     /// labelled `rescore` instead of `default`; docs/results.md).
     #[arg(long)]
     pub rescore: Option<usize>,
+    /// Run only shard I of N (I from 0 to N-1) of the (row, seed) cells, balanced by
+    /// rollouts, into --out; `--merge` assembles the shard folders (docs/results-format.md).
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<ShardSpec>,
+    /// Assemble shard folders (written by `--shard`, every shard once) into --out: the files
+    /// one run without --shard writes. The flags are the shards' own (shard.json).
+    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = MERGE_CONFLICTS)]
+    pub merge: Vec<PathBuf>,
 }
+
+/// The flags `--merge` takes from the shards instead (giving them too is an error).
+const MERGE_CONFLICTS: [&str; 8] = ["seeds", "cases", "actions", "profiles", "iterations", "resume", "rescore", "shard"];
 
 /// The label of a reproduction's rows and figures: `paper`, `default`, or `rescore` for the
 /// default profile with `--rescore`.
@@ -106,87 +121,36 @@ pub fn print_estimate(rows: &[RunConfig], seeds: u64) -> Result<(), String> {
     Ok(())
 }
 
-/// Runs `reproduce`.
+/// Runs `reproduce`: the whole reproduction, one shard of it (`--shard`), or the assembly of
+/// shards (`--merge`).
 ///
 /// # Errors
-/// A bad flag, an unusable `--out`, a refused `--resume`, a failed seed.
+/// A bad flag, an unusable `--out`, a refused `--resume` or `--merge`, a failed seed.
 pub fn execute(args: &ReproduceArgs) -> Result<(), String> {
-    let ReproduceArgs {
-        seeds,
-        ref out,
-        ref cases,
-        ref actions,
-        ref profiles,
-        iterations,
-        resume,
-        rescore,
-    } = *args;
-    if seeds == 0 {
-        return Err("--seeds must be at least 1".into());
+    if !args.merge.is_empty() {
+        return merge::execute(&args.merge, &args.out);
     }
+    let plan = Plan::new(Flags::of(args))?;
+    if let Some(spec) = args.shard {
+        return shard::execute(&plan, spec, &args.out, args.resume);
+    }
+    let out = &args.out;
     output::prepare_dir(out)?;
-    let mut planned = Vec::new();
-    for &case in cases {
-        for &profile in profiles {
-            for &m in actions {
-                planned.push(row_scenario(case, profile, m, iterations, rescore)?);
-            }
-        }
-    }
-    print_estimate(&planned, seeds)?;
+    let scenarios: Vec<RunConfig> = plan.rows.iter().map(|r| r.scenario.clone()).collect();
+    print_estimate(&scenarios, plan.flags.seeds)?;
     let started = Instant::now();
-    let mut md = String::from("# causal-probe reproduction of Tables 2-4\n\n");
-    md.push_str(&format!("Command: `causal-probe reproduce --seeds {seeds}`; R/F/S = mean over seeds of the best action of the last iteration; held-out = that action on fresh environments.\n\n"));
-    for &case in cases {
-        for &profile in profiles {
-            let profile_name = match profile {
-                Profile::Default => "default (1 mm sensor)",
-                Profile::Paper => "paper-faithful (exact)",
-            };
-            let mut rows = Vec::new();
-            let mut curves = Vec::new();
-            for &m in actions {
-                let s = row_scenario(case, profile, m, iterations, rescore)?;
-                let label = format!("{} {} {m}", s.case.name, profile_label(profile, rescore));
-                let sub = out.join(format!("{}-{}-{m}", s.case.name, profile_label(profile, rescore)));
-                output::prepare_dir(&sub)?;
-                let earlier = if resume {
-                    checkpoint::earlier_seeds(&sub.join("results.json"), &s, seeds)?
-                } else {
-                    Vec::new()
-                };
-                let results = run_seeds_after(&s, seeds, &label, earlier, Some(&sub))?;
-                write_run_outputs(&s, &results, &sub, &label)?;
-                let heldout_r: Vec<f64> = runner::heldout_scores(&results).iter().map(|s| s.reward).collect();
-                let row = TableRow {
-                    actions: m,
-                    final_score: runner::mean_final(&results),
-                    heldout: runner::mean_heldout(&results),
-                    heldout_ci95: runner::ci95_half_width(&heldout_r),
-                    rollouts: results.iter().map(|r| r.rollouts).sum(),
-                    seeds: results.len(),
-                };
-                let (f, h) = (row.final_score, row.heldout);
-                println!(
-                    "{label}: held-out R {:.3} F {:.3} S {:.3} | final R {:.3} F {:.3} S {:.3}",
-                    h.reward, h.f1, h.silhouette, f.reward, f.f1, f.silhouette
-                );
-                curves.push((format!("{m} actions"), runner::mean_curve(&results, s.learning.iterations)));
-                rows.push(row);
-            }
-            let factor: Factor = case;
-            md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
-            md.push_str(&report::markdown_table(factor, &rows));
-            md.push('\n');
-            let stem = out.join(format!("curves-{}-{}", factor.name(), profile_label(profile, rescore)));
-            plot::reward_curves(&stem, &format!("{} ({profile_name})", factor.name()), &curves)?;
-            md.push_str(&format!(
-                "![{}]({}.png)\n\n",
-                factor.name(),
-                stem.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())
-            ));
-        }
-    }
+    let mut md = write_tables(out, &plan, |row| {
+        let sub = out.join(&row.name);
+        output::prepare_dir(&sub)?;
+        let earlier = if args.resume {
+            checkpoint::earlier_seeds(&sub.join("results.json"), &row.scenario, plan.flags.seeds)?
+        } else {
+            Vec::new()
+        };
+        let results = run_seeds_after(&row.scenario, plan.flags.seeds, &row.label, earlier, Some(&sub))?;
+        let plot = BestPlot::best_of(&results);
+        Ok((results, plot))
+    })?;
     let secs = started.elapsed().as_secs_f64();
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -204,4 +168,70 @@ pub fn execute(args: &ReproduceArgs) -> Result<(), String> {
     report::write(&out.join("results.md"), &md)?;
     print!("{md}");
     Ok(())
+}
+
+/// Writes every row's files (results.json, history.csv, figures) and each table's curves
+/// under `out`, with the seeds (ascending) and figure data `row_results` gives for each row;
+/// returns results.md without its last line (the wall time, which only a run knows).
+///
+/// # Errors
+/// What `row_results` or a write reports.
+pub fn write_tables(
+    out: &Path,
+    plan: &Plan,
+    mut row_results: impl FnMut(&Row) -> Result<(Vec<SeedResult>, Option<BestPlot>), String>,
+) -> Result<String, String> {
+    let seeds = plan.flags.seeds;
+    let mut md = String::from("# causal-probe reproduction of Tables 2-4\n\n");
+    md.push_str(&format!("Command: `causal-probe reproduce --seeds {seeds}`; R/F/S = mean over seeds of the best action of the last iteration; held-out = that action on fresh environments.\n\n"));
+    for table in plan.tables() {
+        let Some(first) = table.first() else { continue };
+        let factor = first.case;
+        let profile_name = match first.profile {
+            Profile::Default => "default (1 mm sensor)",
+            Profile::Paper => "paper-faithful (exact)",
+        };
+        let mut rows = Vec::new();
+        let mut curves = Vec::new();
+        for row in table {
+            let (results, plot) = row_results(row)?;
+            let s = &row.scenario;
+            write_row_outputs(s, &results, &out.join(&row.name), &row.label, plot.as_ref())?;
+            rows.push(table_row(row, &results));
+            curves.push((
+                format!("{} actions", s.learning.actions),
+                runner::mean_curve(&results, s.learning.iterations),
+            ));
+        }
+        md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
+        md.push_str(&report::markdown_table(factor, &rows));
+        md.push('\n');
+        let stem = out.join(format!("curves-{}-{}", factor.name(), first.tag));
+        plot::reward_curves(&stem, &format!("{} ({profile_name})", factor.name()), &curves)?;
+        md.push_str(&format!(
+            "![{}]({}.png)\n\n",
+            factor.name(),
+            stem.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())
+        ));
+    }
+    Ok(md)
+}
+
+/// A row's line of its table (and its printed line).
+fn table_row(row: &Row, results: &[SeedResult]) -> TableRow {
+    let heldout_r: Vec<f64> = runner::heldout_scores(results).iter().map(|s| s.reward).collect();
+    let r = TableRow {
+        actions: row.scenario.learning.actions,
+        final_score: runner::mean_final(results),
+        heldout: runner::mean_heldout(results),
+        heldout_ci95: runner::ci95_half_width(&heldout_r),
+        rollouts: results.iter().map(|r| r.rollouts).sum(),
+        seeds: results.len(),
+    };
+    let (f, h) = (r.final_score, r.heldout);
+    println!(
+        "{}: held-out R {:.3} F {:.3} S {:.3} | final R {:.3} F {:.3} S {:.3}",
+        row.label, h.reward, h.f1, h.silhouette, f.reward, f.f1, f.silhouette
+    );
+    r
 }

@@ -1,6 +1,7 @@
 //! Running a scenario's seeds with progress and a checkpoint after each, and writing a run's
 //! outputs (results.json, history.csv, figures).
 
+use super::best_plot::BestPlot;
 use causal_probe_sim::runner::{self, SeedResult};
 use causal_probe_sim::scenario::{RunConfig, Scenario};
 use causal_probe_sim::{checkpoint, output, plot, report};
@@ -56,15 +57,30 @@ pub fn run_seeds_after(
     earlier: Vec<SeedResult>,
     checkpoint: Option<&Path>,
 ) -> Result<Vec<SeedResult>, String> {
+    let all: Vec<u64> = (0..seeds).collect();
+    run_seed_list(s, &all, label, earlier, |done, _| match checkpoint {
+        Some(dir) => checkpoint::write(dir, s, done),
+        None => Ok(()),
+    })
+}
+
+/// Runs the seeds of `wanted` (ascending), reusing the results in `earlier` for the seeds it
+/// holds; after every new seed calls `after_seed` with the results so far and the new one.
+/// A seed's results depend only on its number (the learner's RNG is seeded with it).
+pub fn run_seed_list(
+    s: &RunConfig,
+    wanted: &[u64],
+    label: &str,
+    mut earlier: Vec<SeedResult>,
+    mut after_seed: impl FnMut(&[SeedResult], &SeedResult) -> Result<(), String>,
+) -> Result<Vec<SeedResult>, String> {
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
     let l = &s.learning;
     let o = s.learner();
-    let per_seed = rollouts_per_seed(s);
-    let missing = (0..seeds).filter(|k| !earlier.iter().any(|r| r.seed == *k)).count() as u64;
-    let pb = progress(per_seed * missing, label);
-    let mut earlier = earlier;
+    let missing = wanted.iter().filter(|k| !earlier.iter().any(|r| r.seed == **k)).count() as u64;
+    let pb = progress(rollouts_per_seed(s) * missing, label);
     let mut results = Vec::new();
-    for seed in 0..seeds {
+    for &seed in wanted {
         if let Some(i) = earlier.iter().position(|r| r.seed == seed) {
             results.push(earlier.swap_remove(i));
             continue;
@@ -74,8 +90,8 @@ pub fn run_seeds_after(
         let r = runner::run_seed(s, &asset, seed, on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
         pb.inc(l.heldout_environments as u64);
         results.push(r);
-        if let Some(dir) = checkpoint {
-            checkpoint::write(dir, s, &results)?;
+        if let Some(new) = results.last() {
+            after_seed(&results, new)?;
         }
     }
     pb.finish_and_clear();
@@ -86,7 +102,15 @@ pub fn dt_sample(s: &Scenario) -> f64 {
     1.0 / s.trial.sample_hz
 }
 
+/// Writes a run's outputs to `out`: results.json, history.csv, the reward curve, and the
+/// clustered series of the seed with the best held-out reward.
 pub fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &str) -> Result<(), String> {
+    write_row_outputs(s, results, out, title, BestPlot::best_of(results).as_ref())
+}
+
+/// [`write_run_outputs`] with the clustered-series figure drawn from `plot` (none: no figure),
+/// for results read back from files, which keep no held-out series.
+pub fn write_row_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &str, plot: Option<&BestPlot>) -> Result<(), String> {
     output::prepare_dir(out)?;
     checkpoint::write(out, s, results)?;
     report::write(
@@ -99,20 +123,9 @@ pub fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title
         title,
         &[(format!("{} actions", s.learning.actions), curve)],
     )?;
-    // (Seeds read back by `reproduce --resume` have no held-out series to plot.)
-    if let Some(best) = results
-        .iter()
-        .filter(|r| r.heldout.score.is_some() && !r.heldout.series.is_empty())
-        .max_by(|a, b| {
-            let ra = a.heldout.score.map_or(f32::MIN, |x| x.reward);
-            let rb = b.heldout.score.map_or(f32::MIN, |x| x.reward);
-            ra.total_cmp(&rb)
-        })
-    {
-        let classes: Vec<u8> = best.heldout.environments.iter().map(|e| e.class).collect();
-        let series = report::series_for_plot(&best.heldout.series, &best.heldout.labels, &classes);
-        let t = format!("{title}: seed {} best action on {} held-out objects", best.seed, series.len());
-        plot::clustered_series(&out.join("clustered_series"), &t, &series, dt_sample(s))?;
+    if let Some(best) = plot {
+        let t = format!("{title}: seed {} best action on {} held-out objects", best.seed, best.series.len());
+        plot::clustered_series(&out.join("clustered_series"), &t, &best.series, dt_sample(s))?;
     }
     Ok(())
 }

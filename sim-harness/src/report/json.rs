@@ -313,12 +313,17 @@ impl Provenance {
 /// The content cannot be serialised (never for data this program made).
 pub fn results_checksum(r: &ResultsJson) -> Result<String, String> {
     let bytes = serde_json::to_vec(&(&r.version, &r.scenario, &r.summary, &r.runs)).map_err(|e| e.to_string())?;
+    Ok(fnv1a_hex(&bytes))
+}
+
+/// FNV-1a 64 of `bytes`, in hex (16 digits): the checksum of the files this program writes.
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
+    for &b in bytes {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
-    Ok(format!("{h:016x}"))
+    format!("{h:016x}")
 }
 
 /// Builds the stored form of a set of seed results.

@@ -1,0 +1,253 @@
+//! The cells of a reproduction, one per (case, profile, actions, seed), and how `--shard I/N`
+//! divides them: greedily by cost (rollouts per seed), so that every shard gets about the same
+//! work, deterministically from the flags alone.
+
+use super::args::Profile;
+use super::reproduce::{ReproduceArgs, profile_label, row_scenario};
+use super::seeds::rollouts_per_seed;
+use causal_probe_sim::scenario::{Factor, RunConfig};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// The flags that decide a reproduction's rows and seeds (what shards must agree on).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Flags {
+    /// `--seeds`.
+    pub seeds: u64,
+    /// `--cases`.
+    pub cases: Vec<Factor>,
+    /// `--profiles`.
+    pub profiles: Vec<Profile>,
+    /// `--actions`.
+    pub actions: Vec<usize>,
+    /// `--iterations`.
+    pub iterations: Option<usize>,
+    /// `--rescore`.
+    pub rescore: Option<usize>,
+}
+
+impl Flags {
+    /// The flags of a `reproduce` command line.
+    pub fn of(a: &ReproduceArgs) -> Self {
+        Self {
+            seeds: a.seeds,
+            cases: a.cases.clone(),
+            profiles: a.profiles.clone(),
+            actions: a.actions.clone(),
+            iterations: a.iterations,
+            rescore: a.rescore,
+        }
+    }
+
+    /// The first flag that differs from `other`'s, as `--flag mine vs theirs`.
+    pub fn difference(&self, other: &Self) -> Option<String> {
+        let pairs = [
+            ("--seeds", format!("{:?}", self.seeds), format!("{:?}", other.seeds)),
+            ("--cases", format!("{:?}", self.cases), format!("{:?}", other.cases)),
+            ("--profiles", format!("{:?}", self.profiles), format!("{:?}", other.profiles)),
+            ("--actions", format!("{:?}", self.actions), format!("{:?}", other.actions)),
+            ("--iterations", format!("{:?}", self.iterations), format!("{:?}", other.iterations)),
+            ("--rescore", format!("{:?}", self.rescore), format!("{:?}", other.rescore)),
+        ];
+        pairs
+            .into_iter()
+            .find(|(_, a, b)| a != b)
+            .map(|(f, a, b)| format!("{f} {a} vs {b}"))
+    }
+}
+
+/// One row of the tables: a case, a profile and a number of actions, run for every seed.
+pub struct Row {
+    /// Its index in [`Plan::rows`].
+    pub index: usize,
+    /// The case.
+    pub case: Factor,
+    /// The profile.
+    pub profile: Profile,
+    /// `default`, `paper` or `rescore`.
+    pub tag: &'static str,
+    /// Its scenario.
+    pub scenario: RunConfig,
+    /// Its folder under `--out`, e.g. `mass-default-20`.
+    pub name: String,
+    /// Its label in progress lines and figures, e.g. `mass default 20`.
+    pub label: String,
+}
+
+/// A cell: one seed of one row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Cell {
+    /// Index of the row in [`Plan::rows`].
+    pub row: usize,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// Every row of a reproduction, in table order: cases, then profiles, then actions.
+pub struct Plan {
+    /// The flags it came from.
+    pub flags: Flags,
+    /// The rows.
+    pub rows: Vec<Row>,
+}
+
+impl Plan {
+    /// The rows of `flags`.
+    ///
+    /// # Errors
+    /// `--seeds 0`, or a row whose scenario is refused (naming the field).
+    pub fn new(flags: Flags) -> Result<Self, String> {
+        if flags.seeds == 0 {
+            return Err("--seeds must be at least 1".into());
+        }
+        let mut rows = Vec::new();
+        for &case in &flags.cases {
+            for &profile in &flags.profiles {
+                for &m in &flags.actions {
+                    let scenario = row_scenario(case, profile, m, flags.iterations, flags.rescore)?;
+                    let tag = profile_label(profile, flags.rescore);
+                    let (name, label) = (format!("{}-{tag}-{m}", case.name()), format!("{} {tag} {m}", case.name()));
+                    rows.push(Row {
+                        index: rows.len(),
+                        case,
+                        profile,
+                        tag,
+                        scenario,
+                        name,
+                        label,
+                    });
+                }
+            }
+        }
+        Ok(Self { flags, rows })
+    }
+
+    /// The rows of one table (one case and profile), in order.
+    pub fn tables(&self) -> impl Iterator<Item = &[Row]> {
+        self.rows.chunks(self.flags.actions.len().max(1))
+    }
+
+    /// Every cell, rows in order, seeds ascending.
+    pub fn cells(&self) -> Vec<Cell> {
+        (0..self.rows.len())
+            .flat_map(|row| (0..self.flags.seeds).map(move |seed| Cell { row, seed }))
+            .collect()
+    }
+
+    /// The estimated cost of a cell: the rollouts of one seed of its row.
+    pub fn cost(&self, c: Cell) -> u64 {
+        self.rows.get(c.row).map_or(0, |r| rollouts_per_seed(&r.scenario))
+    }
+
+    /// The cells of each of `count` shards: the costliest cell first (ties in table order)
+    /// to the shard with the least work so far (ties to the lowest index); each shard's cells
+    /// sorted. Every cell is in exactly one shard.
+    pub fn assign(&self, count: usize) -> Vec<Vec<Cell>> {
+        let mut cells = self.cells();
+        cells.sort_by_key(|c| std::cmp::Reverse(self.cost(*c))); // stable: ties keep table order
+        let mut shards = vec![(0u64, Vec::new()); count.max(1)];
+        for c in cells {
+            if let Some((load, mine)) = shards.iter_mut().min_by_key(|(load, _)| *load) {
+                *load += self.cost(c);
+                mine.push(c);
+            }
+        }
+        shards
+            .into_iter()
+            .map(|(_, mut mine)| {
+                mine.sort();
+                mine
+            })
+            .collect()
+    }
+}
+
+/// `--shard I/N`: shard I (from 0) of N.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ShardSpec {
+    /// I, from 0 to N - 1.
+    pub index: usize,
+    /// N, at least 1.
+    pub count: usize,
+}
+
+impl fmt::Display for ShardSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for ShardSpec {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let form = "expected I/N: shard I of N, I from 0 to N-1 (for example 0/4)";
+        let (i, n) = s.split_once('/').ok_or_else(|| format!("no '/': {form}"))?;
+        let index: usize = i.trim().parse().map_err(|_| format!("I = '{i}' is not a whole number: {form}"))?;
+        let count: usize = n.trim().parse().map_err(|_| format!("N = '{n}' is not a whole number: {form}"))?;
+        if count == 0 {
+            return Err(format!("N must be at least 1: {form}"));
+        }
+        if index >= count {
+            return Err(format!("I = {index} is not below N = {count}: {form}"));
+        }
+        Ok(Self { index, count })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(seeds: u64) -> Plan {
+        Plan::new(Flags {
+            seeds,
+            cases: vec![Factor::Mass, Factor::Gravity],
+            profiles: vec![Profile::Default, Profile::Paper],
+            actions: vec![10, 20, 40, 60],
+            iterations: None,
+            rescore: None,
+        })
+        .unwrap()
+    }
+
+    /// every cell in exactly one shard, the same for the same flags, loads within one
+    /// cell's cost of each other.
+    #[test]
+    fn every_cell_is_in_exactly_one_shard_and_loads_are_balanced() {
+        let p = plan(16);
+        for n in [1, 2, 3, 7, 16, 200] {
+            let shards = p.assign(n);
+            assert_eq!(shards.len(), n);
+            let mut all: Vec<Cell> = shards.concat();
+            all.sort();
+            assert_eq!(all, p.cells(), "{n} shards");
+            assert_eq!(shards, p.assign(n), "deterministic");
+            let loads: Vec<u64> = shards.iter().map(|s| s.iter().map(|c| p.cost(*c)).sum()).collect();
+            let (lo, hi) = (loads.iter().min().unwrap(), loads.iter().max().unwrap());
+            let biggest = p.cells().iter().map(|c| p.cost(*c)).max().unwrap();
+            assert!(hi - lo <= biggest, "{n} shards: loads {loads:?}");
+        }
+        // Rows are split by seed: some row has seeds in more than one of 4 shards.
+        let shards = p.assign(4);
+        let holders = |row: usize| shards.iter().filter(|s| s.iter().any(|c| c.row == row)).count();
+        assert!((0..p.rows.len()).any(|r| holders(r) > 1));
+    }
+
+    #[test]
+    fn shard_specs_parse_or_say_why_not() {
+        assert_eq!("3/4".parse::<ShardSpec>(), Ok(ShardSpec { index: 3, count: 4 }));
+        assert_eq!("0/1".parse::<ShardSpec>().map(|s| s.to_string()), Ok("0/1".into()));
+        for (bad, why) in [
+            ("4/4", "not below"),
+            ("1/0", "at least 1"),
+            ("x/2", "'x'"),
+            ("2", "no '/'"),
+            ("-1/2", "'-1'"),
+        ] {
+            let e = bad.parse::<ShardSpec>().unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+    }
+}

@@ -1,0 +1,191 @@
+//! `reproduce --shard I/N`: one shard of a reproduction's cells into its own folder, with a
+//! manifest (`shard.json`: version, flags, shard, cells) that `--merge` checks, each row's
+//! `results.json` rewritten after every seed (so `--resume` goes on where it stopped), and the
+//! figure data of the row's best seed (`heldout_plot.json`).
+
+use super::best_plot::{self, BestPlot};
+use super::plan::{Cell, Flags, Plan, Row, ShardSpec};
+use super::seeds::run_seed_list;
+use causal_probe_sim::runner::SeedResult;
+use causal_probe_sim::{checkpoint, output, report};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The manifest's name in a shard folder.
+pub const MANIFEST: &str = "shard.json";
+
+/// A cell as stored: its row's folder and its seed.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CellJson {
+    /// The row's folder, e.g. `mass-default-20`.
+    pub row: String,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// `shard.json`: what a shard folder holds.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The program version that wrote it.
+    pub version: String,
+    /// Which shard.
+    pub shard: ShardSpec,
+    /// The reproduction's flags.
+    pub flags: Flags,
+    /// Its cells, rows in table order, seeds ascending.
+    pub cells: Vec<CellJson>,
+}
+
+impl Manifest {
+    /// The manifest of shard `spec` of `plan`, whose cells are `mine`.
+    pub fn new(plan: &Plan, spec: ShardSpec, mine: &[Cell]) -> Self {
+        Self {
+            version: env!("CARGO_PKG_VERSION").into(),
+            shard: spec,
+            flags: plan.flags.clone(),
+            cells: cells_json(plan, mine),
+        }
+    }
+
+    /// Reads `dir/shard.json`.
+    ///
+    /// # Errors
+    /// The file (named) is missing, unreadable or not a manifest.
+    pub fn read(dir: &Path) -> Result<Self, String> {
+        let path = dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| format!("{}: cannot read ({e}): not a folder written by `reproduce --shard`", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: not a {MANIFEST}: {e}", path.display()))
+    }
+
+    /// The first way `other` differs from this manifest (version, flags, shard), if any.
+    pub fn difference(&self, other: &Self) -> Option<String> {
+        if self.version != other.version {
+            return Some(format!("version {} vs {}", self.version, other.version));
+        }
+        if let Some(d) = self.flags.difference(&other.flags) {
+            return Some(d);
+        }
+        (self.shard != other.shard).then(|| format!("--shard {} vs {}", self.shard, other.shard))
+    }
+}
+
+/// Cells as stored.
+pub fn cells_json(plan: &Plan, cells: &[Cell]) -> Vec<CellJson> {
+    cells
+        .iter()
+        .map(|c| CellJson {
+            row: plan.rows.get(c.row).map_or_else(String::new, |r| r.name.clone()),
+            seed: c.seed,
+        })
+        .collect()
+}
+
+/// Runs shard `spec` of `plan` into `out` (with `resume`, keeping the seeds it already wrote).
+///
+/// # Errors
+/// An unusable `out`, a refused `--resume` (another reproduction's or shard's folder), a
+/// failed seed.
+pub fn execute(plan: &Plan, spec: ShardSpec, out: &Path, resume: bool) -> Result<(), String> {
+    output::prepare_dir(out)?;
+    let mine = plan.assign(spec.count).into_iter().nth(spec.index).unwrap_or_default();
+    claim(out, &Manifest::new(plan, spec, &mine), resume)?;
+    let cost: u64 = mine.iter().map(|c| plan.cost(*c)).sum();
+    let total: u64 = plan.cells().iter().map(|c| plan.cost(*c)).sum();
+    println!(
+        "causal-probe reproduce --shard {spec}: {} of {} cells, {cost} of {total} rollouts, into {}",
+        mine.len(),
+        plan.cells().len(),
+        out.display()
+    );
+    for (r, row) in plan.rows.iter().enumerate() {
+        let seeds: Vec<u64> = mine.iter().filter(|c| c.row == r).map(|c| c.seed).collect();
+        if !seeds.is_empty() {
+            run_row(row, &seeds, &out.join(&row.name), resume, spec)?;
+        }
+    }
+    println!(
+        "shard {spec} done; when every shard is: causal-probe reproduce --merge SHARD_DIR... --out OUT (the shard folders, all {} of them)",
+        spec.count
+    );
+    Ok(())
+}
+
+/// Writes the manifest to `out`; with `resume`, first checks that a manifest already there is
+/// the same shard of the same reproduction.
+fn claim(out: &Path, manifest: &Manifest, resume: bool) -> Result<(), String> {
+    let path = out.join(MANIFEST);
+    if resume && path.exists() {
+        let earlier = Manifest::read(out)?;
+        if let Some(d) = earlier.difference(manifest) {
+            return Err(format!(
+                "{}: written for another shard or reproduction ({d}): cannot resume (use another --out, or run without --resume)",
+                path.display()
+            ));
+        }
+    }
+    let text = serde_json::to_string_pretty(manifest).map_err(|e| format!("{MANIFEST}: {e}"))?;
+    report::write(&path, &text)
+}
+
+/// Runs the `seeds` (ascending) of one row into `sub`.
+fn run_row(row: &Row, seeds: &[u64], sub: &Path, resume: bool, spec: ShardSpec) -> Result<(), String> {
+    output::prepare_dir(sub)?;
+    let (earlier, mut plot) = if resume {
+        resumed(row, seeds, sub, spec)?
+    } else {
+        remove_stale_plot(sub)?;
+        (Vec::new(), None)
+    };
+    let results = run_seed_list(&row.scenario, seeds, &row.label, earlier, |done, new| {
+        // The figure first: a kill between the two writes reruns the seed, which draws the same.
+        if new.heldout.score.is_some() && !new.heldout.series.is_empty() {
+            let candidate = BestPlot::of(new);
+            if plot.as_ref().is_none_or(|p| candidate.beats(p)) {
+                candidate.write(sub)?;
+                plot = Some(candidate);
+            }
+        }
+        checkpoint::write(sub, &row.scenario, done)
+    })?;
+    let list: Vec<String> = results.iter().map(|r| r.seed.to_string()).collect();
+    println!("{}: seeds {} in {}", row.label, list.join(", "), sub.display());
+    Ok(())
+}
+
+/// With `--resume`: the seeds `sub` already holds (all of them cells of this shard) and the
+/// figure data of the best of them.
+fn resumed(row: &Row, seeds: &[u64], sub: &Path, spec: ShardSpec) -> Result<(Vec<SeedResult>, Option<BestPlot>), String> {
+    let file = sub.join("results.json");
+    let refuse = |what: String| format!("{what}: cannot resume (use another --out, or run without --resume)");
+    let earlier = if file.exists() {
+        checkpoint::stored_seeds(&file, &row.scenario).map_err(refuse)?
+    } else {
+        Vec::new()
+    };
+    if let Some(r) = earlier.iter().find(|r| !seeds.contains(&r.seed)) {
+        return Err(refuse(format!(
+            "{}: holds seed {}, not a cell of shard {spec}",
+            file.display(),
+            r.seed
+        )));
+    }
+    let plot = BestPlot::read(sub).map_err(refuse)?;
+    if let Some(p) = plot.as_ref().filter(|p| !seeds.contains(&p.seed)) {
+        return Err(refuse(format!(
+            "{}: shows seed {}, not a cell of shard {spec}",
+            sub.join(best_plot::FILE).display(),
+            p.seed
+        )));
+    }
+    Ok((earlier, plot))
+}
+
+/// Removes the figure data an earlier run left in `sub` (a fresh shard starts without one).
+fn remove_stale_plot(sub: &Path) -> Result<(), String> {
+    let path = sub.join(best_plot::FILE);
+    match std::fs::remove_file(&path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!("{}: cannot remove: {e}", path.display())),
+        _ => Ok(()),
+    }
+}
