@@ -88,7 +88,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), String> {
     );
     let started = Instant::now();
     let label = format!("{} {} over the link", s.case.name, s.learning.actions);
-    let results = run_seeds_with(&s, args.seeds, &label, earlier, Some(&args.out), |seed, on_iteration| {
+    let results = run_seeds_with(&s, args.seeds, &label, earlier, &args.out, |seed, on_iteration| {
         let t = Instant::now();
         let mut bench = LinkBench::new(&mut rig, &s, exec, seed).map_err(RunError::Sim)?;
         runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
