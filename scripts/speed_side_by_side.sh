@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Rollouts per core, side by side with MuJoCo (docs/performance.md, "Against MuJoCo"): the
+# rapier bench and MuJoCo's C-level rollouts of the same scene, alternating, each pinned to
+# the same core, ROUNDS times; ratios within a round (the machine is shared and noisy).
+#   causal-probe: `bench --rollouts 64` (random actions, about 25% touch the cube) and the
+#   same bench's `--learned` figure: full rollouts of learned actions (they touch the cube), in
+#   16 environments each, one thread.
+#   MuJoCo: the yardstick's `bench.py bench --xml scene_pairs.xml` (Newton, elliptic cones,
+#   1/240 s, closed-form IK, controls precomputed, `mujoco.rollout`, one thread).
+# Usage: MUJOCO_ANCHOR=DIR scripts/speed_side_by_side.sh [ROUNDS] [path/to/causal-probe]
+#   DIR holds bench.py, scene_pairs.xml and a venv .venv with mujoco and numpy (its README says
+#   how to make one); without MUJOCO_ANCHOR, or without its venv, the MuJoCo half is skipped.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+rounds=${1:-3}
+bin=${2:-target/release/causal-probe}
+cpu=${CPU:-1}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+mj=""
+if [ -n "${MUJOCO_ANCHOR:-}" ] && [ -x "$MUJOCO_ANCHOR/.venv/bin/python" ]; then
+  mj=$MUJOCO_ANCHOR
+else
+  echo "MuJoCo half skipped (set MUJOCO_ANCHOR to the yardstick's folder, with its .venv)"
+fi
+# Learned actions to time: one short learning run (mass, 10 actions x 4 iterations, 2 seeds).
+"$bin" run --case mass --actions 10 --iterations 4 --seeds 2 --out "$tmp/learned" > /dev/null
+for r in $(seq "$rounds"); do
+  ours=$(taskset -c "$cpu" "$bin" bench --rollouts 64 --learned "$tmp/learned/results.json")
+  random=$(grep 'single thread' <<<"$ours" | awk '{print $3}')
+  learned=$(grep 'learned actions' <<<"$ours" | sed -E 's/.*, ([0-9.]+) rollouts\/s.*/\1/')
+  line="round $r: causal-probe $random rollouts/s per core (random actions), $learned (learned actions, touching)"
+  if [ -n "$mj" ]; then
+    theirs=$(cd "$mj" && taskset -c "$cpu" .venv/bin/python bench.py bench --xml scene_pairs.xml --loop-rollouts 0 --threads 1 --repeat 1 2>&1 | grep 'mujoco.rollout, nthread=1')
+    rate=$(sed -E 's/.*-> ([0-9.]+) rollouts\/s.*/\1/' <<<"$theirs")
+    line="$line; MuJoCo $rate: MuJoCo / causal-probe = x$(python3 -c "print(f'{$rate/$random:.2f}')") (random), x$(python3 -c "print(f'{$rate/$learned:.2f}')") (learned)"
+  fi
+  echo "$line"
+done
