@@ -186,8 +186,13 @@ pub unsafe extern "C" fn cp_trial_tick(t: *mut CpTrial, input: *const CpTickInpu
         };
         let step = t.machine.tick(&input, &mut t.noise, &mut t.faults).map_err(|e| {
             let s = trial_error(&e);
-            t.faults.record(hal::Error::kind(&e));
-            t.faults.failed_trials = t.faults.failed_trials.saturating_add(1);
+            let kind = hal::Error::kind(&e);
+            t.faults.record(kind);
+            // As the core's `run_trial`: a configuration error (a call out of order) is the
+            // caller's mistake, never a failed trial.
+            if !kind.is_config() {
+                t.faults.failed_trials = t.faults.failed_trials.saturating_add(1);
+            }
             t.last = s;
             s
         })?;
@@ -258,4 +263,50 @@ pub unsafe extern "C" fn cp_trial_series(
         }
         Ok(())
     })())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::mem::MaybeUninit;
+
+    fn started(mem: &mut MaybeUninit<CpTrial>) -> *mut CpTrial {
+        let action = [0.1f32, 0.0, -0.1, 0.2, 0.0, 0.0, 0.0, 0.0, 0.1];
+        let mut angles = [0.0f32; 3];
+        let p = mem.as_mut_ptr();
+        // SAFETY: `mem` is aligned and large enough for a `CpTrial`; the others are valid.
+        let s = unsafe { cp_trial_start(p.cast(), size_of::<CpTrial>(), action.as_ptr(), 1, angles.as_mut_ptr()) };
+        assert_eq!(s, CpStatus::CpOk);
+        p
+    }
+
+    #[test]
+    fn regression_a_tick_out_of_order_is_not_counted_as_a_failed_trial() {
+        let mut mem = MaybeUninit::<CpTrial>::uninit();
+        let t = started(&mut mem);
+        let input = CpTickInput {
+            period: 1.0 / 240.0,
+            angles: [0.0; 3],
+            rates: [0.0; 3],
+            object: [1.4, 0.0, 0.125],
+            object_status: 0,
+        };
+        let mut out = CpTickOutput {
+            done: false,
+            command: [0.0; 3],
+        };
+        // SAFETY: `t` comes from `cp_trial_start`; input and out are valid.
+        let s = unsafe { cp_trial_tick(t, &input, &mut out) }; // before cp_trial_begin
+        assert_eq!(s, CpStatus::CpOutOfOrder);
+        let mut faults = CpFaultCounts::from(FaultCounts::ZERO);
+        let (mut series, mut n, mut outcome) = ([0.0f32; 3 * CP_SAMPLES], 0u32, CpStatus::CpOk);
+        // SAFETY: every pointer is valid for what it is written.
+        let s = unsafe { cp_trial_series(t, series.as_mut_ptr(), CP_SAMPLES as u32, &mut n, &mut outcome, &mut faults) };
+        assert_eq!(s, CpStatus::CpOk);
+        assert_eq!(outcome, CpStatus::CpOutOfOrder);
+        assert_eq!(
+            faults.failed_trials, 0,
+            "a call out of order is the caller's mistake, not a failed trial"
+        );
+    }
 }
