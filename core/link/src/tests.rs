@@ -328,3 +328,14 @@ impl ObjectSensor for DirectShelf {
         Ok(self.0.rig.object)
     }
 }
+
+#[test]
+fn the_flight_side_fits_its_ram_budget() {
+    // docs/hil.md: the flight side's RAM beside its stream (frame buffers, replay log, state).
+    let own = core::mem::size_of::<LinkRig<Loopback>>() - core::mem::size_of::<Loopback>();
+    assert!(own <= 448, "LinkRig holds {own} bytes besides its stream");
+    assert_eq!(
+        core::mem::size_of::<crate::frame::FrameBuffer>(),
+        2 * MAX_FRAME + core::mem::size_of::<usize>()
+    );
+}
