@@ -14,7 +14,7 @@ use crate::protocol::{Reply, Request, Snapshot, Truth, VERSION};
 use causal_probe_core::arm::JointAngles;
 use causal_probe_core::hal::{self, ControlClock, ErrorKind, JointServos, JointState, ObjectSelect, ObjectSensor, TrialSetup};
 use causal_probe_core::series::Sample;
-use embedded_io::{Error as _, Read, Write};
+use embedded_io::{Read, Write};
 
 /// Late replies dropped while waiting for one reply before giving up.
 const MAX_STALE: usize = 8;
@@ -25,10 +25,8 @@ pub const DRAW_RUNS: usize = 8;
 /// Why a link call failed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LinkError<E> {
-    /// The stream failed.
+    /// The stream failed (no reply before its read timeout shows as its `TimedOut` kind).
     Io(E),
-    /// No reply before the stream's read timeout.
-    Timeout,
     /// The stream ended (the plant closed it or died).
     Closed,
     /// A reply was malformed or corrupted.
@@ -68,7 +66,6 @@ pub enum LinkError<E> {
 impl<E: embedded_io::Error> hal::Error for LinkError<E> {
     fn kind(&self) -> ErrorKind {
         match self {
-            Self::Timeout => ErrorKind::Timeout,
             Self::Io(e) if e.kind() == embedded_io::ErrorKind::TimedOut => ErrorKind::Timeout,
             Self::Io(_) | Self::Closed | Self::Frame(_) | Self::Stale | Self::Gap { .. } | Self::Unexpected => ErrorKind::Other,
             Self::Version { .. } | Self::Setup { .. } | Self::Capacity => ErrorKind::InvalidConfig,
@@ -172,7 +169,7 @@ impl<L: Read + Write> LinkRig<L> {
         (self.draw_runs, self.presented, self.truth, self.state) = (0, None, None, None);
         match self.exchange(Request::Begin { seed })? {
             Reply::Begun => Ok(()),
-            other => Err(self.unexpected(other)),
+            _ => Err(self.unexpected()),
         }
     }
 
@@ -190,7 +187,7 @@ impl<L: Read + Write> LinkRig<L> {
             if !matches!(e, LinkError::Plant(_)) {
                 self.synced = false;
             }
-            if matches!(e, LinkError::Timeout) || matches!(e, LinkError::Io(io) if io.kind() == embedded_io::ErrorKind::TimedOut) {
+            if hal::Error::kind(e) == ErrorKind::Timeout {
                 self.ep.stats.timeouts = self.ep.stats.timeouts.saturating_add(1);
             }
         }
@@ -217,7 +214,7 @@ impl<L: Read + Write> LinkRig<L> {
         Err(LinkError::Stale)
     }
 
-    fn unexpected(&mut self, _reply: Reply) -> LinkError<L::Error> {
+    fn unexpected(&mut self) -> LinkError<L::Error> {
         self.synced = false;
         LinkError::Unexpected
     }
@@ -247,7 +244,7 @@ impl<L: Read + Write> LinkRig<L> {
                 return Err(LinkError::Setup { ours, theirs: setup });
             }
             Reply::Hello { tick_hz, realtime, .. } => self.info = Some(PlantInfo { tick_hz, realtime }),
-            other => return Err(self.unexpected(other)),
+            _ => return Err(self.unexpected()),
         }
         if let Some(seed) = self.seed {
             if self.exchange(Request::Begin { seed })? != Reply::Begun {
@@ -309,7 +306,7 @@ impl<L: Read + Write> LinkRig<L> {
                 self.state = Some(s);
                 Ok(())
             }
-            other => Err(self.unexpected(other)),
+            _ => Err(self.unexpected()),
         }
     }
 }
@@ -325,7 +322,7 @@ impl<L: Read + Write> ObjectSelect for LinkRig<L> {
         let reply = self.idempotent(Request::Draw { count })?;
         match reply {
             Reply::Drawn { .. } => self.log_draw(count),
-            other => Err(self.unexpected(other)),
+            _ => Err(self.unexpected()),
         }
     }
 
@@ -336,7 +333,7 @@ impl<L: Read + Write> ObjectSelect for LinkRig<L> {
                 (self.presented, self.truth) = (Some(index), truth);
                 Ok(class)
             }
-            other => Err(self.unexpected(other)),
+            _ => Err(self.unexpected()),
         }
     }
 }

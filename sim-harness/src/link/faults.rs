@@ -137,8 +137,13 @@ impl LinkFaults {
     /// Decides the fate of reply frame `frame` (delimiter included): corrupts it in place, or
     /// sleeps for a delay, and says what it did.
     pub fn on_reply(&mut self, frame: &mut [u8]) -> ReplyFault {
-        let c = self.config.clone();
-        let (drop, corrupt, delay) = (self.chance(c.drop_reply), self.chance(c.corrupt_reply), self.chance(c.delay_reply));
+        let (pd, pc, pl, ms) = (
+            self.config.drop_reply,
+            self.config.corrupt_reply,
+            self.config.delay_reply,
+            self.config.delay_ms,
+        );
+        let (drop, corrupt, delay) = (self.chance(pd), self.chance(pc), self.chance(pl));
         let at = rng::index(&mut self.rng, frame.len().saturating_sub(1).max(1));
         if drop {
             self.injected[1] += 1;
@@ -154,8 +159,8 @@ impl LinkFaults {
         }
         if delay {
             self.injected[3] += 1;
-            std::thread::sleep(Duration::from_millis(c.delay_ms));
-            return ReplyFault::Delayed(c.delay_ms);
+            std::thread::sleep(Duration::from_millis(ms));
+            return ReplyFault::Delayed(ms);
         }
         ReplyFault::None
     }

@@ -10,7 +10,7 @@ use crate::runner::Bench;
 use crate::scenario::RunConfig;
 use crate::world::{EnvParams, SimError};
 use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{self, Environments, ErrorKind, ObjectSelect, TrialOutcome, TrialStatus};
+use causal_probe_core::hal::{self, Environments, ObjectSelect, TrialOutcome, TrialStatus};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::{Executor, TrialError};
@@ -112,16 +112,15 @@ impl<'a> LinkBench<'a> {
         Ok(env)
     }
 
-    /// One trial of `action` in environment `i` (retried after faults by the core).
+    /// One trial of `action` in presented environment `env` (retried after faults by the core).
     fn trial<const W: usize, const T: usize>(
         &mut self,
-        i: usize,
+        env: &Environment,
         action: &Action<W>,
         out: &mut Series<T>,
         faults: &mut FaultCounts,
     ) -> Result<(), TrialError<SimError>> {
-        let env = self.present(i)?;
-        let noise = SimBench::noise(&env, self.runs);
+        let noise = SimBench::noise(env, self.runs);
         let result = self.exec.run_trial(&mut *self.rig, action, &noise, out, faults);
         result.map(|_| ()).map_err(|e| e.map_hal(|l| sim(&l)))
     }
@@ -159,7 +158,18 @@ impl Environments for LinkBench<'_> {
         self.runs += 1;
         for (i, ((s, c), o)) in series.iter_mut().zip(classes.iter_mut()).zip(outcomes.iter_mut()).enumerate() {
             let mut faults = FaultCounts::ZERO;
-            let result = self.trial(i, action, s, &mut faults);
+            let result = match self.present(i) {
+                Ok(env) => self.trial(&env, action, s, &mut faults),
+                Err(e) => {
+                    // The trial never ran: count its failure here (the core counts its own).
+                    let kind = hal::Error::kind(&e);
+                    if !kind.is_config() {
+                        faults.record(kind);
+                        faults.failed_trials += 1;
+                    }
+                    Err(e)
+                }
+            };
             self.rollouts += 1;
             self.log_faults(i);
             *c = self.envs.get(i).map(|e| e.class);
@@ -168,11 +178,6 @@ impl Environments for LinkBench<'_> {
                 Err(e) if hal::Error::kind(&e).is_config() => return Err(BenchError { env: Some(i), error: e }),
                 Err(e) => {
                     let kind = hal::Error::kind(&e);
-                    if matches!(e, TrialError::Hal(SimError::Link { .. })) && faults.failed_trials == 0 {
-                        // the presentation failed: the trial never ran
-                        faults.record(kind);
-                        faults.failed_trials += 1;
-                    }
                     self.last_failure = Some(BenchError { env: Some(i), error: e });
                     TrialStatus::Failed(kind)
                 }
@@ -196,9 +201,4 @@ impl Bench for LinkBench<'_> {
     fn rollouts(&self) -> u64 {
         self.rollouts
     }
-}
-
-/// The kind of a link error, for messages.
-pub fn kind_of(e: &LinkError<super::transport::IoError>) -> ErrorKind {
-    hal::Error::kind(e)
 }

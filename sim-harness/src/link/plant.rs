@@ -19,6 +19,7 @@ use std::time::Instant;
 pub struct SimPlant {
     config: RunConfig,
     asset: Arc<ArmAsset>,
+    spec: WorldSpec,
     bench: Option<SimBench>,
     presented: Option<Environment>,
     world: Option<World>,
@@ -32,10 +33,15 @@ impl SimPlant {
     /// A plant for `config`; `realtime` paces ticks at the plan's rate.
     pub fn new(config: RunConfig, asset: Arc<ArmAsset>, realtime: bool) -> Self {
         let pacer = realtime.then(|| Pacer::new(f64::from(config.plan().dt)));
+        let spec = WorldSpec {
+            asset: Arc::clone(&asset),
+            scenario: Arc::new(config.clone()),
+        };
         Self {
             setup: super::setup_id(&config),
             config,
             asset,
+            spec,
             bench: None,
             presented: None,
             world: None,
@@ -87,7 +93,9 @@ impl Plant for SimPlant {
     }
 
     fn begin(&mut self, seed: u64) {
-        self.bench = SimBench::with_asset(&self.config, Arc::clone(&self.asset), seed).ok();
+        self.bench = SimBench::with_asset(&self.config, Arc::clone(&self.asset), seed)
+            .map_err(|e| eprintln!("plant: begin: {e}"))
+            .ok();
         (self.presented, self.world) = (None, None);
     }
 
@@ -116,11 +124,7 @@ impl Plant for SimPlant {
 
     fn start_trial(&mut self, angles: [f32; 3]) -> Result<Snapshot, ErrorKind> {
         let env = self.presented.ok_or_else(|| refuse("trial before an object was presented"))?;
-        let spec = WorldSpec {
-            asset: Arc::clone(&self.asset),
-            scenario: Arc::new(self.config.clone()),
-        };
-        let mut world = World::new(spec, env.params);
+        let mut world = World::new(self.spec.clone(), env.params);
         world.start_trial(&angles).map_err(|e| sim_error(&e))?;
         self.trials += 1;
         if let Some(p) = &mut self.pacer {
@@ -147,11 +151,9 @@ impl Plant for SimPlant {
     }
 }
 
-/// Serves one connection until the flight side closes it; returns the link's counts.
-///
-/// # Errors
-/// Only a plant exit injected by `faults` (`exit_after`) ends the process; I/O errors end
-/// the connection and are logged.
+/// Serves one connection until the flight side closes it; returns the link's counts. I/O
+/// errors end the connection and are logged; a plant exit injected by `faults`
+/// (`exit_after`) ends the process.
 pub fn serve_connection(stream: Stream, plant: &mut SimPlant, faults: &mut LinkFaults, started: Instant) -> LinkStats {
     let mut ep = Endpoint::new(Accepted(stream));
     let mut dispatcher = Dispatcher::default();
