@@ -2,7 +2,7 @@
 # Rollouts per core, side by side with MuJoCo (docs/performance.md, "Against MuJoCo"): the
 # rapier bench and MuJoCo's C-level rollouts of the same scene, alternating, each pinned to
 # the same core, ROUNDS times; ratios within a round (the machine is shared and noisy).
-#   causal-probe: `bench --rollouts 64` (random actions, about 25% touch the cube) and the
+#   causal-probe: `bench --rollouts 64`, with `--physics accurate` (rapier's 4 solver iterations) and `--physics fast` (the default) (random actions, about 25% touch the cube) and the
 #   same bench's `--learned` figure: full rollouts of learned actions (they touch the cube), in
 #   16 environments each, one thread.
 #   MuJoCo: the yardstick's `bench.py bench --xml scene_pairs.xml` (Newton, elliptic cones,
@@ -25,15 +25,20 @@ else
 fi
 # Learned actions to time: one short learning run (mass, 10 actions x 4 iterations, 2 seeds).
 "$bin" run --case mass --actions 10 --iterations 4 --seeds 2 --out "$tmp/learned" > /dev/null
+rate() { sed -E 's/.*, ([0-9.]+) rollouts\/s.*/\1/'; }
 for r in $(seq "$rounds"); do
-  ours=$(taskset -c "$cpu" "$bin" bench --rollouts 64 --learned "$tmp/learned/results.json")
-  random=$(grep 'single thread' <<<"$ours" | awk '{print $3}')
-  learned=$(grep 'learned actions' <<<"$ours" | sed -E 's/.*, ([0-9.]+) rollouts\/s.*/\1/')
-  line="round $r: causal-probe $random rollouts/s per core (random actions), $learned (learned actions, touching)"
+  line="round $r:"
+  for physics in accurate fast; do
+    ours=$(taskset -c "$cpu" "$bin" bench --physics "$physics" --rollouts 64 --learned "$tmp/learned/results.json")
+    random=$(grep 'single thread' <<<"$ours" | awk '{print $3}')
+    learned=$(grep 'learned actions' <<<"$ours" | rate)
+    eval "random_$physics=$random learned_$physics=$learned"
+    line="$line causal-probe --physics $physics $random rollouts/s per core (random actions), $learned (learned actions, touching);"
+  done
   if [ -n "$mj" ]; then
     theirs=$(cd "$mj" && taskset -c "$cpu" .venv/bin/python bench.py bench --xml scene_pairs.xml --loop-rollouts 0 --threads 1 --repeat 1 2>&1 | grep 'mujoco.rollout, nthread=1')
-    rate=$(sed -E 's/.*-> ([0-9.]+) rollouts\/s.*/\1/' <<<"$theirs")
-    line="$line; MuJoCo $rate: MuJoCo / causal-probe = x$(python3 -c "print(f'{$rate/$random:.2f}')") (random), x$(python3 -c "print(f'{$rate/$learned:.2f}')") (learned)"
+    mjrate=$(sed -E 's/.*-> ([0-9.]+) rollouts\/s.*/\1/' <<<"$theirs")
+    line="$line MuJoCo $mjrate. MuJoCo / causal-probe, learned: x$(python3 -c "print(f'{$mjrate/$learned_accurate:.2f}')") accurate, x$(python3 -c "print(f'{$mjrate/$learned_fast:.2f}')") fast; random: x$(python3 -c "print(f'{$mjrate/$random_accurate:.2f}')"), x$(python3 -c "print(f'{$mjrate/$random_fast:.2f}')")"
   fi
   echo "$line"
 done

@@ -15,6 +15,14 @@ pub fn scenario(factor: Factor) -> Scenario {
     }
 }
 
+/// A case's shipped scenario with the accurate physics (`--physics accurate`); the shipped
+/// files have the fast one. The physical validation tests (S-1 to S-5) check both.
+pub fn accurate_scenario(factor: Factor) -> Scenario {
+    let mut s = scenario(factor);
+    s.world.accurate_physics();
+    s
+}
+
 /// A scenario resolved into its run configuration.
 pub fn config(s: &Scenario) -> RunConfig {
     match s.clone().resolve() {

@@ -4,9 +4,9 @@
 use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::{Action, TrialPlan};
-use causal_probe_sim::scenario::Factor;
+use causal_probe_sim::scenario::{Factor, Scenario};
 use causal_probe_sim::world::EnvParams;
-use causal_probe_tests::{Recorder, scenario, spec};
+use causal_probe_tests::{Recorder, accurate_scenario, scenario, spec};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -16,7 +16,16 @@ fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
 
 #[test]
 fn starts_at_the_start_and_follows_straight_segments() {
-    let s = scenario(Factor::Mass);
+    starts_at_the_start_and_follows_straight_segments_on(scenario(Factor::Mass));
+}
+
+/// The same check on the accurate physics (`--physics accurate`).
+#[test]
+fn starts_at_the_start_and_follows_straight_segments_accurate_physics() {
+    starts_at_the_start_and_follows_straight_segments_on(accurate_scenario(Factor::Mass));
+}
+
+fn starts_at_the_start_and_follows_straight_segments_on(s: Scenario) {
     let spec = spec(&causal_probe_tests::config(&s));
     let config = causal_probe_tests::config(&s);
     let (arm, exec) = (config.arm(spec.asset.arm), config.exec());

@@ -3,13 +3,22 @@
 //! (cube-ground) and 0.5 (arm-cube).
 use causal_probe_core::hal::{ControlClock, TrialSetup};
 use causal_probe_core::ik;
-use causal_probe_sim::scenario::Factor;
+use causal_probe_sim::scenario::{Factor, Scenario};
 use causal_probe_sim::world::{EnvParams, World};
-use causal_probe_tests::{scenario, spec};
+use causal_probe_tests::{accurate_scenario, scenario, spec};
 
 #[test]
 fn sliding_cube_decelerates_at_mu_g() {
-    let s = scenario(Factor::Friction);
+    sliding_cube_decelerates_at_mu_g_on(scenario(Factor::Friction));
+}
+
+/// The same check on the accurate physics (`--physics accurate`).
+#[test]
+fn sliding_cube_decelerates_at_mu_g_accurate_physics() {
+    sliding_cube_decelerates_at_mu_g_on(accurate_scenario(Factor::Friction));
+}
+
+fn sliding_cube_decelerates_at_mu_g_on(s: Scenario) {
     let spec = spec(&causal_probe_tests::config(&s));
     let arm = spec.asset.arm;
     let start = ik::solve(&arm, &causal_probe_core::Vec3::new(1.0, 0.0, 0.3), &Default::default()).unwrap();
@@ -54,8 +63,17 @@ fn sliding_cube_decelerates_at_mu_g() {
 
 #[test]
 fn arm_cube_friction_is_half_whatever_mu() {
+    arm_cube_friction_is_half_whatever_mu_on(scenario(Factor::Friction));
+}
+
+/// The same check on the accurate physics (`--physics accurate`).
+#[test]
+fn arm_cube_friction_is_half_whatever_mu_accurate_physics() {
+    arm_cube_friction_is_half_whatever_mu_on(accurate_scenario(Factor::Friction));
+}
+
+fn arm_cube_friction_is_half_whatever_mu_on(s: Scenario) {
     use causal_probe_core::trajectory::{Action, TrialPlan};
-    let s = scenario(Factor::Friction);
     let spec = spec(&causal_probe_tests::config(&s));
     let (arm, exec) = (spec.asset.arm, causal_probe_tests::config(&s).exec());
     // Press the end effector down onto the cube's top face and look at the contact.

@@ -2,15 +2,24 @@
 //! 0.5 degrees and the servo torque never exceeds the joint's limit.
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::{Action, TrialPlan};
-use causal_probe_sim::scenario::Factor;
+use causal_probe_sim::scenario::{Factor, Scenario};
 use causal_probe_sim::world::EnvParams;
-use causal_probe_tests::{Recorder, scenario, spec};
+use causal_probe_tests::{Recorder, accurate_scenario, scenario, spec};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 #[test]
 fn random_actions_respect_ranges_and_torque_limits() {
-    let s = scenario(Factor::Mass);
+    random_actions_respect_ranges_and_torque_limits_on(scenario(Factor::Mass));
+}
+
+/// The same check on the accurate physics (`--physics accurate`).
+#[test]
+fn random_actions_respect_ranges_and_torque_limits_accurate_physics() {
+    random_actions_respect_ranges_and_torque_limits_on(accurate_scenario(Factor::Mass));
+}
+
+fn random_actions_respect_ranges_and_torque_limits_on(s: Scenario) {
     let spec = spec(&causal_probe_tests::config(&s));
     let config = causal_probe_tests::config(&s);
     let (arm, exec) = (config.arm(spec.asset.arm), config.exec());

@@ -1,15 +1,24 @@
 //! Checks that with one fixed striking action a 25 kg cube ends farther than a 50 kg one.
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::{Action, TrialPlan};
-use causal_probe_sim::scenario::Factor;
+use causal_probe_sim::scenario::{Factor, Scenario};
 use causal_probe_sim::world::{EnvParams, World};
-use causal_probe_tests::{scenario, spec};
+use causal_probe_tests::{accurate_scenario, scenario, spec};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 #[test]
 fn lighter_cube_travels_farther() {
-    let s = scenario(Factor::Mass);
+    lighter_cube_travels_farther_on(scenario(Factor::Mass));
+}
+
+/// The same check on the accurate physics (`--physics accurate`).
+#[test]
+fn lighter_cube_travels_farther_accurate_physics() {
+    lighter_cube_travels_farther_on(accurate_scenario(Factor::Mass));
+}
+
+fn lighter_cube_travels_farther_on(s: Scenario) {
     let spec = spec(&causal_probe_tests::config(&s));
     let config = causal_probe_tests::config(&s);
     let (arm, exec) = (config.arm(spec.asset.arm), config.exec());

@@ -14,6 +14,15 @@ pub enum Profile {
     Paper,
 }
 
+/// Physics settings over the scenario file's `[world]` (docs/performance.md, S-14).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Physics {
+    /// One solver iteration per tick with speculative joint limits (the shipped files').
+    Fast,
+    /// Rapier's 4 solver iterations per tick and its released joint limits (about x2 slower).
+    Accurate,
+}
+
 #[derive(clap::Args, Clone)]
 pub struct ScenarioArgs {
     /// Test case (its scenario file in assets/scenarios).
@@ -25,6 +34,9 @@ pub struct ScenarioArgs {
     /// Sensor profile.
     #[arg(long, value_enum, default_value = "default")]
     pub profile: Profile,
+    /// Physics settings over the scenario file's (default: the file's, fast when shipped).
+    #[arg(long, value_enum)]
+    pub physics: Option<Physics>,
     /// Turn off the exact speed shortcut (untouched rollouts answered from a cube-only world).
     #[arg(long)]
     pub no_shortcuts: bool,
@@ -106,6 +118,11 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs) -> Result<RunConfig, St
     }
     if a.no_shortcuts {
         s.world.share_untouched = false;
+    }
+    match a.physics {
+        Some(Physics::Fast) => s.world.fast_physics(),
+        Some(Physics::Accurate) => s.world.accurate_physics(),
+        None => {}
     }
     if a.profile == Profile::Paper {
         s.paper_faithful();

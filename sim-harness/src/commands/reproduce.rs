@@ -78,6 +78,7 @@ pub fn row_scenario(
         case,
         scenario: None,
         profile,
+        physics: None,
         no_shortcuts: false,
         faults: Vec::new(),
     };

@@ -61,8 +61,11 @@ pub struct WorldConfig {
     pub servo_stiffness: [f64; 3],
     /// Servo derivative gain per joint (N m s / rad).
     pub servo_damping: [f64; 3],
-    /// Solver iterations of the physics engine.
+    /// Solver iterations of the physics engine (rapier's substeps per tick).
     pub solver_iterations: usize,
+    /// Joint limits act before they are crossed (a speculative constraint, vendor/README.md)
+    /// rather than once crossed: what lets one solver iteration hold the joint ranges.
+    pub speculative_joint_limits: bool,
     /// A trial whose object leaves this distance (m) from its start is a failed trial.
     pub escape_distance: f64,
     /// A body slower than this (m/s) ...
@@ -91,13 +94,35 @@ impl Default for WorldConfig {
             urdf: PathBuf::from("../arm.urdf"),
             servo_stiffness: [30_000.0, 30_000.0, 12_000.0],
             servo_damping: [1_500.0, 1_500.0, 600.0],
-            solver_iterations: 4,
+            solver_iterations: Self::FAST_SOLVER_ITERATIONS,
+            speculative_joint_limits: true,
             escape_distance: 50.0,
             sleep_linear: 0.002,
             sleep_angular: 0.005,
             sleep_after: 0.25,
             share_untouched: true,
         }
+    }
+}
+
+impl WorldConfig {
+    /// Solver iterations of the fast physics (the default; docs/performance.md).
+    pub const FAST_SOLVER_ITERATIONS: usize = 1;
+    /// Solver iterations of the accurate physics (rapier's default, this project's before).
+    pub const ACCURATE_SOLVER_ITERATIONS: usize = 4;
+
+    /// Switches to the fast physics (the shipped default): one solver iteration per tick,
+    /// with speculative joint limits so that the joints still hold their ranges (S-4).
+    pub fn fast_physics(&mut self) {
+        self.solver_iterations = Self::FAST_SOLVER_ITERATIONS;
+        self.speculative_joint_limits = true;
+    }
+
+    /// Switches to the accurate physics: rapier's 4 solver iterations per tick and its
+    /// released joint limits (the physics of results before the fast one, S-14).
+    pub fn accurate_physics(&mut self) {
+        self.solver_iterations = Self::ACCURATE_SOLVER_ITERATIONS;
+        self.speculative_joint_limits = false;
     }
 }
 

@@ -15,6 +15,7 @@ impl World {
         physics.gravity = Vector::new(0.0, 0.0, -self.env.gravity);
         physics.integration_parameters.dt = (1.0 / sc.trial.rate_hz) as f32;
         physics.integration_parameters.num_solver_iterations = w.solver_iterations;
+        physics.integration_parameters.speculative_joint_limits = w.speculative_joint_limits;
         // Ground: top face at z = 0. All contacts multiply friction, so cube-ground = 1 * mu and
         // arm-cube = arm_friction * 1 exactly.
         let ground = physics
