@@ -141,3 +141,17 @@ where
     };
     exec.execute(rig, action, noise, out, &mut causal_probe_core::fault::FaultCounts::default())
 }
+
+/// The last sample of `action` run once on a fresh world of `env` (sensor noise seeded 0).
+pub fn last_sample(config: &RunConfig, spec: &WorldSpec, env: EnvParams, action: &causal_probe_core::trajectory::Action<3>) -> [f32; 3] {
+    use rand_core::SeedableRng;
+    let (arm, exec) = (config.arm(spec.asset.arm), config.exec());
+    let mut w = World::new(spec.clone(), env);
+    let mut series = causal_probe_core::series::Series::<50>::new();
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
+    let plan = causal_probe_core::trajectory::TrialPlan::default();
+    if let Err(e) = execute(&mut w, &arm, &plan, &exec, action, &mut rng, &mut series) {
+        panic!("trial failed: {e:?}");
+    }
+    series.samples().last().copied().unwrap_or_default()
+}

@@ -3,10 +3,9 @@
 //! rapier's 4 iterations, its released limits) does. Over random actions that touch the cube
 //! (25 and 50 kg, mu 0.5), the cube's final displacement under the two correlates and agrees in
 //! the mean; S-1 to S-5 themselves run on both physics in their own files.
-use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::{Action, TrialPlan};
+use causal_probe_core::trajectory::Action;
 use causal_probe_sim::scenario::{Factor, Scenario};
-use causal_probe_sim::world::{EnvParams, World};
+use causal_probe_sim::world::EnvParams;
 use causal_probe_tests::{accurate_scenario, scenario, spec};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -15,23 +14,16 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 fn displacements(s: &Scenario, actions: &[Action<3>]) -> Vec<f32> {
     let config = causal_probe_tests::config(s);
     let spec = spec(&config);
-    let (arm, exec) = (config.arm(spec.asset.arm), config.exec());
     let start = s.world.cube_start;
     let mut out = Vec::new();
     for (k, action) in actions.iter().enumerate() {
         let mass = if k % 2 == 0 { 25.0 } else { 50.0 };
-        let mut w = World::new(
-            spec.clone(),
-            EnvParams {
-                mass,
-                friction: 0.5,
-                gravity: 3.721,
-            },
-        );
-        let mut series = Series::<50>::new();
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        causal_probe_tests::execute(&mut w, &arm, &TrialPlan::default(), &exec, action, &mut rng, &mut series).unwrap();
-        let end = series.samples().last().copied().unwrap_or_default();
+        let env = EnvParams {
+            mass,
+            friction: 0.5,
+            gravity: 3.721,
+        };
+        let end = causal_probe_tests::last_sample(&config, &spec, env, action);
         out.push(((end[0] as f64 - start[0]).hypot(end[1] as f64 - start[1])) as f32);
     }
     out
