@@ -133,3 +133,28 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs) -> Result<RunConfig, St
     // Flags override the file: validate again, naming the flag's field.
     s.resolve().map_err(|e| format!("{e} (after command-line flags)"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world_physics(physics: Option<Physics>) -> (usize, bool) {
+        let a = ScenarioArgs {
+            case: Factor::Mass,
+            scenario: None,
+            profile: Profile::Default,
+            physics,
+            no_shortcuts: false,
+            faults: Vec::new(),
+        };
+        let c = load_scenario(&a, &LearningArgs::default()).unwrap();
+        (c.world.solver_iterations, c.world.speculative_joint_limits)
+    }
+
+    #[test]
+    fn physics_flag_sets_both_world_fields_and_absent_keeps_the_file() {
+        assert_eq!(world_physics(None), (1, true), "shipped files: the fast physics");
+        assert_eq!(world_physics(Some(Physics::Fast)), (1, true));
+        assert_eq!(world_physics(Some(Physics::Accurate)), (4, false));
+    }
+}
