@@ -26,19 +26,21 @@ fi
 # Learned actions to time: one short learning run (mass, 10 actions x 4 iterations, 2 seeds).
 "$bin" run --case mass --actions 10 --iterations 4 --seeds 2 --out "$tmp/learned" > /dev/null
 rate() { sed -E 's/.*, ([0-9.]+) rollouts\/s.*/\1/'; }
+ratio() { python3 -c "print(f'x{$1 / $2:.2f}')"; }
+declare -A random_rate learned_rate
 for r in $(seq "$rounds"); do
   line="round $r:"
   for physics in accurate fast; do
     ours=$(taskset -c "$cpu" "$bin" bench --physics "$physics" --rollouts 64 --learned "$tmp/learned/results.json")
     random=$(grep 'single thread' <<<"$ours" | awk '{print $3}')
     learned=$(grep 'learned actions' <<<"$ours" | rate)
-    eval "random_$physics=$random learned_$physics=$learned"
+    random_rate[$physics]=$random; learned_rate[$physics]=$learned
     line="$line causal-probe --physics $physics $random rollouts/s per core (random actions), $learned (learned actions, touching);"
   done
   if [ -n "$mj" ]; then
     theirs=$(cd "$mj" && taskset -c "$cpu" .venv/bin/python bench.py bench --xml scene_pairs.xml --loop-rollouts 0 --threads 1 --repeat 1 2>&1 | grep 'mujoco.rollout, nthread=1')
     mjrate=$(sed -E 's/.*-> ([0-9.]+) rollouts\/s.*/\1/' <<<"$theirs")
-    line="$line MuJoCo $mjrate. MuJoCo / causal-probe, learned: x$(python3 -c "print(f'{$mjrate/$learned_accurate:.2f}')") accurate, x$(python3 -c "print(f'{$mjrate/$learned_fast:.2f}')") fast; random: x$(python3 -c "print(f'{$mjrate/$random_accurate:.2f}')"), x$(python3 -c "print(f'{$mjrate/$random_fast:.2f}')")"
+    line="$line MuJoCo $mjrate. MuJoCo / causal-probe, learned: $(ratio "$mjrate" "${learned_rate[accurate]}") accurate, $(ratio "$mjrate" "${learned_rate[fast]}") fast; random: $(ratio "$mjrate" "${random_rate[accurate]}"), $(ratio "$mjrate" "${random_rate[fast]}")"
   fi
   echo "$line"
 done

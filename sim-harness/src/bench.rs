@@ -399,6 +399,24 @@ pub(crate) fn check_batch(n: usize, series: usize, classes: usize, outcomes: usi
     Ok(())
 }
 
+/// A trial's status from its result: a configuration error ends the batch (`Err`); any other
+/// failure is the trial's, kept as the bench's last failure.
+pub(crate) fn trial_status(
+    env: usize,
+    result: Result<(), TrialError<SimError>>,
+    last_failure: &mut Option<BenchError>,
+) -> Result<TrialStatus, BenchError> {
+    match result {
+        Ok(()) => Ok(TrialStatus::Ok),
+        Err(e) if hal::Error::kind(&e).is_config() => Err(BenchError { env: Some(env), error: e }),
+        Err(e) => {
+            let kind = hal::Error::kind(&e);
+            *last_failure = Some(BenchError { env: Some(env), error: e });
+            Ok(TrialStatus::Failed(kind))
+        }
+    }
+}
+
 /// A draw has at least two environments (one per class).
 pub(crate) fn check_draw(count: usize) -> Result<(), BenchError> {
     if count < 2 {
@@ -432,15 +450,7 @@ impl Environments for SimBench {
         let results = self.run_all(action, series, run);
         for (i, ((r, _, faults), o)) in results.into_iter().zip(outcomes.iter_mut()).enumerate() {
             o.faults = faults;
-            o.status = match r {
-                Ok(_) => TrialStatus::Ok,
-                Err(e) if hal::Error::kind(&e).is_config() => return Err(BenchError { env: Some(i), error: e }),
-                Err(e) => {
-                    let kind = hal::Error::kind(&e);
-                    self.last_failure = Some(BenchError { env: Some(i), error: e });
-                    TrialStatus::Failed(kind)
-                }
-            };
+            o.status = trial_status(i, r.map(|_| ()), &mut self.last_failure)?;
         }
         Ok(())
     }

@@ -4,13 +4,13 @@
 //! plant's truth), so the same seed gives the same bits as `run`.
 
 use super::transport::Connector;
-use crate::bench::{BenchError, Environment, SimBench, check_batch, check_draw};
+use crate::bench::{BenchError, Environment, SimBench, check_batch, check_draw, trial_status};
 use crate::inject::Injected;
 use crate::runner::Bench;
 use crate::scenario::RunConfig;
 use crate::world::{EnvParams, SimError};
 use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{self, Environments, ObjectSelect, TrialOutcome, TrialStatus};
+use causal_probe_core::hal::{self, Environments, ObjectSelect, TrialOutcome};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::{Executor, TrialError};
@@ -173,16 +173,8 @@ impl Environments for LinkBench<'_> {
             self.rollouts += 1;
             self.log_faults(i);
             *c = self.envs.get(i).map(|e| e.class);
-            o.status = match result {
-                Ok(()) => TrialStatus::Ok,
-                Err(e) if hal::Error::kind(&e).is_config() => return Err(BenchError { env: Some(i), error: e }),
-                Err(e) => {
-                    let kind = hal::Error::kind(&e);
-                    self.last_failure = Some(BenchError { env: Some(i), error: e });
-                    TrialStatus::Failed(kind)
-                }
-            };
             o.faults = faults;
+            o.status = trial_status(i, result, &mut self.last_failure)?;
         }
         Ok(())
     }
