@@ -36,6 +36,11 @@ rodata_app=$(size -A target/nostd/flight_app | awk '$1 == ".rodata" {print $2}')
 app_out=$(target/nostd/flight_app)
 c_stack=$(echo "$app_out" | awk '/stack high-water/ {print $(NF-1)}')
 cross=$(scripts/cross_targets.sh --markdown)
+# The firmware on the emulated Cortex-M7: its sizes and the figures of a learning run there
+# (scripts/firmware.sh runs it; about 5 minutes).
+fw_json=target/firmware/runs/target/target.json
+[ -f "$fw_json" ] || scripts/firmware.sh
+firmware=$(python3 scripts/target_table.py target/firmware/thumbv7em-none-eabihf/release/causal-probe-firmware "$fw_json")
 {
   echo "# Resource budget of the core"
   echo
@@ -109,6 +114,16 @@ cross=$(scripts/cross_targets.sh --markdown)
   echo "link's \`--gc-sections\` (an upper bound of what a flight image links of it)."
   echo
   echo "$cross"
+  echo
+  echo "## On the Cortex-M7 (the firmware, \`mps2-an500\` under \`qemu-system-arm\`)"
+  echo
+  echo "The learner as bare-metal firmware (\`core/firmware\`, docs/target.md), learning over the"
+  echo "board's UART against the simulated plant (4 actions x 3 iterations x 8 environments, 64"
+  echo "held-out): flash and RAM of the linked image (\`size -A\`), the painted stack's high-water"
+  echo "mark over the whole run, and instructions per call (SysTick under QEMU \`-icount\`, waits for"
+  echo "the link excluded), at 300 MHz taken as one instruction per cycle."
+  echo
+  echo "$firmware"
   echo
   echo "Zero heap: \`tests/tests/no_heap.rs\` counts allocations during a whole learner run (0). The"
   echo "no_std build: the C API library \`core/ffi\` (\`.ci/run\`)."

@@ -23,6 +23,7 @@ pub type JointAngles = [f32; 3];
 
 /// One joint's range and actuator limit.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct JointLimit {
     /// Lowest angle (rad).
     pub lower: f32,
@@ -53,6 +54,7 @@ impl JointLimit {
 
 /// Kinematic model of the arm: everything IK and trajectory execution need.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ArmModel {
     /// Height of the azimuth and shoulder axes above the ground (m).
     pub base_height: f32,
@@ -136,7 +138,18 @@ pub enum ArmError {
     },
     /// Upper arm and forearm of equal length make the shoulder a singular reachable point.
     EqualLinks,
+    /// A length beyond [`MAX_LENGTH`] (its squares and sums would leave `f32`'s range).
+    TooLong {
+        /// The field's name.
+        field: &'static str,
+        /// Its value (m).
+        value: f32,
+    },
 }
+
+/// Largest length or height of an arm model (m): 10 km, far beyond any arm, and small enough
+/// that every sum and square the kinematics form stays finite.
+pub const MAX_LENGTH: f32 = 1.0e4;
 
 impl core::fmt::Display for ArmError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
@@ -154,6 +167,7 @@ impl core::fmt::Display for ArmError {
                 JOINT_NAMES.get(*joint).copied().unwrap_or("?")
             ),
             Self::EqualLinks => write!(f, "upper arm and forearm must differ in length"),
+            Self::TooLong { field, value } => write!(f, "arm field `{field}` is {value} m: at most {MAX_LENGTH} m in magnitude"),
         }
     }
 }
@@ -176,6 +190,9 @@ impl ArmModel {
         for (field, value) in fields {
             if !value.is_finite() {
                 return Err(ArmError::NonFinite { field, value });
+            }
+            if field != "max_effector_speed" && value.abs() > MAX_LENGTH {
+                return Err(ArmError::TooLong { field, value });
             }
         }
         for (field, value) in [
@@ -303,5 +320,39 @@ mod tests {
         let mut arm = ArmModel::default();
         arm.forearm = arm.upper_arm;
         assert_eq!(arm.validate(), Err(ArmError::EqualLinks));
+    }
+
+    #[test]
+    fn regression_an_arm_of_f32_max_lengths_is_refused_not_solved_to_infinity() {
+        // Found by the property test `arm_validate_then_ik`: base height and forearm of
+        // f32::MAX passed validation, and IK reached a point at infinity.
+        let arm = ArmModel {
+            base_height: f32::MAX,
+            forearm: f32::MAX,
+            ..ArmModel::default()
+        };
+        assert_eq!(
+            arm.validate(),
+            Err(ArmError::TooLong {
+                field: "base_height",
+                value: f32::MAX
+            })
+        );
+        let arm = ArmModel {
+            ground_height: -2.0e4,
+            ..ArmModel::default()
+        };
+        assert!(matches!(
+            arm.validate(),
+            Err(ArmError::TooLong {
+                field: "ground_height",
+                ..
+            })
+        ));
+        let arm = ArmModel {
+            base_height: MAX_LENGTH * 0.5,
+            ..ArmModel::default()
+        };
+        assert!(arm.validate().is_ok());
     }
 }

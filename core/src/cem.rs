@@ -12,6 +12,7 @@ use rand_core::Rng;
 
 /// Options of the cross-entropy method.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CemOptions {
     /// Lower bound of every action entry (m).
     pub low: f32,

@@ -285,6 +285,7 @@ impl MonitorLimits {
 
 /// The bounded responses of one trial.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FaultPolicy {
     /// Object samples in a row (missing or implausible) bridged with the last good one; one
     /// more fails the trial. At most [`MAX_BRIDGE`].

@@ -17,6 +17,7 @@ const TAU: f32 = core::f32::consts::TAU;
 
 /// Options of the IK solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct IkOptions {
     /// Slack (m, and rad for angles) when deciding that a target is reachable as it is.
     pub tolerance: f32,

@@ -86,6 +86,8 @@ pub mod reference {
     pub const ACTIONS: usize = 60;
     /// Most CEM iterations.
     pub const ITERATIONS: usize = 20;
+    /// Held-out environments the final action is scored on (at most).
+    pub const HELDOUT: usize = 64;
     /// Clusters (k).
     pub const CLUSTERS: usize = 2;
 }

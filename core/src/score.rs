@@ -10,6 +10,7 @@ use libm::sqrtf;
 
 /// How well one action separated its environments.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Score {
     /// Reward `(1 - alpha) F + alpha S`, or `S` alone when the true classes are unknown.
     pub reward: f32,

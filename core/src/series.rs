@@ -130,6 +130,7 @@ impl<const T: usize> Series<T> {
 
 /// The position sensor: optional Gaussian noise, then rounding to the resolution.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SensorModel {
     /// Resolution (m): each coordinate is rounded to the nearest multiple. 0 = exact.
     pub resolution: f32,

@@ -72,6 +72,7 @@ impl<const W: usize> Action<W> {
 
 /// Timing and start of a trial (docs/scenario.md, "An action and a trial").
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TrialPlan {
     /// End-effector start (m).
     pub start: [f32; 3],

@@ -230,7 +230,7 @@ impl SimBench {
     /// The sensor-noise generator of one environment's rollout number `run` (the flight side
     /// of a HIL link seeds its trials the same way, from the plant's truth).
     pub fn noise(env: &Environment, run: u64) -> Xoshiro256PlusPlus {
-        Xoshiro256PlusPlus::seed_from_u64(env.seed ^ run.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        causal_probe_link::trial_noise(env.seed, run)
     }
 
     /// A full rollout (retried after faults, with injected faults when configured), whether

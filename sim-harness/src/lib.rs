@@ -45,7 +45,7 @@ pub const ACTIONS: usize = reference::ACTIONS;
 /// Iterations.
 pub const ITERATIONS: usize = reference::ITERATIONS;
 /// Held-out environments.
-pub const HELDOUT: usize = 64;
+pub const HELDOUT: usize = reference::HELDOUT;
 
 /// The learner at this build's capacities.
 pub type SimLearner = causal_probe_core::learner::Learner<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, ITERATIONS>;

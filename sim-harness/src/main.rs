@@ -6,7 +6,7 @@ mod commands;
 
 use causal_probe_sim::output;
 use clap::{Parser, Subcommand};
-use commands::{bench, budget as budget_cmd, classify, flight, plant, reproduce, run};
+use commands::{bench, budget as budget_cmd, classify, flight, plant, reproduce, run, target};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -39,6 +39,9 @@ enum Command {
     Plant(plant::PlantArgs),
     /// Run the learner over a HIL link to a plant; writes the same outputs as `run`.
     Flight(flight::FlightArgs),
+    /// Run the flight firmware on an emulated Cortex-M7 (qemu-system-arm) against the simulated
+    /// plant; writes the same outputs as `run`, and target.json with its budget there.
+    Target(target::TargetArgs),
 }
 
 /// On SIGINT or SIGTERM: wait for the file being written, say how to go on (for a command
@@ -79,6 +82,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench::execute(&a),
         Command::Plant(a) => plant::execute(&a),
         Command::Flight(a) => flight::execute(&a),
+        Command::Target(a) => target::execute(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -21,7 +21,7 @@ pub enum LinkIoError<E> {
 }
 
 /// Counts of a link's traffic and faults, on one side.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct LinkStats {
     /// Frames sent.
     pub frames_out: u64,

@@ -50,18 +50,43 @@ pub fn encode<M: Serialize>(seq: u16, msg: &M, out: &mut [u8; MAX_FRAME]) -> Res
     n.checked_add(1).ok_or(FrameError::Encode)
 }
 
+/// COBS decoding in place, up to the first zero; the decoded length, `None` for a malformed
+/// frame. The same decoding as the `cobs` crate's, written here because its decoder indexes
+/// where the firmware's link-time no-panic proof cannot see that it stays in bounds.
+fn unstuff(buf: &mut [u8]) -> Option<usize> {
+    if buf.is_empty() {
+        return None;
+    }
+    let end = buf.iter().position(|b| *b == 0).unwrap_or(buf.len());
+    let (mut src, mut dst) = (0usize, 0usize);
+    while src < end {
+        let code = *buf.get(src)?;
+        let block_end = src.checked_add(usize::from(code)).filter(|e| *e <= end)?;
+        src = src.saturating_add(1);
+        while src < block_end {
+            let b = *buf.get(src)?;
+            *buf.get_mut(dst)? = b;
+            (src, dst) = (src.saturating_add(1), dst.saturating_add(1));
+        }
+        if code != 0xFF && src < end {
+            *buf.get_mut(dst)? = 0;
+            dst = dst.saturating_add(1);
+        }
+    }
+    Some(dst)
+}
+
 /// Decodes one frame (`frame` without its delimiter, decoded in place) into its sequence
 /// number and message.
 ///
 /// # Errors
 /// [`FrameError::Malformed`], [`FrameError::Crc`] or [`FrameError::Decode`].
 pub fn decode<M: for<'de> Deserialize<'de>>(frame: &mut [u8]) -> Result<(u16, M), FrameError> {
-    let n = cobs::decode_in_place(frame).map_err(|_| FrameError::Malformed)?;
+    let n = unstuff(frame).ok_or(FrameError::Malformed)?;
     let body_end = n.checked_sub(4).filter(|e| *e >= 2).ok_or(FrameError::Malformed)?;
     let raw = frame.get(..n).ok_or(FrameError::Malformed)?;
     let (body, crc) = raw.split_at(body_end);
-    let mut crc_bytes = [0u8; 4];
-    crc_bytes.copy_from_slice(crc);
+    let crc_bytes = <[u8; 4]>::try_from(crc).map_err(|_| FrameError::Malformed)?;
     if CRC32.checksum(body) != u32::from_le_bytes(crc_bytes) {
         return Err(FrameError::Crc);
     }
@@ -129,8 +154,14 @@ impl FrameBuffer {
             _ => Err(FrameError::TooLong),
         };
         let next = end.saturating_add(1);
-        self.buf.copy_within(next..self.len, 0);
-        self.len = self.len.saturating_sub(next);
+        let rest = self.len.saturating_sub(next);
+        for i in 0..rest {
+            let b = self.buf.get(i.saturating_add(next)).copied().unwrap_or(0);
+            if let Some(d) = self.buf.get_mut(i) {
+                *d = b;
+            }
+        }
+        self.len = rest;
         result
     }
 }
@@ -147,6 +178,38 @@ mod tests {
         assert!(!f[..n - 1].contains(&0), "COBS leaves no zero inside a frame");
         let (seq, back): (u16, M) = decode(&mut f[..n - 1]).unwrap();
         assert_eq!((seq, back), (7, m));
+    }
+
+    #[test]
+    fn unstuff_decodes_as_the_cobs_crate_does() {
+        // Random buffers, short and long, with few and many zeros: the same verdict and bytes.
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for case in 0..20_000 {
+            let len = (next() % 80) as usize;
+            let zeros = case % 7;
+            let mut buf = [0u8; 80];
+            for b in &mut buf[..len] {
+                *b = if next() % 8 < zeros { 0 } else { next() as u8 };
+            }
+            let mut theirs = buf;
+            let expected = cobs::decode_in_place(&mut theirs[..len]).ok();
+            let got = unstuff(&mut buf[..len]);
+            assert_eq!(got, expected, "case {case}: {:?}", &theirs[..len]);
+            if let Some(n) = got {
+                assert_eq!(buf[..n], theirs[..n], "case {case}");
+            }
+        }
+        for m in [Request::Tick, Request::Draw { count: 300 }] {
+            let mut f = [0u8; MAX_FRAME];
+            let n = encode(7, &m, &mut f).unwrap();
+            assert_eq!(decode::<Request>(&mut f[..n - 1]).unwrap(), (7, m));
+        }
     }
 
     #[test]

@@ -12,6 +12,8 @@
 //! | [`endpoint`] | one end of a link: framed send and receive, traffic and fault counts |
 //! | [`rig`] | the flight side: the core's HAL traits over the link |
 //! | [`plant`] | the plant's side: requests to calls on a [`plant::Plant`], sequence checks |
+//! | [`batch`] | the batch interface over the rig: an action's trials in turn, with the plant's noise seeds |
+//! | [`session`] | a session on a flight computer: its configuration, report and resume state |
 //!
 //! docs/hil.md describes the protocol, its fault handling and its measured cost.
 #![no_std]
@@ -31,12 +33,15 @@
     )
 )]
 
+pub mod batch;
 pub mod endpoint;
 pub mod frame;
 pub mod plant;
 pub mod protocol;
 pub mod rig;
+pub mod session;
 
+pub use batch::{LinkBatch, LinkTrial, trial_noise};
 pub use endpoint::{Endpoint, LinkIoError, LinkStats};
 pub use plant::{Dispatcher, Event, Plant};
 pub use protocol::{Reply, Request, Snapshot, Truth, VERSION};

@@ -173,6 +173,28 @@ impl<L: Read + Write> LinkRig<L> {
         }
     }
 
+    /// The run's object draws so far, as the replay after a handshake repeats them: (count,
+    /// times) pairs and how many are in use. Kept with a checkpoint, they let a flight
+    /// computer that restarted put the plant back where it was ([`LinkRig::resume`]).
+    pub fn draw_log(&self) -> ([(u16, u32); DRAW_RUNS], usize) {
+        (self.draws, self.draw_runs)
+    }
+
+    /// Continues the run of `seed` after a restart of this side: the next call shakes hands
+    /// and replays `draws` (from [`LinkRig::draw_log`]); no object is presented.
+    ///
+    /// # Errors
+    /// [`LinkError::Capacity`] when `runs` exceeds [`DRAW_RUNS`].
+    pub fn resume(&mut self, seed: u64, draws: [(u16, u32); DRAW_RUNS], runs: usize) -> Result<(), LinkError<L::Error>> {
+        if runs > DRAW_RUNS {
+            return Err(LinkError::Capacity);
+        }
+        self.seed = Some(seed);
+        (self.draws, self.draw_runs) = (draws, runs);
+        (self.presented, self.truth, self.state, self.synced) = (None, None, None, false);
+        Ok(())
+    }
+
     fn next_seq(&mut self) -> u16 {
         self.seq = self.seq.wrapping_add(1);
         self.seq

@@ -12,6 +12,7 @@ use rand_core::Rng;
 
 /// Options of [`fit`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct KMeansOptions {
     /// Independent k-means++ starts; the lowest inertia is kept.
     pub restarts: u32,

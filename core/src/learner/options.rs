@@ -8,6 +8,7 @@ use core::convert::Infallible;
 
 /// Options of the learning loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct LearnerOptions {
     /// CEM iterations to run (at most the capacity `I`).
     pub iterations: usize,

@@ -29,6 +29,7 @@ const LIMITER_STEPS: u32 = 24;
 
 /// Options of trial execution.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ExecOptions {
     /// IK options.
     pub ik: IkOptions,

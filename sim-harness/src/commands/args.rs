@@ -81,6 +81,9 @@ pub struct LearningArgs {
     /// Score the best K actions of each iteration again on fresh environments (0 = off).
     #[arg(long)]
     pub rescore: Option<usize>,
+    /// Held-out environments the final action is scored on (even, 2-64).
+    #[arg(long)]
+    pub heldout: Option<usize>,
 }
 
 /// `n thing` or `n things`.
@@ -121,6 +124,9 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs, faults: &FaultArgs) -> 
     if let Some(v) = l.rescore {
         s.learning.rescore = v;
     }
+    if let Some(v) = l.heldout {
+        s.learning.heldout_environments = v;
+    }
     if a.no_shortcuts {
         s.world.share_untouched = false;
     }
@@ -151,6 +157,7 @@ fn flag_of(field: &str, l: &LearningArgs) -> Option<&'static str> {
         "learning.environments" => set("--envs", l.envs.is_some()),
         "learning.first_actions" => set("--first-actions", l.first_actions.is_some()),
         "learning.rescore" => set("--rescore", l.rescore.is_some()),
+        "learning.heldout_environments" => set("--heldout", l.heldout.is_some()),
         _ => None,
     }
 }

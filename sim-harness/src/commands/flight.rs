@@ -5,7 +5,7 @@ use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
 use super::seeds::{run_seeds_with, write_run_outputs};
 use causal_probe_core::trial::Executor;
 use causal_probe_link::LinkStats;
-use causal_probe_sim::link::flight::{FlightRig, LinkBench};
+use causal_probe_sim::link::flight::{FlightBatch, FlightRig, LinkBench};
 use causal_probe_sim::link::transport::{Address, Connector, LinkTiming};
 use causal_probe_sim::runner::{self, RunError};
 use causal_probe_sim::{SAMPLES, WAYPOINTS, checkpoint, link, output, report};
@@ -61,6 +61,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), String> {
         .map_err(|e| format!("trial configuration refused by the core: {e}"))?;
     let mut rig = FlightRig::new(Connector::new(args.link.clone(), timing), link::setup_id(&s));
     let info = rig.connect().map_err(|e| connect_error(&args.link, &e))?;
+    let mut batch = FlightBatch::new(rig, exec);
     println!(
         "causal-probe flight: case {} over {} ({} Hz, {}), {} actions x {} iterations x {} environments, {}",
         s.case.name,
@@ -76,7 +77,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), String> {
     let label = format!("{} {} over the link", s.case.name, s.learning.actions);
     let results = run_seeds_with(&s, args.seeds, &label, earlier, &args.out, |seed, on_iteration| {
         let t = Instant::now();
-        let mut bench = LinkBench::new(&mut rig, &s, exec, seed).map_err(RunError::Sim)?;
+        let mut bench = LinkBench::new(&mut batch, &s, seed).map_err(RunError::Sim)?;
         runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
     })?;
     print!("{}", report::seeds_table(&results));
@@ -88,7 +89,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), String> {
     );
     write_run_outputs(&s, &results, &args.out, &title)?;
     let secs = started.elapsed().as_secs_f64();
-    println!("{}", link_summary(rig.stats(), secs));
+    println!("{}", link_summary(batch.rig_ref().stats(), secs));
     Ok(())
 }
 

@@ -13,3 +13,4 @@ pub mod reproduce;
 pub mod run;
 pub mod seeds;
 pub mod shard;
+pub mod target;

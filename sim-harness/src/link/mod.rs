@@ -9,8 +9,10 @@
 //! | [`pacer`] | real-time pacing at the plan's rate |
 //! | [`faults`] | link faults injected at the plant |
 //! | [`flight`] | the learner's batch interface over the link |
+//! | [`firmware`] | the flight firmware on an emulated Cortex-M7 against this plant |
 
 pub mod faults;
+pub mod firmware;
 pub mod flight;
 pub mod pacer;
 pub mod plant;

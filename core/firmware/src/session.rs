@@ -1,0 +1,274 @@
+//! One learning session, as flight software runs it: the learner one request at a time over
+//! the link (a draw, a trial, a bounded slice of scoring), a checkpoint in non-volatile storage
+//! every few requests, then the final action scored on held-out objects, and the report.
+//! Each request's computation is timed on the board's timer, waits for the link excluded.
+
+use crate::clock::{Clock, TIMER_HZ};
+use crate::host::File;
+use crate::nvm::Nvm;
+use crate::uart::Uart;
+use causal_probe_core::evaluator::{Evaluator, Scored};
+use causal_probe_core::hal::{self, ErrorKind, TrialStatus};
+use causal_probe_core::learner::{Learner, LearnerError, Request, Worked};
+use causal_probe_core::reference::{ACTIONS, ENVIRONMENTS, HELDOUT, ITERATIONS, SAMPLES, WAYPOINTS};
+use causal_probe_core::rng::Xoshiro;
+use causal_probe_core::series::Series;
+use causal_probe_core::trial::Executor;
+use causal_probe_link::protocol::WireKind;
+use causal_probe_link::session::{Budget, MAX_RECORD, Record, Resume, SESSION_VERSION, SessionConfig};
+use causal_probe_link::{LinkBatch, LinkRig};
+use static_cell::ConstStaticCell;
+
+/// The learner at the reference capacities (the host's `SimLearner`).
+pub type FwLearner = Learner<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, ITERATIONS>;
+/// The held-out evaluator.
+type HeldOut = Evaluator<SAMPLES, HELDOUT>;
+/// The batch over the link: room for the held-out draw, the largest.
+type Batch = LinkBatch<Uart, HELDOUT>;
+
+static LEARNER: ConstStaticCell<FwLearner> = ConstStaticCell::new(FwLearner::BLANK);
+static HELD: ConstStaticCell<HeldOut> = ConstStaticCell::new(HeldOut::NEW);
+
+/// Longest wait for a byte of the link (s): the plant's step plus the host's scheduling.
+const LINK_TIMEOUT_S: f32 = 0.5;
+
+/// Why a session failed: where, and the portable kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Failure {
+    /// The stage.
+    pub stage: &'static str,
+    /// The error's kind.
+    pub kind: ErrorKind,
+}
+
+pub(crate) fn fail(stage: &'static str, kind: ErrorKind) -> Failure {
+    Failure { stage, kind }
+}
+
+fn learner_kind(e: &LearnerError<ErrorKind>) -> ErrorKind {
+    match e {
+        LearnerError::Batch(k) => *k,
+        LearnerError::Faults(_) => ErrorKind::Other,
+        _ => ErrorKind::InvalidConfig,
+    }
+}
+
+/// The report file: one postcard record after another, each with its length before it.
+pub struct Report {
+    file: File,
+}
+
+impl Report {
+    /// Creates `report.bin`.
+    ///
+    /// # Errors
+    /// The host cannot create it.
+    pub fn create() -> Result<Self, Failure> {
+        let file = File::create(c"report.bin").map_err(|_| fail("report", ErrorKind::Other))?;
+        Ok(Self { file })
+    }
+
+    /// Appends one record.
+    ///
+    /// # Errors
+    /// It does not fit [`MAX_RECORD`] or the host cannot write it.
+    pub fn write(&mut self, record: &Record<'_, SAMPLES>) -> Result<(), Failure> {
+        let mut buf = [0u8; MAX_RECORD];
+        let used = postcard::to_slice(record, &mut buf).map_err(|_| fail("report", ErrorKind::OutOfRange))?;
+        let len = u32::try_from(used.len()).unwrap_or(u32::MAX).to_le_bytes();
+        let written = self.file.write_all(&len).and_then(|()| self.file.write_all(used));
+        written.map_err(|_| fail("report", ErrorKind::Other))
+    }
+}
+
+/// The timer and what was spent waiting on the link, to time computation alone.
+struct Meter {
+    clock: Clock,
+    budget: Budget,
+}
+
+impl Meter {
+    /// Counts from `start` to now, less the link waits since `waited_before`.
+    fn since(&self, start: u64, waited_before: u64, batch: &mut Batch) -> u64 {
+        let waited = batch.rig().io().waited.saturating_sub(waited_before);
+        self.clock.now().saturating_sub(start).saturating_sub(waited)
+    }
+}
+
+/// Runs the session `cfg` to its end, writing `report`.
+///
+/// # Errors
+/// The stage that failed and why.
+pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(), Failure> {
+    if cfg.version != SESSION_VERSION {
+        return Err(fail("configuration version", ErrorKind::InvalidConfig));
+    }
+    let exec =
+        Executor::new::<WAYPOINTS, SAMPLES>(cfg.arm, cfg.plan, cfg.exec).map_err(|e| fail("trial configuration", hal::Error::kind(&e)))?;
+    let (Some(learner), Some(held)) = (LEARNER.try_take(), HELD.try_take()) else {
+        return Err(fail("memory", ErrorKind::InvalidConfig));
+    };
+    let mut uart = Uart::new(clock, Clock::counts(LINK_TIMEOUT_S));
+    uart.drain();
+    let mut batch = Batch::new(LinkRig::new(uart, cfg.setup), exec);
+    let mut meter = Meter {
+        clock,
+        budget: Budget {
+            timer_hz: TIMER_HZ,
+            ..Budget::default()
+        },
+    };
+    let mut nvm = Nvm::new();
+    let (mut rng, mut requests) = match nvm.load(cfg, learner) {
+        Some(resume) => {
+            let runs = usize::from(resume.draw_runs);
+            batch
+                .resume(resume.seed, resume.draws, runs, resume.batches, resume.rollouts)
+                .map_err(|_| fail("resume", ErrorKind::InvalidConfig))?;
+            (Xoshiro::from_bytes(&resume.rng), resume.requests)
+        }
+        None => {
+            learner
+                .reset(cfg.learner)
+                .map_err(|_| fail("learner options", ErrorKind::InvalidConfig))?;
+            batch.begin(cfg.seed).map_err(|e| fail("link", hal::Error::kind(&e)))?;
+            (Xoshiro::from_u64(cfg.seed), 0)
+        }
+    };
+    report.write(&Record::Started {
+        version: SESSION_VERSION,
+        seed: cfg.seed,
+        resumed: requests,
+    })?;
+    // A checkpoint once `checkpoint_every` requests have passed since the last, at the first
+    // request boundary outside a scoring (none is taken between slices).
+    let mut kept = requests;
+    while learner.stopped().is_none() {
+        serve(learner, &mut batch, &mut rng, &mut meter)?;
+        requests = requests.saturating_add(1);
+        if cfg.checkpoint_every > 0 && requests.saturating_sub(kept) >= u64::from(cfg.checkpoint_every) {
+            let start = clock.now();
+            let (draws, runs) = batch.rig_ref().draw_log();
+            let resume = Resume {
+                seed: cfg.seed,
+                rng: rng.to_bytes(),
+                batches: batch.batches(),
+                rollouts: batch.rollouts(),
+                requests,
+                draws,
+                draw_runs: u8::try_from(runs).unwrap_or(u8::MAX),
+            };
+            if nvm.save(&resume, learner)? {
+                meter.budget.checkpoint.add(clock.now().saturating_sub(start));
+                kept = requests;
+            }
+        }
+    }
+    heldout(cfg, learner, held, &mut batch, &mut rng, &mut meter, report)?;
+    let (stack_size, stack_bytes) = crate::stack::high_water();
+    meter.budget.stack_size = stack_size;
+    meter.budget.stack_bytes = stack_bytes;
+    meter.budget.io = batch.rig().io().waited;
+    meter.budget.overruns = batch.rig().io().overruns;
+    nvm.save_final(learner)?;
+    report.write(&Record::Finished {
+        rollouts: batch.rollouts(),
+        requests,
+        link: *batch.rig_ref().stats(),
+        budget: meter.budget,
+    })
+}
+
+/// Serves the learner's next request, timing its computation.
+fn serve(learner: &mut FwLearner, batch: &mut Batch, rng: &mut Xoshiro, meter: &mut Meter) -> Result<(), Failure> {
+    let request = learner
+        .next_request::<ErrorKind>()
+        .map_err(|e| fail("learning", learner_kind(&e)))?;
+    let (start, waited) = (meter.clock.now(), batch.rig().io().waited);
+    match request {
+        Request::Draw { count } => {
+            let drawn = batch.select(count).map_err(|e| hal::Error::kind(&e));
+            learner.submit_draw(drawn, rng).map_err(|e| fail("draw", learner_kind(&e)))?;
+            let spent = meter.since(start, waited, batch);
+            meter.budget.draw.add(spent);
+        }
+        Request::Trial { environment, action } => {
+            let mut series = Series::<SAMPLES>::new();
+            let trial = batch
+                .trial(environment, &action, &mut series)
+                .map_err(|e| fail("trial", hal::Error::kind(&e)))?;
+            let spent = meter.since(start, waited, batch);
+            let ticks = u64::from(batch.executor().ticks());
+            meter.budget.trial.add(spent);
+            meter.budget.tick.add(spent / ticks.max(1));
+            let (start, waited) = (meter.clock.now(), batch.rig().io().waited);
+            learner
+                .receive_trial(environment, &series, Some(trial.class), trial.outcome)
+                .map_err(|e| fail("trial", learner_kind(&e)))?;
+            let spent = meter.since(start, waited, batch);
+            meter.budget.receive.add(spent);
+        }
+        Request::Work => {
+            match learner
+                .work::<ErrorKind, _>(1, rng)
+                .map_err(|e| fail("scoring", learner_kind(&e)))?
+            {
+                Worked::More | Worked::Done(_) => {}
+            }
+            let spent = meter.since(start, waited, batch);
+            meter.budget.slice.add(spent);
+        }
+    }
+    Ok(())
+}
+
+/// Scores the final action on fresh held-out objects and reports each trial.
+fn heldout(
+    cfg: &SessionConfig,
+    learner: &FwLearner,
+    held: &mut HeldOut,
+    batch: &mut Batch,
+    rng: &mut Xoshiro,
+    meter: &mut Meter,
+    report: &mut Report,
+) -> Result<(), Failure> {
+    let Some(best) = learner.last_best().copied() else {
+        return report.write(&Record::HeldOut { score: None, count: 0 });
+    };
+    let n = usize::from(cfg.heldout);
+    let (start, waited) = (meter.clock.now(), batch.rig().io().waited);
+    let scored = held
+        .evaluate(batch, &best.action, n, &cfg.learner, rng)
+        .map_err(|e| fail("held-out", hal::Error::kind(&e)))?;
+    let spent = meter.since(start, waited, batch);
+    meter.budget.heldout.add(spent);
+    let score = match scored {
+        Scored::Ok(s) => Some(s),
+        Scored::Failed(_) => None,
+    };
+    report.write(&Record::HeldOut { score, count: cfg.heldout })?;
+    let labels = held.clustering.labels();
+    for i in 0..n {
+        let (class, truth) = batch.environment(i).unwrap_or((0, None));
+        let (Some(series), Some(outcome)) = (held.series.get(i), held.outcomes.get(i)) else {
+            break;
+        };
+        let mut samples = heapless::Vec::new();
+        samples
+            .extend_from_slice(series.samples())
+            .map_err(|_| fail("report", ErrorKind::OutOfRange))?;
+        report.write(&Record::HeldOutTrial {
+            index: u16::try_from(i).unwrap_or(u16::MAX),
+            class,
+            truth,
+            label: labels.get(i).copied().unwrap_or(0),
+            failed: match outcome.status {
+                TrialStatus::Failed(k) => Some(WireKind::from(k)),
+                TrialStatus::Ok | TrialStatus::NotRun => None,
+            },
+            faults: outcome.faults,
+            samples,
+        })?;
+    }
+    Ok(())
+}

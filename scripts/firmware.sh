@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# The flight firmware on an emulated Cortex-M7 (.ci/run; docs/target.md): builds core/firmware
+# for thumbv7em-none-eabihf (the link is the no-panic proof), checks its flash and RAM against
+# core/firmware/limits.txt, then runs the learner on the board under qemu-system-arm against the
+# simulated plant over the emulated UART and requires the results of `causal-probe run` with the
+# same flags, bit for bit: once clean, once with link faults injected at the plant (the counts
+# the firmware reports must match the plant's), once with the board reset mid-run (it resumes
+# from its checkpoint in storage). Needs qemu-system-arm, the Rust target and binutils' size.
+# --build-only stops after the limits; --markdown prints docs/budget.md's target table too.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+t=thumbv7em-none-eabihf
+elf=target/firmware/$t/release/causal-probe-firmware
+start=$(date +%s)
+
+echo "-- the firmware's lock file agrees with the workspace's on every shared package"
+python3 scripts/lock_agree.py Cargo.lock core/firmware/Cargo.lock
+
+echo "-- build for $t (links only if no panic path survives)"
+if ! cargo build -q --release --locked --manifest-path core/firmware/Cargo.toml --target $t --target-dir target/firmware; then
+  echo "the firmware does not build, or a panic path is linked (undefined causal_probe_firmware_panic_path_is_linked)" >&2
+  exit 1
+fi
+read -r flash ram < <(size -A "$elf" | awk '
+  $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" {f += $2}
+  $1 == ".data" {f += $2; r += $2}
+  $1 == ".bss" || $1 == ".uninit" {r += $2}
+  END {print f + 0, r + 0}')
+limit() { awk -v k="$1" '$1 == k {print $2}' core/firmware/limits.txt; }
+echo "flash $flash bytes (limit $(limit flash)), RAM $ram bytes static (limit $(limit ram))"
+[ "$flash" -le "$(limit flash)" ] || { echo "flash $flash exceeds the limit in core/firmware/limits.txt" >&2; exit 1; }
+[ "$ram" -le "$(limit ram)" ] || { echo "RAM $ram exceeds the limit in core/firmware/limits.txt" >&2; exit 1; }
+[ "${1:-}" = "--build-only" ] && exit 0
+
+cargo build -q -p causal-probe-sim
+bin=target/debug/causal-probe
+out=target/firmware/runs
+rm -rf "$out"
+same() { python3 scripts/same_results.py "$1" "$2"; }
+
+echo "-- a learning run on the board equals run, bit for bit"
+small=(--actions 4 --iterations 3 --envs 8 --first-actions 0 --rescore 0)
+"$bin" run "${small[@]}" --seeds 1 --out "$out/run" >/dev/null
+timeout 1800 "$bin" target "${small[@]}" --out "$out/target" --timeout-s 1500 2>"$out/target.log" | tail -n 4
+same "$out/run" "$out/target"
+python3 - "$out/target/target.json" "$(limit stack)" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))["seeds"][0]
+stack, limit = s["stack_bytes"], int(sys.argv[2])
+print(f"stack high-water {stack} of {s['stack_size']} bytes (limit {limit})")
+sys.exit(0 if stack <= limit else f"the stack's high-water mark {stack} exceeds the limit {limit} in core/firmware/limits.txt")
+PY
+
+tiny=(--actions 2 --iterations 2 --envs 4 --first-actions 0 --rescore 0 --heldout 8)
+"$bin" run "${tiny[@]}" --seeds 1 --out "$out/run-tiny" >/dev/null
+echo "-- link faults at the plant: the run completes with the same results; the counts agree"
+timeout 900 "$bin" target "${tiny[@]}" --out "$out/faults" --timeout-s 800 \
+  --link-fault drop_reply=0.0005 --link-fault corrupt_reply=0.0005 --link-fault seed=7 2>"$out/faults.log" | tail -n 1
+python3 scripts/same_results.py --except-faults "$out/run-tiny" "$out/faults"
+python3 - "$out/faults/target.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))["seeds"][0]
+fw, inj = s["firmware_link"], s["plant_injected"]
+print(f"plant injected {inj['dropped_replies']} dropped and {inj['corrupted_replies']} corrupted replies; "
+      f"the firmware counted {fw['timeouts']} timeouts and {fw['corrupt']} corrupt frames")
+ok = inj["dropped_replies"] + inj["corrupted_replies"] > 0 and fw["timeouts"] == inj["dropped_replies"] and fw["corrupt"] == inj["corrupted_replies"]
+sys.exit(0 if ok else "the firmware's fault counts do not match the plant's injections")
+PY
+
+echo "-- a board reset mid-run: the firmware resumes from its checkpoint, the same results"
+timeout 900 "$bin" target "${tiny[@]}" --out "$out/reset" --timeout-s 800 --reset-after-s 25 --checkpoint-every 16 2>"$out/reset.log" | tail -n 1
+same "$out/run-tiny" "$out/reset"
+python3 - "$out/reset/target.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))["seeds"][0]
+print(f"{s['resets']} reset; the firmware resumed after request {s['resumed_after_requests']}")
+sys.exit(0 if s["resets"] == 1 and s["resumed_after_requests"] > 0 else "the reset did not resume from a checkpoint")
+PY
+echo "firmware: $(( $(date +%s) - start )) s"

@@ -1,0 +1,183 @@
+//! `causal-probe target`: the flight firmware on an emulated Cortex-M7 (`qemu-system-arm`)
+//! against the simulated plant, one emulator session per seed; writes the same outputs as
+//! `run`, and target.json with what the work cost on the target (docs/target.md).
+
+use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
+use super::seeds::{run_seeds_with, write_run_outputs};
+use causal_probe_link::session::{Budget, Cost};
+use causal_probe_sim::link::faults::LinkFaultsConfig;
+use causal_probe_sim::link::firmware::{self, TargetOptions, TargetSeed};
+use causal_probe_sim::{output, report, runner};
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// QEMU's `-icount shift` the emulator runs with: an instruction takes 2^0 ns of virtual time.
+const ICOUNT_SHIFT: u32 = 0;
+
+/// Flags of `target`.
+#[derive(clap::Args)]
+pub struct TargetArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub learning: LearningArgs,
+    /// Seeds 0..S, one emulator session each.
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/target")]
+    pub out: PathBuf,
+    /// The firmware (scripts/firmware.sh builds it).
+    #[arg(long, default_value = "target/firmware/thumbv7em-none-eabihf/release/causal-probe-firmware")]
+    pub elf: PathBuf,
+    /// The emulator.
+    #[arg(long, default_value = "qemu-system-arm")]
+    pub qemu: PathBuf,
+    /// Longest wall time of one seed (s).
+    #[arg(long, default_value_t = 14_400)]
+    pub timeout_s: u64,
+    /// Inject link faults at the plant: NAME=VALUE, repeatable (as `plant --link-fault`).
+    #[arg(long = "link-fault", value_name = "NAME=VALUE")]
+    pub link_faults: Vec<String>,
+    /// Kill the emulator this many seconds into each seed and start it again (a board reset).
+    #[arg(long)]
+    pub reset_after_s: Option<f64>,
+    /// A checkpoint in non-volatile storage after every this many learner requests (0: none).
+    #[arg(long, default_value_t = 64)]
+    pub checkpoint_every: u32,
+}
+
+/// Runs `target`.
+///
+/// # Errors
+/// A bad scenario or flag, an emulator or firmware that is missing, a failed seed.
+pub fn execute(args: &TargetArgs) -> Result<(), String> {
+    if args.seeds == 0 {
+        return Err("--seeds must be at least 1".into());
+    }
+    let reset_after = match args.reset_after_s {
+        Some(s) if !(s.is_finite() && s > 0.0 && s < 1e6) => return Err(format!("--reset-after-s {s}: must be in (0, 1e6)")),
+        s => s.map(Duration::from_secs_f64),
+    };
+    // The emulator runs in each seed's folder: the firmware's path must not be relative.
+    let elf = std::fs::canonicalize(&args.elf)
+        .ok()
+        .filter(|p| p.is_file())
+        .ok_or_else(|| format!("--elf {}: no such firmware (build it with scripts/firmware.sh)", args.elf.display()))?;
+    let s = load_scenario(&args.scenario, &args.learning, &FaultArgs::default())?;
+    output::prepare_dir(&args.out)?;
+    let opts = TargetOptions {
+        qemu: args.qemu.clone(),
+        elf,
+        work: args.out.join("sessions"),
+        timeout: Duration::from_secs(args.timeout_s),
+        link_faults: LinkFaultsConfig::parse(&args.link_faults)?,
+        reset_after,
+        checkpoint_every: args.checkpoint_every,
+    };
+    let asset = runner::load_asset(&s).map_err(|e| e.to_string())?;
+    println!(
+        "causal-probe target: case {} on an emulated Cortex-M7 (mps2-an500), {} actions x {} iterations x {} environments, {}",
+        s.case.name,
+        s.learning.actions,
+        s.learning.iterations,
+        s.learning.environments,
+        plural(args.seeds, "seed")
+    );
+    let mut sessions: Vec<TargetSeed> = Vec::new();
+    let label = format!("{} {} on the target", s.case.name, s.learning.actions);
+    let results = run_seeds_with(&s, args.seeds, &label, Vec::new(), &args.out, |seed, on_iteration| {
+        let t = firmware::run_seed(&s, &asset, seed, &opts, on_iteration)?;
+        let result = t.result.clone();
+        sessions.push(t);
+        Ok(result)
+    })?;
+    print!("{}", report::seeds_table(&results));
+    for t in &sessions {
+        println!("{}", summary(t));
+    }
+    let title = format!(
+        "{}: {} actions per iteration on the target, {}",
+        s.case.name,
+        s.learning.actions,
+        plural(args.seeds, "seed")
+    );
+    write_run_outputs(&s, &results, &args.out, &title)?;
+    let doc = json!({
+        "schema": "causal-probe target/1",
+        "command": std::env::args().collect::<Vec<_>>().join(" "),
+        "board": "mps2-an500 (Cortex-M7) under qemu-system-arm",
+        "icount_shift": ICOUNT_SHIFT,
+        "instructions_per_count": instructions_per_count(&Budget::default()),
+        "seeds": sessions.iter().map(session_json).collect::<Vec<_>>(),
+    });
+    let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+    output::write_atomic(&args.out.join("target.json"), text.as_bytes())
+}
+
+/// Instructions per timer count: the timer counts the 25 MHz core clock of virtual time, and
+/// under `-icount shift=N` one instruction is 2^N ns of it.
+fn instructions_per_count(b: &Budget) -> f64 {
+    let hz = if b.timer_hz == 0 { 25_000_000.0 } else { f64::from(b.timer_hz) };
+    1e9 / f64::from(1u32 << ICOUNT_SHIFT) / hz
+}
+
+fn cost_json(c: &Cost, k: f64) -> serde_json::Value {
+    let mean = if c.count == 0 { 0.0 } else { c.total as f64 / c.count as f64 };
+    json!({"count": c.count, "mean_instructions": mean * k, "max_instructions": c.max as f64 * k})
+}
+
+fn session_json(t: &TargetSeed) -> serde_json::Value {
+    let b = &t.budget;
+    let k = instructions_per_count(b);
+    json!({
+        "seed": t.result.seed,
+        "resets": t.resets,
+        "resumed_after_requests": t.resumed,
+        "stack_bytes": b.stack_bytes,
+        "stack_size": b.stack_size,
+        "per_tick": cost_json(&b.tick, k),
+        "per_trial": cost_json(&b.trial, k),
+        "draw": cost_json(&b.draw, k),
+        "receive_trial": cost_json(&b.receive, k),
+        "scoring_slice": cost_json(&b.slice, k),
+        "checkpoint": cost_json(&b.checkpoint, k),
+        "heldout": cost_json(&b.heldout, k),
+        "link_wait_instructions": b.io as f64 * k,
+        "uart_overruns": b.overruns,
+        "firmware_link": t.link,
+        "plant_link": t.plant,
+        "plant_injected": {"dropped_requests": t.injected[0], "dropped_replies": t.injected[1], "corrupted_replies": t.injected[2], "delayed_replies": t.injected[3]},
+    })
+}
+
+/// One line per seed: the budget in instructions and at 300 MHz (one instruction a cycle).
+fn summary(t: &TargetSeed) -> String {
+    let b = &t.budget;
+    let k = instructions_per_count(b);
+    let mean = |c: &Cost| if c.count == 0 { 0.0 } else { c.total as f64 / c.count as f64 * k };
+    let us = |instr: f64| instr / 300.0;
+    format!(
+        "seed {}: per control tick {:.0} instructions (worst trial's mean {:.0}; {:.1} us of the 4,167 us period at 300 MHz), \
+         per scoring slice {:.0} (worst {:.0}: {:.0} us), per draw {:.0}, per checkpoint {:.0}; stack {} of {} bytes; \
+         link faults seen {} timeouts, {} corrupt, {} handshakes, {} UART overruns; plant injected {:?}; {} reset(s)",
+        t.result.seed,
+        mean(&b.tick),
+        b.tick.max as f64 * k,
+        us(mean(&b.tick)),
+        mean(&b.slice),
+        b.slice.max as f64 * k,
+        us(b.slice.max as f64 * k),
+        mean(&b.draw),
+        mean(&b.checkpoint),
+        b.stack_bytes,
+        b.stack_size,
+        t.link.timeouts,
+        t.link.corrupt,
+        t.link.resyncs,
+        b.overruns,
+        t.injected,
+        t.resets
+    )
+}
