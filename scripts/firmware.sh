@@ -17,7 +17,8 @@ echo "-- the firmware's lock file agrees with the workspace's on every shared pa
 python3 scripts/lock_agree.py Cargo.lock core/firmware/Cargo.lock
 
 echo "-- build for $t (links only if no panic path survives)"
-if ! cargo build -q --release --locked --manifest-path core/firmware/Cargo.toml --target $t --target-dir target/firmware; then
+# From its folder, so that its .cargo/config.toml applies (target-cpu=cortex-m7).
+if ! (cd core/firmware && cargo build -q --release --locked --target $t --target-dir ../../target/firmware); then
   echo "the firmware does not build, or a panic path is linked (undefined causal_probe_firmware_panic_path_is_linked)" >&2
   exit 1
 fi
@@ -55,6 +56,7 @@ tiny=(--actions 2 --iterations 2 --envs 4 --first-actions 0 --rescore 0 --heldou
 "$bin" run "${tiny[@]}" --seeds 1 --out "$out/run-tiny" >/dev/null
 echo "-- link faults at the plant: the run completes with the same results; the counts agree"
 timeout 900 "$bin" target "${tiny[@]}" --out "$out/faults" --timeout-s 800 \
+  --reply-timeout-ms 200 \
   --link-fault drop_reply=0.0005 --link-fault corrupt_reply=0.0005 --link-fault seed=7 2>"$out/faults.log" | tail -n 1
 python3 scripts/same_results.py --except-faults "$out/run-tiny" "$out/faults"
 python3 - "$out/faults/target.json" <<'PY'

@@ -29,9 +29,6 @@ type Batch = LinkBatch<Uart, HELDOUT>;
 static LEARNER: ConstStaticCell<FwLearner> = ConstStaticCell::new(FwLearner::BLANK);
 static HELD: ConstStaticCell<HeldOut> = ConstStaticCell::new(HeldOut::NEW);
 
-/// Longest wait for a byte of the link (s): the plant's step plus the host's scheduling.
-const LINK_TIMEOUT_S: f32 = 0.5;
-
 /// Why a session failed: where, and the portable kind.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Failure {
@@ -108,7 +105,7 @@ pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(),
     let (Some(learner), Some(held)) = (LEARNER.try_take(), HELD.try_take()) else {
         return Err(fail("memory", ErrorKind::InvalidConfig));
     };
-    let mut uart = Uart::new(clock, Clock::counts(LINK_TIMEOUT_S));
+    let mut uart = Uart::new(clock, Clock::counts(f32::from(cfg.reply_timeout_ms) * 1e-3));
     uart.drain();
     let mut batch = Batch::new(LinkRig::new(uart, cfg.setup), exec);
     let mut meter = Meter {

@@ -42,6 +42,8 @@ pub struct SessionConfig {
     pub heldout: u16,
     /// Keep a checkpoint in non-volatile storage after every this many requests (0: never).
     pub checkpoint_every: u32,
+    /// Longest wait for a byte of the link (ms of the board's clock): the tick deadline.
+    pub reply_timeout_ms: u16,
 }
 
 /// Cost of one kind of work on the target, in timer counts.

@@ -46,6 +46,10 @@ pub struct TargetArgs {
     /// A checkpoint in non-volatile storage after every this many learner requests (0: none).
     #[arg(long, default_value_t = 64)]
     pub checkpoint_every: u32,
+    /// The firmware's longest wait for a byte of the link (ms of the board's clock, which under
+    /// `-icount` runs slower than the wall clock): the tick deadline.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u16).range(1..))]
+    pub reply_timeout_ms: u16,
 }
 
 /// Runs `target`.
@@ -75,6 +79,7 @@ pub fn execute(args: &TargetArgs) -> Result<(), String> {
         link_faults: LinkFaultsConfig::parse(&args.link_faults)?,
         reset_after,
         checkpoint_every: args.checkpoint_every,
+        reply_timeout_ms: args.reply_timeout_ms,
     };
     let asset = runner::load_asset(&s).map_err(|e| e.to_string())?;
     println!(

@@ -41,6 +41,8 @@ pub struct TargetOptions {
     pub reset_after: Option<Duration>,
     /// A checkpoint after every this many learner requests (0: none).
     pub checkpoint_every: u32,
+    /// The firmware's longest wait for a byte of the link (ms of the board's clock).
+    pub reply_timeout_ms: u16,
 }
 
 /// What one seed on the target gave beyond its result.
@@ -70,7 +72,10 @@ fn failed(what: String) -> RunError {
 }
 
 /// The session configuration of `seed` under `scenario`.
-pub fn session_config(scenario: &RunConfig, asset: &ArmAsset, seed: u64, checkpoint_every: u32) -> Result<SessionConfig, RunError> {
+///
+/// # Errors
+/// More held-out environments than the format carries.
+pub fn session_config(scenario: &RunConfig, asset: &ArmAsset, seed: u64, opts: &TargetOptions) -> Result<SessionConfig, RunError> {
     let heldout = u16::try_from(scenario.learning.heldout_environments).map_err(|_| failed("held-out environments beyond 65535".into()))?;
     Ok(SessionConfig {
         version: SESSION_VERSION,
@@ -81,7 +86,8 @@ pub fn session_config(scenario: &RunConfig, asset: &ArmAsset, seed: u64, checkpo
         exec: scenario.exec(),
         learner: scenario.learner(),
         heldout,
-        checkpoint_every,
+        checkpoint_every: opts.checkpoint_every,
+        reply_timeout_ms: opts.reply_timeout_ms,
     })
 }
 
@@ -103,7 +109,7 @@ pub fn run_seed(
     for stale in ["nvm.bin", "nvm.tmp", "report.bin", "learner.ckpt"] {
         let _ = std::fs::remove_file(dir.join(stale));
     }
-    let cfg = session_config(scenario, asset, seed, opts.checkpoint_every)?;
+    let cfg = session_config(scenario, asset, seed, opts)?;
     let bytes = postcard::to_allocvec(&cfg).map_err(|e| failed(format!("configuration: {e}")))?;
     crate::output::write_atomic(&dir.join("config.bin"), &bytes).map_err(failed)?;
     let socket = std::env::temp_dir().join(format!("causal-probe-fw-{}-{seed}.sock", std::process::id()));
