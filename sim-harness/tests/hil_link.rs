@@ -408,3 +408,20 @@ fn h1_over_tcp_loopback_too() {
     in_process(&scen, &d.join("run"));
     same_learning(&d.join("flight/results.json"), &d.join("run/results.json"));
 }
+
+#[test]
+fn regression_an_idle_connection_does_not_keep_the_next_flight_side_out() {
+    // The plant served one connection at a time with no read timeout: a client that
+    // connected and sent nothing blocked every later flight side.
+    let _one = SERIAL.lock();
+    let d = dir("idle");
+    let scen = scenario(&d, "");
+    let sock = d.join("p.sock");
+    let p = plant(&d, &sock, &["--scenario", scen.to_str().unwrap(), "--idle-timeout-s", "1"], "idle");
+    let _idle = std::os::unix::net::UnixStream::connect(&sock).unwrap();
+    let o = flight(&sock, &scen, &d.join("flight"), &["--reply-timeout-ms", "5000"]);
+    assert!(o.status.success(), "{}\n{}", text(&o), read(&p.log));
+    assert!(read(&p.log).contains("idle timeout"), "{}", read(&p.log));
+    in_process(&scen, &d.join("run"));
+    same_learning(&d.join("flight/results.json"), &d.join("run/results.json"));
+}

@@ -7,7 +7,7 @@ use causal_probe_sim::link::transport::{Address, Stream};
 use causal_probe_sim::runner;
 use std::net::TcpListener;
 use std::os::unix::net::UnixListener;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Flags of `plant`.
 #[derive(clap::Args)]
@@ -27,6 +27,10 @@ pub struct PlantArgs {
     /// Serve one connection, then exit (default: serve connections until killed).
     #[arg(long)]
     pub once: bool,
+    /// Drop a flight side that sends nothing for this long (s), so that an idle or half-open
+    /// connection cannot keep the next flight side out.
+    #[arg(long, default_value_t = 30.0)]
+    pub idle_timeout_s: f64,
 }
 
 enum Listener {
@@ -70,6 +74,10 @@ impl Listener {
 /// # Errors
 /// A bad scenario or flag, an address it cannot listen on.
 pub fn execute(args: &PlantArgs) -> Result<(), String> {
+    if !(args.idle_timeout_s.is_finite() && args.idle_timeout_s > 0.0 && args.idle_timeout_s <= 1e6) {
+        return Err(format!("--idle-timeout-s {}: must be in (0, 1e6]", args.idle_timeout_s));
+    }
+    let idle = Duration::from_secs_f64(args.idle_timeout_s);
     let config = load_scenario(&args.scenario, &LearningArgs::default(), &FaultArgs::default())?;
     let faults = LinkFaultsConfig::parse(&args.link_faults)?;
     let asset = runner::load_asset(&config).map_err(|e| e.to_string())?;
@@ -94,6 +102,9 @@ pub fn execute(args: &PlantArgs) -> Result<(), String> {
             }
         };
         eprintln!("plant: [{:.3} s] flight side connected", started.elapsed().as_secs_f64());
+        if let Err(e) = stream.set_read_timeout(Some(idle)) {
+            eprintln!("plant: cannot set the idle timeout: {e}");
+        }
         let stats = serve_connection(stream, &mut plant, &mut faults, started);
         eprintln!(
             "plant: [{:.3} s] connection closed: {} trials so far; frames in {} ({} B), out {} ({} B), bad frames {}, gaps {}, duplicated requests {}, handshakes {}; injected {:?} (dropped requests, dropped/corrupted/delayed replies)",

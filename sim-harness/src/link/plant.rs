@@ -169,6 +169,10 @@ pub fn serve_connection(stream: Stream, plant: &mut SimPlant, faults: &mut LinkF
                 continue;
             }
             Err(LinkIoError::Closed) => return ep.stats,
+            Err(LinkIoError::Io(e)) if matches!(e.0.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                log("the flight side sent nothing within the idle timeout: connection dropped");
+                return ep.stats;
+            }
             Err(LinkIoError::Io(e)) => {
                 log(&format!("connection failed: {e}"));
                 return ep.stats;
