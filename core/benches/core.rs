@@ -3,8 +3,8 @@
 //! restarts + F1 + silhouette on 16 series of 50 x 3).
 use causal_probe_core::Vec3;
 use causal_probe_core::arm::ArmModel;
+use causal_probe_core::batch::{Environments, TrialOutcome};
 use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{Environments, TrialOutcome};
 use causal_probe_core::ik::{self, IkOptions};
 use causal_probe_core::kmeans::{self, Clustering, KMeansOptions};
 use causal_probe_core::score;

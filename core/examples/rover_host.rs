@@ -4,7 +4,8 @@
 //! The synthetic batch stands in for the arm, the objects and the sensors.
 //!
 //! `cargo run -p causal-probe-core --example rover_host --features testing`
-use causal_probe_core::hal::{Environments, ErrorKind, TrialOutcome};
+use causal_probe_core::batch::{Environments, TrialOutcome};
+use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{CheckpointError, Learner, LearnerError, LearnerOptions, Request};
 use causal_probe_core::series::Series;
 use causal_probe_core::synthetic::SyntheticBatch;

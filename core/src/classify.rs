@@ -66,7 +66,7 @@ pub fn classify<const W: usize, const T: usize>(learned: &Learned<W, T>, series:
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hal::Environments;
+    use crate::batch::Environments;
     use crate::learner::{Learner, LearnerOptions};
     use crate::synthetic::SyntheticBatch;
     use rand_core::SeedableRng;
@@ -82,7 +82,7 @@ mod tests {
         batch.draw(16).unwrap();
         let mut series = [Series::<50>::new(); 16];
         let mut classes = [None; 16];
-        let mut outcomes = [crate::hal::TrialOutcome::default(); 16];
+        let mut outcomes = [crate::batch::TrialOutcome::default(); 16];
         batch.run(&learned.action, &mut series, &mut classes, &mut outcomes).unwrap();
         let correct = series
             .iter()

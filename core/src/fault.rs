@@ -59,7 +59,14 @@ impl FaultCounts {
         failed_trials: 0,
     };
 
-    /// Counts one fault event of `kind` (configuration errors are not faults: not counted).
+    /// Counts a trial that failed with `kind`: the fault, and one failed trial (the one place
+    /// of this pair for the evaluator, `Sequential` and the link's batch).
+    pub fn record_failed(&mut self, kind: ErrorKind) {
+        self.record(kind);
+        self.failed_trials = self.failed_trials.saturating_add(1);
+    }
+
+    /// Counts one fault of `kind` (a configuration error is not a fault: not counted).
     pub fn record(&mut self, kind: ErrorKind) {
         let slot = match kind {
             ErrorKind::SensorLost => &mut self.sensor_lost,

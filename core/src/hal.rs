@@ -2,17 +2,13 @@
 //! [`ErrorType::Error`] whose [`Error::kind`] is portable, blanket impls for `&mut T`, and
 //! [`core::convert::Infallible`] where a simulator cannot fail.
 //!
-//! Two levels:
-//! - per trial ([`JointServos`], [`ControlClock`], [`ObjectSensor`], [`TrialSetup`]): what the
-//!   arm control loop of [`crate::trial::Executor::execute`] runs against, on a rover or a simulator;
-//! - per batch ([`Environments`]): "run this action in each of the N environments and fill N
-//!   series (and, where the truth is known, N classes)", what the learner runs against. A
-//!   simulator runs the N environments in parallel; a rover runs them one after the other.
+//! The per-trial traits ([`JointServos`], [`ControlClock`], [`ObjectSensor`], [`TrialSetup`]) are
+//! what the arm control loop of [`crate::trial::Executor::execute`] runs against, on a rover or a
+//! simulator. The HAL is a leaf: it imports only the data types it carries; the batch interface
+//! the learner runs against is [`crate::batch`], one layer up.
 
 use crate::arm::JointAngles;
-use crate::fault::FaultCounts;
-use crate::series::{Sample, Series};
-use crate::trajectory::Action;
+use crate::series::Sample;
 
 /// Portable classification of a HAL error, so the learner can tell a bad trial from a dead arm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -215,75 +211,5 @@ impl<T: ObjectSensor + ?Sized> ObjectSensor for &mut T {
 impl<T: TrialSetup + ?Sized> TrialSetup for &mut T {
     fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), Self::Error> {
         T::start_trial(self, arm_angles)
-    }
-}
-
-/// How one trial of a batch ended.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum TrialStatus {
-    /// Not run (a batch may stop an action at its first failed trial).
-    #[default]
-    NotRun,
-    /// Its series is good.
-    Ok,
-    /// It failed (after every retry) with this kind; its series must not be used.
-    Failed(ErrorKind),
-}
-
-/// One trial's status and the faults counted while running it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct TrialOutcome {
-    /// How it ended.
-    pub status: TrialStatus,
-    /// Faults detected and responses made (bridged samples, retries).
-    pub faults: FaultCounts,
-}
-
-impl TrialOutcome {
-    /// Not run, no faults (the default).
-    pub const NONE: Self = Self {
-        status: TrialStatus::NotRun,
-        faults: FaultCounts::ZERO,
-    };
-}
-
-/// The batch interface the learner runs against.
-pub trait Environments: ErrorType {
-    /// Draws `count` fresh environments (new causal factors); the learner calls it once per
-    /// iteration, and every action of that iteration then runs in the same environments.
-    ///
-    /// # Errors
-    /// [`ErrorKind::OutOfRange`] when `count` is more than the bench can hold.
-    fn draw(&mut self, count: usize) -> Result<(), Self::Error>;
-
-    /// Runs `action` once in each current environment `i`, filling `series[i]`, `outcomes[i]`
-    /// and, where the true class is known, `classes[i]` (else `None`). The slices have the
-    /// length given to the last [`Environments::draw`]. A failed trial is reported in its
-    /// outcome, in environment order, so that the learner can count failures in a row.
-    ///
-    /// # Errors
-    /// [`ErrorKind::InvalidConfig`] for a bad request (learning stops). A batch may also
-    /// report a fault as an error of its kind: the learner then counts one failed trial.
-    fn run<const W: usize, const T: usize>(
-        &mut self,
-        action: &Action<W>,
-        series: &mut [Series<T>],
-        classes: &mut [Option<u8>],
-        outcomes: &mut [TrialOutcome],
-    ) -> Result<(), Self::Error>;
-}
-
-impl<E: Environments + ?Sized> Environments for &mut E {
-    fn draw(&mut self, count: usize) -> Result<(), Self::Error> {
-        E::draw(self, count)
-    }
-    fn run<const W: usize, const T: usize>(
-        &mut self,
-        action: &Action<W>,
-        series: &mut [Series<T>],
-        classes: &mut [Option<u8>],
-        outcomes: &mut [TrialOutcome],
-    ) -> Result<(), Self::Error> {
-        E::run(self, action, series, classes, outcomes)
     }
 }

@@ -18,12 +18,12 @@
 //! | [`monitor`] | the per-tick fault checks and the bridging of bad object samples |
 //! | [`fault`] | monitor limits, the response policy, fault counters |
 //! | [`series`] | fixed-size time series of object positions, and the sensor model |
-//! | [`hal`] | the per-trial and batch interfaces, with portable error kinds |
+//! | [`hal`] | the per-trial device traits, with portable error kinds (a leaf) |
+//! | [`batch`] | the batch interface the learner runs against: N environments per action |
 //! | [`kmeans`] | time-series k-means (Euclidean, k-means++, restarts, Lloyd) |
 //! | [`score`] | F1 with the best cluster-to-class mapping, silhouette, reward |
 //! | [`cem`] | the cross-entropy method with smoothing |
-//! | [`evaluator`] | scoring one action in the batch's environments (and the held-out set) |
-//! | [`learner`] | the loop: plan, roll out, cluster, score, update (a whole iteration, or trial by trial) |
+//! | [`learner`] | the loop: plan, roll out, cluster, score, update (a whole iteration, or trial by trial); its [`learner::Evaluator`] scores one action in the batch's environments (and the held-out set) |
 //! | [`sequential`] | the batch interface on one real rig: the environments one after the other |
 //! | [`classify`] | use a learned action and its centroids on a new object |
 //! | [`rng`] | uniform and normal samplers on any `rand_core` generator |
@@ -47,9 +47,9 @@
 )]
 
 pub mod arm;
+pub mod batch;
 pub mod cem;
 pub mod classify;
-pub mod evaluator;
 pub mod fault;
 pub mod hal;
 pub mod ik;

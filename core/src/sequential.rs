@@ -2,8 +2,9 @@
 //! one after the other, asking the rig (through [`ObjectSelect`]) to present object i before
 //! each monitored trial. This is how a rover runs the learner of [`crate::learner`].
 
+use crate::batch::{Environments, TrialOutcome, TrialStatus};
 use crate::fault::FaultCounts;
-use crate::hal::{self, Environments, ErrorKind, ObjectSelect, TrialOutcome, TrialRig, TrialStatus};
+use crate::hal::{self, ErrorKind, ObjectSelect, TrialRig};
 use crate::series::Series;
 use crate::trajectory::Action;
 use crate::trial::{Executor, TrialError};
@@ -103,8 +104,7 @@ where
                 Err(e) if hal::Error::kind(&e).is_config() => return Err(SequentialError::Rig(e)),
                 Err(e) => {
                     let kind = hal::Error::kind(&e);
-                    faults.record(kind);
-                    faults.failed_trials = faults.failed_trials.saturating_add(1);
+                    faults.record_failed(kind);
                     TrialStatus::Failed(kind)
                 }
             };

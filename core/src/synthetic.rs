@@ -7,7 +7,8 @@
 //! object by an amount set by the nuisance, which clusters the environments wrongly. Readings
 //! pass through the 1 mm sensor, so a tiny push leaves every series identical.
 
-use crate::hal::{Environments, ErrorKind, ErrorType, TrialOutcome, TrialStatus};
+use crate::batch::{Environments, TrialOutcome, TrialStatus};
+use crate::hal::{ErrorKind, ErrorType};
 use crate::rng;
 use crate::series::{SensorModel, Series};
 use crate::trajectory::Action;

@@ -3,9 +3,10 @@
 //! is a compile-time constant, and decoding checks every invariant (lengths within their
 //! capacities, known enum tags) instead of trusting the bytes.
 
+use crate::batch::{TrialOutcome, TrialStatus};
 use crate::cem::{Cem, CemOptions};
 use crate::fault::FaultCounts;
-use crate::hal::{ErrorKind, TrialOutcome, TrialStatus};
+use crate::hal::ErrorKind;
 use crate::kmeans::{Clustering, KMeansOptions};
 use crate::score::Score;
 use crate::series::Series;

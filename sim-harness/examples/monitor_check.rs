@@ -3,12 +3,13 @@
 //! alarm and detection rates of docs/faults.md.
 //!
 //! `cargo run --release -p causal-probe-sim --example monitor_check -- [RANDOM_ACTIONS] [results.json ...]`
+use causal_probe_core::batch::Environments;
 use causal_probe_core::fault::{FaultCounts, MonitorLimits};
-use causal_probe_core::hal::Environments;
 use causal_probe_core::trial::{ExecOptions, Executor, TrialError};
 use causal_probe_sim::bench::SimBench;
-use causal_probe_sim::inject::{FaultsConfig, FaultyRig};
+use causal_probe_sim::inject::FaultyRig;
 use causal_probe_sim::report;
+use causal_probe_sim::scenario::FaultsConfig;
 use causal_probe_sim::scenario::{Factor, Scenario, case_file};
 use causal_probe_sim::world::World;
 use causal_probe_sim::{SAMPLES, SimAction, SimSeries, WAYPOINTS};

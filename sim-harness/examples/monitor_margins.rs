@@ -4,8 +4,9 @@
 //!
 //! `cargo run --release -p causal-probe-sim --example monitor_margins -- [ACTIONS]`
 use causal_probe_core::arm::JointAngles;
+use causal_probe_core::batch::Environments;
 use causal_probe_core::fault::{FaultCounts, MonitorLimits};
-use causal_probe_core::hal::{self, ControlClock, Environments, JointServos, JointState, ObjectSensor, TrialSetup};
+use causal_probe_core::hal::{self, ControlClock, JointServos, JointState, ObjectSensor, TrialSetup};
 use causal_probe_core::trial::{ExecOptions, Executor};
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::scenario::{Factor, Scenario, case_file};
@@ -95,7 +96,7 @@ impl<R: hal::ErrorType<Error = SimError> + TrialSetup + JointServos + ControlClo
 fn main() {
     let actions: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100);
     let stuck = std::env::args().nth(2).is_some_and(|a| a == "stuck");
-    let mut cfg = causal_probe_sim::inject::FaultsConfig::default();
+    let mut cfg = causal_probe_sim::scenario::FaultsConfig::default();
     if stuck {
         cfg.stuck_joint = 1.0;
     }

@@ -6,13 +6,15 @@
 //! own noise generator, seeded from the environment and the rollout count, so results do not
 //! depend on thread scheduling: the same seed gives the same bits.
 
-use crate::inject::{FaultsConfig, FaultyRig, Injected};
+use crate::inject::{FaultyRig, Injected};
+use crate::scenario::FaultsConfig;
 use crate::scenario::{Factor, RunConfig};
 use crate::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
 use crate::{SAMPLES, WAYPOINTS};
 use causal_probe_core::arm::ArmModel;
+use causal_probe_core::batch::{Environments, TrialOutcome, TrialStatus};
 use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{self, ControlClock, Environments, ErrorKind, ObjectSensor, TrialOutcome, TrialSetup, TrialStatus};
+use causal_probe_core::hal::{self, ControlClock, ErrorKind, ObjectSensor, TrialSetup};
 use causal_probe_core::rng;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::{Action, TrialPlan};

@@ -171,7 +171,7 @@ mod tests {
 /// Workloads to count instructions of under `valgrind --tool=callgrind` (see `docs/budget.md`).
 pub mod workload {
     use super::*;
-    use causal_probe_core::hal::Environments;
+    use causal_probe_core::batch::Environments;
     use causal_probe_core::kmeans::{self, KMeansOptions};
     use causal_probe_core::score;
 
@@ -212,7 +212,7 @@ pub mod workload {
             steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
         };
         let mut series = [Series::<SAMPLES>::new(); 64];
-        let mut outcomes = [causal_probe_core::hal::TrialOutcome::default(); 64];
+        let mut outcomes = [causal_probe_core::batch::TrialOutcome::default(); 64];
         let _ = batch.run(&action, &mut series, &mut [None; 64], &mut outcomes);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         let mut cl = Clustering::<64, CLUSTERS, SAMPLES>::default();
@@ -278,7 +278,7 @@ pub mod workload {
         };
         let mut series = [Series::<SAMPLES>::new(); ENVIRONMENTS];
         let mut classes = [None; ENVIRONMENTS];
-        let mut outcomes = [causal_probe_core::hal::TrialOutcome::default(); ENVIRONMENTS];
+        let mut outcomes = [causal_probe_core::batch::TrialOutcome::default(); ENVIRONMENTS];
         let _ = batch.run(&action, &mut series, &mut classes, &mut outcomes);
         (series, classes)
     }

@@ -26,7 +26,8 @@ pub fn earlier_seeds(file: &Path, s: &Scenario, seeds: u64) -> Result<Vec<SeedRe
         return Ok(Vec::new());
     }
     let runs = stored_seeds(file, s).map_err(|e| format!("{e}: cannot resume (remove it or run without --resume)"))?;
-    Ok(runs.into_iter().filter(|r| r.seed < seeds).collect())
+    // A seed that stopped early is not a result: it runs again.
+    Ok(runs.into_iter().filter(|r| r.seed < seeds && r.stop.finished()).collect())
 }
 
 /// Every seed `file` (a `results.json` of scenario `s`) holds, checked: this version, this

@@ -4,32 +4,40 @@
 //! rapier3d worlds, so the *same core code* that would run on rover compute learns here, and
 //! the `causal-probe` command-line program that runs, reproduces and reports it.
 //!
+//! Its modules form a one-way stack (docs/architecture.md, "Layers"; checked by
+//! `scripts/layers.py`), bottom first:
+//!
 //! | module | what it holds |
 //! | --- | --- |
-//! | [`scenario`] | scenario files -> validated configuration |
-//! | [`checkpoint`] | results.json after every seed; `--resume` refuses edited files |
-//! | [`inject`] | deterministic fault injection around a rig |
-//! | [`link`] | HIL over a socket: the plant server and the flight side |
-//! | [`world`] | one rapier world (arm from the URDF, cube, ground, rover) as a per-trial rig |
-//! | [`bench`](mod@bench) | the batch interface over many worlds: factor sampling, parallel rollouts |
-//! | [`runner`] | seeds of the learner, held-out scoring, results |
 //! | [`output`] | atomic file writes, the output folder check |
-//! | [`report`] | tables, JSON, CSV |
+//! | [`scenario`] | scenario files -> validated configuration; overrides; the `[faults]` section |
+//! | [`world`] | one rapier world (arm from the URDF, cube, ground, rover) as a per-trial rig |
+//! | [`inject`] | deterministic fault injection around a rig |
+//! | [`bench`](mod@bench) | the batch interface over many worlds: factor sampling, parallel rollouts |
 //! | [`phases`] | where a rollout's time goes, tick by tick, by phase of the trial |
-//! | [`plot`] | reward curves and clustered series as PNG and SVG |
 //! | [`budget`] | the core's RAM per structure and measured stack use |
+//! | [`runner`] | one seed of the learner, held-out scoring |
+//! | `stats` | statistics over seeds (means, confidence intervals, curves) |
+//! | [`report`] | tables, JSON, CSV |
+//! | `plot` | reward curves and clustered series as PNG and SVG |
+//! | [`checkpoint`] | results.json after every seed; `--resume` refuses edited files |
+//! | [`link`] | HIL over a socket: the plant server and the flight side; the firmware's plant |
+//! | [`study`] | many seeds: checkpoints, output files, a reproduction's plan, shards, tables, merge |
 
 pub mod bench;
 pub mod budget;
 pub mod checkpoint;
+pub(crate) mod counts;
 pub mod inject;
 pub mod link;
 pub mod output;
 pub mod phases;
-pub mod plot;
+pub(crate) mod plot;
 pub mod report;
 pub mod runner;
 pub mod scenario;
+pub(crate) mod stats;
+pub mod study;
 pub mod world;
 
 use causal_probe_core::reference;

@@ -6,7 +6,7 @@ mod commands;
 
 use causal_probe_sim::output;
 use clap::{Parser, Subcommand};
-use commands::{bench, budget as budget_cmd, classify, flight, plant, reproduce, run, target};
+use commands::{Failure, bench, budget as budget_cmd, classify, flight, plant, reproduce, run, target};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -64,7 +64,8 @@ fn exit_cleanly_on_signals(resumable: bool) {
 }
 
 fn main() -> ExitCode {
-    // Exit codes: 0 done, 1 any error (bad flag, bad scenario, failed run), 130 interrupted.
+    // Exit codes: 0 done, 1 any error (bad flag, bad scenario, failed run), 3 outputs written
+    // but some seed is not a result (stopped on faults, or no held-out score), 130 interrupted.
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -76,19 +77,23 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => run::execute(&a),
         Command::Reproduce(a) => reproduce::execute(&a),
-        Command::Classify(a) => classify::execute(&a),
-        Command::Budget(a) => budget_cmd::execute(&a),
-        Command::Workload(a) => budget_cmd::workload(&a),
-        Command::Bench(a) => bench::execute(&a),
-        Command::Plant(a) => plant::execute(&a),
+        Command::Classify(a) => classify::execute(&a).map_err(Failure::from),
+        Command::Budget(a) => budget_cmd::execute(&a).map_err(Failure::from),
+        Command::Workload(a) => budget_cmd::workload(&a).map_err(Failure::from),
+        Command::Bench(a) => bench::execute(&a).map_err(Failure::from),
+        Command::Plant(a) => plant::execute(&a).map_err(Failure::from),
         Command::Flight(a) => flight::execute(&a),
         Command::Target(a) => target::execute(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(Failure::Error(e)) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
+        }
+        Err(Failure::Incomplete(why)) => {
+            eprintln!("incomplete: the outputs are written, but not every seed is a result: {why}; `--resume` runs those seeds again");
+            ExitCode::from(3)
         }
     }
 }

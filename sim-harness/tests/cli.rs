@@ -486,3 +486,58 @@ fn regression_a_flag_out_of_range_names_the_flag_not_the_shipped_file() {
     let (ok, _, err) = run(&["run", "--envs", "15", "--seeds", "1", "--out", "/nonexistent/out"]);
     assert!(!ok && err.contains("--envs 15") && !err.contains("mass.toml"), "{err}");
 }
+
+/// F-4, nothing learned is lost: a seed the fault limit stops is written as it stands (marked
+/// stopped, with its counts), the run goes on with the next seed and exits with status 3;
+/// `--resume` runs the stopped seeds again rather than keeping them as results.
+#[test]
+fn regression_a_seed_stopped_on_faults_is_written_and_the_run_goes_on() {
+    let dir = std::env::temp_dir().join(format!("causal-probe-stopped-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_string_lossy().into_owned();
+    let mut args = vec![
+        "run",
+        "--actions",
+        "4",
+        "--iterations",
+        "2",
+        "--envs",
+        "4",
+        "--heldout",
+        "4",
+        "--seeds",
+        "2",
+    ];
+    args.extend(["--fault", "sensor_dropout=1", "--out", &out]);
+    let status = |extra: &[&str]| {
+        let all: Vec<&str> = args.iter().copied().chain(extra.iter().copied()).collect();
+        Command::new(env!("CARGO_BIN_EXE_causal-probe"))
+            .args(&all)
+            .output()
+            .unwrap()
+            .status
+            .code()
+    };
+    assert_eq!(status(&[]), Some(3), "outputs written, not every seed a result");
+    let read = || -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap() };
+    let v = read();
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "the run went on to the second seed");
+    for r in runs {
+        assert_eq!(r["stop"]["faults"]["kind"], "sensor_lost", "{}", r["stop"]);
+        assert_eq!(r["stop"]["faults"]["consecutive"], 8);
+        assert_eq!(r["faults"]["failed_trials"], 8);
+        assert!(
+            r["heldout"].is_null() && r["heldout_scored"] == 0,
+            "no held-out run for a stopped seed"
+        );
+    }
+    assert_eq!(v["summary"]["heldout_seeds"], 0);
+    assert!(dir.join("history.csv").exists() && dir.join("reward_curve.png").exists());
+    // --resume runs the stopped seeds again (the same faults stop them the same way).
+    assert_eq!(status(&["--resume"]), Some(3));
+    let again = read();
+    assert_eq!(again["runs"][1]["stop"], v["runs"][1]["stop"]);
+    assert_eq!(again["runs"][1]["rollouts"], v["runs"][1]["rollouts"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,6 +1,6 @@
 //! Checks that the same seed gives bit-identical series and learner results, and that a trial
 //! run first and the same trial run after others give identical series (no state carried).
-use causal_probe_core::hal::Environments;
+use causal_probe_core::batch::Environments;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
@@ -62,7 +62,7 @@ fn same_seed_same_bits() {
     let act = random_action(&mut Xoshiro256PlusPlus::seed_from_u64(1));
     let mut par = [Series::<50>::new(); 8];
     let mut classes = [None; 8];
-    let mut outcomes = vec![causal_probe_core::hal::TrialOutcome::default(); classes.len()];
+    let mut outcomes = vec![causal_probe_core::batch::TrialOutcome::default(); classes.len()];
     bench.run(&act, &mut par, &mut classes, &mut outcomes).unwrap();
     for (i, env) in bench.environments().iter().enumerate() {
         let mut one = Series::<50>::new();

@@ -1,6 +1,7 @@
 //! Checks that a physics blow-up or an escaping object becomes a failed trial with its reason
 //! (a failed trial the learner scores as a failed action, never retried), not a crash.
-use causal_probe_core::hal::{Environments, ErrorKind, TrialOutcome, TrialStatus};
+use causal_probe_core::batch::{Environments, TrialOutcome, TrialStatus};
+use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{Evaluator, FAILED_REWARD, Learner, Scored};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;

@@ -1,8 +1,9 @@
 //! F-4, F-5, F-6 (docs/requirements.md): faults injected into the simulated rover are detected,
 //! bridged or retried, counted, and survived; too many in a row stop the learner with a typed
 //! error and nothing learned lost; the same seeds give the same faults on any thread count.
+use causal_probe_core::batch::{Environments, TrialOutcome, TrialStatus};
 use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{Environments, ErrorKind, TrialOutcome, TrialStatus};
+use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::LearnerError;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;

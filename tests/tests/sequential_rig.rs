@@ -3,9 +3,8 @@
 //! the simulated bench it gives exactly the series of the parallel bench, and a learner runs
 //! on it.
 use causal_probe_core::arm::JointAngles;
-use causal_probe_core::hal::{
-    self, ControlClock, Environments, ErrorKind, JointServos, JointState, ObjectSelect, ObjectSensor, TrialOutcome, TrialSetup,
-};
+use causal_probe_core::batch::{Environments, TrialOutcome};
+use causal_probe_core::hal::{self, ControlClock, ErrorKind, JointServos, JointState, ObjectSelect, ObjectSensor, TrialSetup};
 use causal_probe_core::learner::{Learner, LearnerOptions};
 use causal_probe_core::sequential::Sequential;
 use causal_probe_core::series::Series;

@@ -1,7 +1,7 @@
 //! Checks that the speed shortcut (answering the environments of an action that never touches
 //! the cube from a cube-only world) gives exactly the series of the full simulation, over many
 //! random actions, with the 1 mm sensor and with exact positions, in the mass and friction cases.
-use causal_probe_core::hal::{Environments, TrialOutcome};
+use causal_probe_core::batch::{Environments, TrialOutcome};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;

@@ -1,6 +1,6 @@
 //! Checks that a batch's series do not depend on the number of threads the bench runs on (the
 //! first environments run one per thread before the untouched-cube shortcut decides).
-use causal_probe_core::hal::Environments;
+use causal_probe_core::batch::Environments;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
@@ -20,7 +20,7 @@ fn batches(factor: Factor, actions: &[Action<3>], threads: usize) -> Vec<[Series
             .map(|a| {
                 let mut series = [Series::<50>::new(); 16];
                 let mut classes = [None; 16];
-                let mut outcomes = vec![causal_probe_core::hal::TrialOutcome::default(); classes.len()];
+                let mut outcomes = vec![causal_probe_core::batch::TrialOutcome::default(); classes.len()];
                 bench.run(a, &mut series, &mut classes, &mut outcomes).unwrap();
                 series
             })

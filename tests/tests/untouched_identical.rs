@@ -1,6 +1,6 @@
 //! Checks that an action that never touches the cube gives 16 identical series through the
 //! 1 mm sensor, in every test case (the settling of the first ticks never reaches the sensor).
-use causal_probe_core::hal::Environments;
+use causal_probe_core::batch::Environments;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
@@ -19,7 +19,7 @@ fn untouched_cubes_read_the_same_in_all_environments() {
         bench.draw(16).unwrap();
         let mut series = [Series::<50>::new(); 16];
         let mut classes = [None; 16];
-        let mut outcomes = vec![causal_probe_core::hal::TrialOutcome::default(); classes.len()];
+        let mut outcomes = vec![causal_probe_core::batch::TrialOutcome::default(); classes.len()];
         bench.run(&action, &mut series, &mut classes, &mut outcomes).unwrap();
         assert_eq!(classes.iter().filter(|c| **c == Some(1)).count(), 8);
         for (i, x) in series.iter().enumerate() {

@@ -3,8 +3,9 @@
 use crate::handle::{self, Marked};
 use crate::rng::HostRng;
 use crate::types::*;
+use causal_probe_core::batch::{TrialOutcome, TrialStatus};
 use causal_probe_core::classify::classify;
-use causal_probe_core::hal::{ErrorKind, TrialOutcome, TrialStatus};
+use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{Learned, LearnerOptions, Request, Worked};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;

@@ -7,8 +7,9 @@ use crate::clock::{Clock, TIMER_HZ};
 use crate::host::File;
 use crate::nvm::Nvm;
 use crate::uart::Uart;
-use causal_probe_core::evaluator::{Evaluator, Scored};
-use causal_probe_core::hal::{self, ErrorKind, TrialStatus};
+use causal_probe_core::learner::{Evaluator, Scored};
+use causal_probe_core::hal::{self, ErrorKind};
+use causal_probe_core::batch::{TrialStatus};
 use causal_probe_core::learner::{Learner, LearnerError, Request, Worked};
 use causal_probe_core::reference::{ACTIONS, ENVIRONMENTS, HELDOUT, ITERATIONS, SAMPLES, WAYPOINTS};
 use causal_probe_core::rng::Xoshiro;
@@ -230,35 +231,52 @@ fn heldout(
     report: &mut Report,
 ) -> Result<(), Failure> {
     let Some(best) = learner.last_best().copied() else {
-        return report.write(&Record::HeldOut { score: None, count: 0 });
+        return report.write(&Record::HeldOut {
+            score: None,
+            count: 0,
+            scored: 0,
+        });
     };
     let n = usize::from(cfg.heldout);
     let (start, waited) = (meter.clock.now(), batch.rig().io().waited);
-    let scored = held
-        .evaluate(batch, &best.action, n, &cfg.learner, rng)
+    let h = held
+        .evaluate_heldout(batch, &best.action, n, &cfg.learner, rng)
         .map_err(|e| fail("held-out", hal::Error::kind(&e)))?;
     let spent = meter.since(start, waited, batch);
     meter.budget.heldout.add(spent);
-    let score = match scored {
+    let score = match h.scored {
         Scored::Ok(s) => Some(s),
         Scored::Failed(_) => None,
     };
-    report.write(&Record::HeldOut { score, count: cfg.heldout })?;
+    report.write(&Record::HeldOut {
+        score,
+        count: cfg.heldout,
+        scored: u16::try_from(h.trials).unwrap_or(u16::MAX),
+    })?;
     let labels = held.clustering.labels();
+    // The good trials' series and labels are the first ones, in environment order.
+    let mut good = 0;
     for i in 0..n {
         let (class, truth) = batch.environment(i).unwrap_or((0, None));
-        let (Some(series), Some(outcome)) = (held.series.get(i), held.outcomes.get(i)) else {
+        let Some(outcome) = held.outcomes.get(i) else {
             break;
         };
         let mut samples = heapless::Vec::new();
-        samples
-            .extend_from_slice(series.samples())
-            .map_err(|_| fail("report", ErrorKind::OutOfRange))?;
+        let mut label = 0;
+        if outcome.status == TrialStatus::Ok
+            && let Some(series) = held.series.get(good)
+        {
+            samples
+                .extend_from_slice(series.samples())
+                .map_err(|_| fail("report", ErrorKind::OutOfRange))?;
+            label = labels.get(good).copied().unwrap_or(0);
+            good += 1;
+        }
         report.write(&Record::HeldOutTrial {
             index: u16::try_from(i).unwrap_or(u16::MAX),
             class,
             truth,
-            label: labels.get(i).copied().unwrap_or(0),
+            label,
             failed: match outcome.status {
                 TrialStatus::Failed(k) => Some(WireKind::from(k)),
                 TrialStatus::Ok | TrialStatus::NotRun => None,

@@ -4,8 +4,9 @@
 //! run in process. The flight firmware and the host's `flight` command both run on it.
 
 use crate::rig::{DRAW_RUNS, LinkError, LinkRig};
+use causal_probe_core::batch::{Environments, TrialOutcome, TrialStatus};
 use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{self, Environments, ErrorKind, TrialOutcome, TrialStatus};
+use causal_probe_core::hal::{self, ErrorKind};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::{Executor, TrialError};
@@ -170,8 +171,7 @@ impl<L: Read + Write, const N: usize> LinkBatch<L, N> {
                 // The trial never ran: count its failure here (the executor counts its own).
                 let kind = hal::Error::kind(&e);
                 if !kind.is_config() {
-                    faults.record(kind);
-                    faults.failed_trials = faults.failed_trials.saturating_add(1);
+                    faults.record_failed(kind);
                 }
                 Err(TrialError::Hal(e))
             }

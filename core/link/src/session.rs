@@ -16,7 +16,7 @@ use causal_probe_core::trial::ExecOptions;
 use serde::{Deserialize, Serialize};
 
 /// The session format's version; a firmware refuses a configuration of another.
-pub const SESSION_VERSION: u16 = 1;
+pub const SESSION_VERSION: u16 = 2;
 
 /// Largest encoded [`Record`] (a held-out trial of 50 samples takes about 640 bytes).
 pub const MAX_RECORD: usize = 2048;
@@ -110,12 +110,15 @@ pub enum Record<'a, const T: usize> {
         /// Requests already served before a reset (0 on a fresh start).
         resumed: u64,
     },
-    /// The held-out score of the final action (`None`: a held-out trial failed).
+    /// The held-out score of the final action, over its trials that did not fail (`None`:
+    /// fewer than two did not).
     HeldOut {
         /// Its score.
         score: Option<Score>,
         /// Held-out environments run.
         count: u16,
+        /// Held-out trials scored (`count` less the failed ones).
+        scored: u16,
     },
     /// One held-out trial.
     HeldOutTrial {

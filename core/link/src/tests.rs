@@ -7,9 +7,8 @@ use crate::plant::{Dispatcher, Plant};
 use crate::protocol::{Reply, Request, Snapshot, Truth, VERSION};
 use crate::rig::{LinkError, LinkRig};
 use causal_probe_core::arm::ArmModel;
-use causal_probe_core::hal::{
-    self, ControlClock, Environments, ErrorKind, JointServos, ObjectSensor, TrialOutcome, TrialSetup, TrialStatus,
-};
+use causal_probe_core::batch::{Environments, TrialOutcome, TrialStatus};
+use causal_probe_core::hal::{self, ControlClock, ErrorKind, JointServos, ObjectSensor, TrialSetup};
 use causal_probe_core::learner::{Learner, LearnerOptions};
 use causal_probe_core::sequential::Sequential;
 use causal_probe_core::series::Series;

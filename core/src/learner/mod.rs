@@ -19,14 +19,16 @@ use requests::{Pass, Stage};
 pub use requests::{Request, Submitted, Worked};
 
 use crate::cem::{Cem, CemError};
-pub use crate::evaluator::{Evaluator, Scored};
+pub(crate) mod evaluator;
+use crate::batch::{Environments, TrialStatus};
 use crate::fault::{FaultCounts, FaultStop, MAX_RETRIES};
-use crate::hal::{self, Environments, ErrorKind, TrialStatus};
+use crate::hal::{self, ErrorKind};
 use crate::kmeans::KMeansError;
 use crate::score::Score;
 use crate::series::Series;
 use crate::trajectory::Action;
 use core::convert::Infallible;
+pub use evaluator::{Evaluator, HeldOutScore, MAX_SLICES, Scored};
 use heapless::Vec;
 use rand_core::Rng;
 
@@ -392,7 +394,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                     let scored = self.eval.score(batch, &action, self.options.environments, &self.options, rng);
                     self.scored(scored)?
                 }
-                Request::Work => match self.work(crate::evaluator::MAX_SLICES, rng)? {
+                Request::Work => match self.work(evaluator::MAX_SLICES, rng)? {
                     Worked::Done(submitted) => submitted,
                     Worked::More => Submitted::Pending,
                 },

@@ -38,7 +38,7 @@ pub struct LearnerOptions {
     /// Failed trials in a row (by fault, see [`crate::hal::ErrorKind::is_fault`]) after which the learner
     /// stops with [`super::LearnerError::Faults`]. In `1..=`[`MAX_CONSECUTIVE_FAILURES`].
     pub max_consecutive_failures: u32,
-    /// Times a failed [`crate::hal::Environments::draw`] is tried again before the learner stops with
+    /// Times a failed [`crate::batch::Environments::draw`] is tried again before the learner stops with
     /// [`super::LearnerError::Faults`]. At most [`crate::fault::MAX_RETRIES`].
     pub draw_retries: u8,
 }

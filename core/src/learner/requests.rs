@@ -3,10 +3,11 @@
 //! one trial per activation over hours. [`Learner::step`] is a loop over the same stages that
 //! answers a whole action at once through the batch interface.
 
+use super::evaluator::Scored;
 use super::{Expected, FAILED_REWARD, IterationRecord, Learned, Learner, LearnerError, Progress, StopReason};
-use crate::evaluator::Scored;
+use crate::batch::TrialOutcome;
 use crate::fault::{FaultCounts, FaultStop};
-use crate::hal::{ErrorKind, TrialOutcome};
+use crate::hal::ErrorKind;
 use crate::score::Score;
 use crate::series::Series;
 use crate::trajectory::Action;
@@ -186,12 +187,12 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         if !self.eval.slicing() {
             return Ok(received);
         }
-        match self.work(crate::evaluator::MAX_SLICES, rng)? {
+        match self.work(super::evaluator::MAX_SLICES, rng)? {
             Worked::Done(submitted) => Ok(submitted),
             Worked::More => Err(LearnerError::Option {
                 field: "slices per action",
-                value: crate::num::u32_count(crate::evaluator::MAX_SLICES),
-                limit: crate::num::u32_count(crate::evaluator::MAX_SLICES),
+                value: crate::num::u32_count(super::evaluator::MAX_SLICES),
+                limit: crate::num::u32_count(super::evaluator::MAX_SLICES),
             }),
         }
     }
@@ -252,7 +253,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                 });
             }
         }
-        for _ in 0..slices.min(crate::evaluator::MAX_SLICES) {
+        for _ in 0..slices.min(super::evaluator::MAX_SLICES) {
             match self.eval.slice(&self.options, rng) {
                 Ok(None) => {}
                 Ok(Some(scored)) => return self.scored(Ok(scored)).map(Worked::Done),

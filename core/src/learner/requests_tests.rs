@@ -1,7 +1,7 @@
 //! The trial-at-a-time protocol: requests, submissions out of order, scoring in slices.
 
 use super::*;
-use crate::hal::TrialOutcome;
+use crate::batch::TrialOutcome;
 use crate::learner::requests::{Request, Submitted};
 use crate::synthetic::SyntheticBatch;
 use rand_core::SeedableRng;
@@ -230,7 +230,7 @@ fn scoring_in_slices_gives_the_same_bits_whatever_the_slice_count() {
     a.run(&mut SyntheticBatch::<16>::new(4), &mut Xoshiro256PlusPlus::seed_from_u64(4))
         .unwrap();
     let mut calls = [0; 3];
-    for (k, slices) in [1, 3, crate::evaluator::MAX_SLICES].into_iter().enumerate() {
+    for (k, slices) in [1, 3, super::evaluator::MAX_SLICES].into_iter().enumerate() {
         let mut b = L::new(rich_options()).unwrap();
         calls[k] = sliced_host(
             &mut b,

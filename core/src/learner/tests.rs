@@ -2,7 +2,7 @@
 //! trial-at-a-time learning against `step`.
 
 use super::*;
-use crate::hal::TrialOutcome;
+use crate::batch::TrialOutcome;
 use crate::synthetic::SyntheticBatch;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -326,4 +326,58 @@ fn same_seed_same_bits() {
         assert_eq!(x.mean_reward.to_bits(), y.mean_reward.to_bits());
     }
     assert_eq!(a.1, b.1);
+}
+
+#[test]
+fn regression_a_failed_heldout_trial_is_left_out_not_scored_as_zero() {
+    let action = Action {
+        steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
+    };
+    let opts = LearnerOptions::default();
+    // Every trial good: the held-out evaluation is a draw and `score`, bit for bit.
+    let (mut clean, mut held) = (Evaluator::<50, 16>::NEW, Evaluator::<50, 16>::NEW);
+    let (mut b1, mut b2) = (SyntheticBatch::<16>::new(5), SyntheticBatch::<16>::new(5));
+    let (mut r1, mut r2) = (Xoshiro256PlusPlus::seed_from_u64(9), Xoshiro256PlusPlus::seed_from_u64(9));
+    b1.draw(16).unwrap();
+    let s = clean.score(&mut b1, &action, 16, &opts, &mut r1).unwrap();
+    let h = held.evaluate_heldout(&mut b2, &action, 16, &opts, &mut r2).unwrap();
+    assert_eq!((h.scored, h.trials), (s, 16));
+    assert!(matches!(s, Scored::Ok(_)), "{s:?}");
+    // Trials 3 and 9 fail after their retries: the other 14 are scored, in environment order.
+    let mut faulty = Faulty {
+        inner: SyntheticBatch::new(5),
+        runs: 0,
+        fail: |_, i| (i == 3 || i == 9).then_some(ErrorKind::Timeout),
+        draw_failures: 0,
+    };
+    let mut e = Evaluator::<50, 16>::NEW;
+    let h = e
+        .evaluate_heldout(&mut faulty, &action, 16, &opts, &mut Xoshiro256PlusPlus::seed_from_u64(9))
+        .unwrap();
+    assert_eq!(h.trials, 14);
+    assert!(matches!(h.scored, Scored::Ok(sc) if sc.reward > 0.0), "{:?}", h.scored);
+    let kept: [usize; 14] = [0, 1, 2, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15];
+    for (at, env) in kept.into_iter().enumerate() {
+        assert_eq!(e.series[at], clean.series[env], "position {at} holds environment {env}");
+        assert_eq!(e.classes[at], clean.classes[env]);
+    }
+    assert_eq!(e.clustering.labels().len(), 14);
+    assert_eq!(
+        e.outcomes
+            .iter()
+            .filter(|o| o.status == TrialStatus::Failed(ErrorKind::Timeout))
+            .count(),
+        2
+    );
+    // Fewer than two good trials: no score, the kind of the failure, nothing scored.
+    let mut dead = Faulty {
+        inner: SyntheticBatch::new(5),
+        runs: 0,
+        fail: |_, i| (i != 7).then_some(ErrorKind::SensorLost),
+        draw_failures: 0,
+    };
+    let h = e
+        .evaluate_heldout(&mut dead, &action, 16, &opts, &mut Xoshiro256PlusPlus::seed_from_u64(9))
+        .unwrap();
+    assert_eq!((h.scored, h.trials), (Scored::Failed(ErrorKind::SensorLost), 0));
 }

@@ -1,27 +1,9 @@
 //! Flags shared by several subcommands (the case, the scenario file, the profile; faults; the
 //! learning flags of `run`), and how they are applied over a scenario file.
 
-use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
-use clap::ValueEnum;
+use causal_probe_sim::scenario::{Factor, OverrideError, Overrides, RunConfig, case_file};
+pub use causal_probe_sim::scenario::{Physics, Profile};
 use std::path::PathBuf;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Profile {
-    /// 1 mm sensor and the measured best learner options (the scenario file as it is).
-    Default,
-    /// Exact positions and the paper's method as docs/scenario.md fixes it (no options beyond it).
-    Paper,
-}
-
-/// Physics settings over the scenario file's `[world]` (docs/performance.md, S-14).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Physics {
-    /// One solver iteration per tick with speculative joint limits (the shipped files').
-    Fast,
-    /// Rapier's 4 solver iterations per tick and its released joint limits (about x2 slower).
-    Accurate,
-}
 
 #[derive(clap::Args, Clone)]
 pub struct ScenarioArgs {
@@ -100,51 +82,32 @@ pub fn switch(yes: bool, no: bool) -> Option<bool> {
     }
 }
 
+/// The scenario the flags select: the case's file or `--scenario`, with the flags over it.
+///
+/// # Errors
+/// The refused file or value, naming the flag that set it where one did.
 pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs, faults: &FaultArgs) -> Result<RunConfig, String> {
     let path = a.scenario.clone().unwrap_or_else(|| case_file(a.case));
-    let mut s = Scenario::load(&path).map_err(|e| e.to_string())?;
-    if let Some(m) = l.actions {
-        s.learning.actions = m;
-    }
-    if let Some(i) = l.iterations {
-        s.learning.iterations = i;
-    }
-    if let Some(n) = l.envs {
-        s.learning.environments = n;
-    }
-    if let Some(v) = switch(l.keep_best, l.no_keep_best) {
-        s.learning.keep_best = v;
-    }
-    if let Some(v) = switch(l.hold_uninformative, l.no_hold_uninformative) {
-        s.learning.hold_when_uninformative = v;
-    }
-    if let Some(v) = l.first_actions {
-        s.learning.first_actions = v;
-    }
-    if let Some(v) = l.rescore {
-        s.learning.rescore = v;
-    }
-    if let Some(v) = l.heldout {
-        s.learning.heldout_environments = v;
-    }
-    if a.no_shortcuts {
-        s.world.share_untouched = false;
-    }
-    match a.physics {
-        Some(Physics::Fast) => s.world.fast_physics(),
-        Some(Physics::Accurate) => s.world.accurate_physics(),
-        None => {}
-    }
-    if a.profile == Profile::Paper {
-        s.paper_faithful();
-    }
-    for f in &faults.faults {
-        s.faults.set(f)?;
-    }
-    // Flags override the file: validate again; a field a flag set is the flag's error.
-    s.resolve().map_err(|e| match flag_of(&e.field, l) {
-        Some(flag) => format!("{flag} {}: {}", e.value, e.reason),
-        None => format!("{e} (after command-line flags)"),
+    let o = Overrides {
+        actions: l.actions,
+        iterations: l.iterations,
+        environments: l.envs,
+        keep_best: switch(l.keep_best, l.no_keep_best),
+        hold_when_uninformative: switch(l.hold_uninformative, l.no_hold_uninformative),
+        first_actions: l.first_actions,
+        rescore: l.rescore,
+        heldout_environments: l.heldout,
+        no_shortcuts: a.no_shortcuts,
+        physics: a.physics,
+        profile: a.profile,
+        faults: faults.faults.clone(),
+    };
+    o.load(&path).map_err(|e| match e {
+        OverrideError::Scenario(e) => match flag_of(&e.field, l) {
+            Some(flag) => format!("{flag} {}: {}", e.value, e.reason),
+            None => format!("{e} (after command-line flags)"),
+        },
+        e => e.to_string(),
     })
 }
 
@@ -159,29 +122,5 @@ fn flag_of(field: &str, l: &LearningArgs) -> Option<&'static str> {
         "learning.rescore" => set("--rescore", l.rescore.is_some()),
         "learning.heldout_environments" => set("--heldout", l.heldout.is_some()),
         _ => None,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn world_physics(physics: Option<Physics>) -> (usize, bool) {
-        let a = ScenarioArgs {
-            case: Factor::Mass,
-            scenario: None,
-            profile: Profile::Default,
-            physics,
-            no_shortcuts: false,
-        };
-        let c = load_scenario(&a, &LearningArgs::default(), &FaultArgs::default()).unwrap();
-        (c.world.solver_iterations, c.world.speculative_joint_limits)
-    }
-
-    #[test]
-    fn physics_flag_sets_both_world_fields_and_absent_keeps_the_file() {
-        assert_eq!(world_physics(None), (1, true), "shipped files: the fast physics");
-        assert_eq!(world_physics(Some(Physics::Fast)), (1, true));
-        assert_eq!(world_physics(Some(Physics::Accurate)), (4, false));
     }
 }

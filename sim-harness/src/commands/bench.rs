@@ -2,8 +2,8 @@
 //! where a learned action's rollout time goes, by phase of the trial.
 
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario};
+use causal_probe_core::batch::{Environments, TrialOutcome};
 use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{Environments, TrialOutcome};
 use causal_probe_core::kmeans::{self, Clustering, KMeansOptions};
 use causal_probe_core::score;
 use causal_probe_sim::bench::SimBench;

@@ -2,12 +2,15 @@
 //! environments one after the other on the single plant; writes the same outputs as `run`.
 
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
-use super::seeds::{run_seeds_with, write_run_outputs};
+use super::progress::Bars;
+use super::{Failure, every_seed_a_result};
 use causal_probe_core::trial::Executor;
 use causal_probe_link::LinkStats;
 use causal_probe_sim::link::flight::{FlightBatch, FlightRig, LinkBench};
 use causal_probe_sim::link::transport::{Address, Connector, LinkTiming};
 use causal_probe_sim::runner::{self, RunError};
+use causal_probe_sim::study::outputs::write_run_outputs;
+use causal_probe_sim::study::seeds::run_seeds_with;
 use causal_probe_sim::{SAMPLES, WAYPOINTS, checkpoint, link, output, report};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -44,7 +47,7 @@ pub struct FlightArgs {
 /// # Errors
 /// A bad scenario or flag, a plant that is missing or of another version or scenario, a
 /// failed seed.
-pub fn execute(args: &FlightArgs) -> Result<(), String> {
+pub fn execute(args: &FlightArgs) -> Result<(), Failure> {
     if args.seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
@@ -75,11 +78,19 @@ pub fn execute(args: &FlightArgs) -> Result<(), String> {
     );
     let started = Instant::now();
     let label = format!("{} {} over the link", s.case.name, s.learning.actions);
-    let results = run_seeds_with(&s, args.seeds, &label, earlier, &args.out, |seed, on_iteration| {
-        let t = Instant::now();
-        let mut bench = LinkBench::new(&mut batch, &s, seed).map_err(RunError::Sim)?;
-        runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
-    })?;
+    let results = run_seeds_with(
+        &s,
+        args.seeds,
+        &label,
+        &Bars::default(),
+        earlier,
+        &args.out,
+        |seed, on_iteration| {
+            let t = Instant::now();
+            let mut bench = LinkBench::new(&mut batch, &s, seed).map_err(RunError::Sim)?;
+            runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
+        },
+    )?;
     print!("{}", report::seeds_table(&results));
     let title = format!(
         "{}: {} actions per iteration over the link, {}",
@@ -90,7 +101,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), String> {
     write_run_outputs(&s, &results, &args.out, &title)?;
     let secs = started.elapsed().as_secs_f64();
     println!("{}", link_summary(batch.rig_ref().stats(), secs));
-    Ok(())
+    every_seed_a_result(&results)
 }
 
 /// The error for a plant that cannot be reached or does not fit.

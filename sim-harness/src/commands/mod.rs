@@ -2,15 +2,45 @@
 
 pub mod args;
 pub mod bench;
-pub mod best_plot;
 pub mod budget;
 pub mod classify;
 pub mod flight;
-pub mod merge;
-pub mod plan;
 pub mod plant;
+pub mod progress;
 pub mod reproduce;
 pub mod run;
-pub mod seeds;
-pub mod shard;
 pub mod target;
+
+use causal_probe_sim::runner::SeedResult;
+
+/// How a subcommand failed: an error (exit 1), or a run that wrote its outputs but not a
+/// result for every seed (exit 3: a seed stopped on faults, or has no held-out score).
+pub enum Failure {
+    /// Nothing usable: a bad flag or scenario, a failed write, a fatal error.
+    Error(String),
+    /// The outputs are written, and some seeds in them are not results (named).
+    Incomplete(String),
+}
+
+impl From<String> for Failure {
+    fn from(e: String) -> Self {
+        Self::Error(e)
+    }
+}
+
+impl From<&str> for Failure {
+    fn from(e: &str) -> Self {
+        Self::Error(e.into())
+    }
+}
+
+/// `Err(Failure::Incomplete)` naming the seeds of `results` that are not results.
+///
+/// # Errors
+/// As said.
+pub fn every_seed_a_result(results: &[SeedResult]) -> Result<(), Failure> {
+    match causal_probe_sim::study::status::not_results(results) {
+        None => Ok(()),
+        Some(why) => Err(Failure::Incomplete(why)),
+    }
+}

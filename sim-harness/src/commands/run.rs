@@ -1,7 +1,10 @@
 //! `causal-probe run`: S seeds of the learner, their final, last-iteration and held-out scores.
 
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
-use super::seeds::{run_seeds_after, write_run_outputs};
+use super::progress::Bars;
+use super::{Failure, every_seed_a_result};
+use causal_probe_sim::study::outputs::write_run_outputs;
+use causal_probe_sim::study::seeds::run_seeds_after;
 use causal_probe_sim::{checkpoint, output, report};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -31,7 +34,7 @@ pub struct RunArgs {
 ///
 /// # Errors
 /// A bad scenario or flag, an unusable `--out`, a refused `--resume`, a failed seed.
-pub fn execute(args: &RunArgs) -> Result<(), String> {
+pub fn execute(args: &RunArgs) -> Result<(), Failure> {
     let RunArgs {
         scenario: ref a,
         faults: ref f,
@@ -65,7 +68,14 @@ pub fn execute(args: &RunArgs) -> Result<(), String> {
     if s.faults.enabled() {
         println!("injecting faults: {:?}", s.faults);
     }
-    let results = run_seeds_after(&s, seeds, &format!("{} {}", s.case.name, s.learning.actions), earlier, Some(out))?;
+    let results = run_seeds_after(
+        &s,
+        seeds,
+        &format!("{} {}", s.case.name, s.learning.actions),
+        &Bars::default(),
+        earlier,
+        Some(out),
+    )?;
     print!("{}", report::seeds_table(&results));
     let title = format!(
         "{}: {} actions per iteration, {}",
@@ -81,5 +91,5 @@ pub fn execute(args: &RunArgs) -> Result<(), String> {
         rollouts as f64 / secs,
         out.display()
     );
-    Ok(())
+    every_seed_a_result(&results)
 }

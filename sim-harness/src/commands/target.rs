@@ -3,10 +3,13 @@
 //! `run`, and target.json with what the work cost on the target (docs/target.md).
 
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
-use super::seeds::{run_seeds_with, write_run_outputs};
+use super::progress::Bars;
+use super::{Failure, every_seed_a_result};
 use causal_probe_link::session::{Budget, Cost};
 use causal_probe_sim::link::faults::LinkFaultsConfig;
 use causal_probe_sim::link::firmware::{self, TargetOptions, TargetSeed};
+use causal_probe_sim::study::outputs::write_run_outputs;
+use causal_probe_sim::study::seeds::run_seeds_with;
 use causal_probe_sim::{output, report, runner};
 use serde_json::json;
 use std::path::PathBuf;
@@ -56,12 +59,12 @@ pub struct TargetArgs {
 ///
 /// # Errors
 /// A bad scenario or flag, an emulator or firmware that is missing, a failed seed.
-pub fn execute(args: &TargetArgs) -> Result<(), String> {
+pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
     if args.seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
     let reset_after = match args.reset_after_s {
-        Some(s) if !(s.is_finite() && s > 0.0 && s < 1e6) => return Err(format!("--reset-after-s {s}: must be in (0, 1e6)")),
+        Some(s) if !(s.is_finite() && s > 0.0 && s < 1e6) => return Err(format!("--reset-after-s {s}: must be in (0, 1e6)").into()),
         s => s.map(Duration::from_secs_f64),
     };
     // The emulator runs in each seed's folder: the firmware's path must not be relative.
@@ -92,12 +95,20 @@ pub fn execute(args: &TargetArgs) -> Result<(), String> {
     );
     let mut sessions: Vec<TargetSeed> = Vec::new();
     let label = format!("{} {} on the target", s.case.name, s.learning.actions);
-    let results = run_seeds_with(&s, args.seeds, &label, Vec::new(), &args.out, |seed, on_iteration| {
-        let t = firmware::run_seed(&s, &asset, seed, &opts, on_iteration)?;
-        let result = t.result.clone();
-        sessions.push(t);
-        Ok(result)
-    })?;
+    let results = run_seeds_with(
+        &s,
+        args.seeds,
+        &label,
+        &Bars::default(),
+        Vec::new(),
+        &args.out,
+        |seed, on_iteration| {
+            let t = firmware::run_seed(&s, &asset, seed, &opts, on_iteration)?;
+            let result = t.result.clone();
+            sessions.push(t);
+            Ok(result)
+        },
+    )?;
     print!("{}", report::seeds_table(&results));
     for t in &sessions {
         println!("{}", summary(t));
@@ -118,7 +129,8 @@ pub fn execute(args: &TargetArgs) -> Result<(), String> {
         "seeds": sessions.iter().map(session_json).collect::<Vec<_>>(),
     });
     let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
-    output::write_atomic(&args.out.join("target.json"), text.as_bytes())
+    output::write_atomic(&args.out.join("target.json"), text.as_bytes())?;
+    every_seed_a_result(&results)
 }
 
 /// Instructions per timer count: the timer counts the 25 MHz core clock of virtual time, and

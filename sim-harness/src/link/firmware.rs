@@ -7,7 +7,7 @@ use super::faults::{LinkFaults, LinkFaultsConfig};
 use super::plant::{SimPlant, serve_connection};
 use super::transport::Stream;
 use crate::bench::Environment;
-use crate::runner::{HeldOut, RunError, SeedResult};
+use crate::runner::{HeldOut, RunError, SeedResult, SeedStop};
 use crate::scenario::RunConfig;
 use crate::world::{ArmAsset, EnvParams, SimError};
 use crate::{SAMPLES, SimLearner, SimSeries};
@@ -256,13 +256,7 @@ fn read_session(
     })?;
     let records = parse_report(&report)?;
     let mut resumed = 0;
-    let mut heldout = HeldOut {
-        score: None,
-        environments: Vec::new(),
-        series: Vec::new(),
-        labels: Vec::new(),
-        count: 0,
-    };
+    let mut heldout = HeldOut::none();
     let mut held_faults = FaultCounts::ZERO;
     let mut finished = None;
     for r in records {
@@ -273,15 +267,22 @@ fn read_session(
                 )));
             }
             Record::Started { resumed: n, .. } => resumed = n,
-            Record::HeldOut { score, count } => (heldout.score, heldout.count) = (score, usize::from(count)),
+            Record::HeldOut { score, count, scored } => {
+                (heldout.score, heldout.count, heldout.scored) = (score, usize::from(count), usize::from(scored));
+            }
             Record::HeldOutTrial {
                 class,
                 truth,
                 label,
                 faults,
                 samples,
+                failed: failure,
                 ..
             } => {
+                held_faults.add(&faults);
+                if failure.is_some() {
+                    continue; // left out of the held-out score, as run leaves it out
+                }
                 let truth = truth.ok_or_else(|| failed("a held-out trial without the plant's truth".into()))?;
                 heldout.environments.push(Environment {
                     params: EnvParams::with_factor(scenario, truth.factor),
@@ -295,7 +296,6 @@ fn read_session(
                 }
                 heldout.series.push(s);
                 heldout.labels.push(label);
-                held_faults.add(&faults);
             }
             Record::Finished {
                 rollouts, link, budget, ..
@@ -316,19 +316,20 @@ fn read_session(
     }
     let mut faults = *learner.faults();
     faults.add(&held_faults);
-    if learner.last_best().is_none() && learner.best_ever().is_none() {
-        return Err(RunError::NothingLearned {
+    let stop = match learner.stopped() {
+        _ if learner.best_ever().is_none() => SeedStop::NothingScored {
             failed: learner.history().iter().map(|h| h.failed).sum(),
-            faults,
             last: None,
-        });
-    }
+        },
+        Some(reason) => SeedStop::Finished(reason),
+        None => SeedStop::Finished(StopReason::Iterations),
+    };
     let result = SeedResult {
         seed,
         history: learner.history().to_vec(),
         final_best: learner.last_best().copied(),
         best_ever: learner.best_ever().copied(),
-        stop: learner.stopped().unwrap_or(StopReason::Iterations),
+        stop,
         heldout,
         rollouts,
         seconds: started.elapsed().as_secs_f64(),

@@ -11,7 +11,8 @@ use crate::inject::Injected;
 use crate::runner::Bench;
 use crate::scenario::RunConfig;
 use crate::world::{EnvParams, SimError};
-use causal_probe_core::hal::{self, Environments, TrialOutcome, TrialStatus};
+use causal_probe_core::batch::{Environments, TrialOutcome, TrialStatus};
+use causal_probe_core::hal;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::TrialError;
@@ -86,13 +87,12 @@ impl<'a> LinkBench<'a> {
             ("disconnects", d(now.disconnects, was.disconnects)),
             ("handshakes", d(now.resyncs, was.resyncs)),
         ];
-        let seen: Vec<String> = parts.iter().filter(|(_, n)| *n > 0).map(|(w, n)| format!("{n} {w}")).collect();
-        if !seen.is_empty() {
+        if parts.iter().any(|(_, n)| *n > 0) {
             eprintln!(
                 "flight: [{:.3} s] link faults in batch {}, environment {env}: {}",
                 self.started.elapsed().as_secs_f64(),
                 self.batch.batches(),
-                seen.join(", ")
+                crate::counts::nonzero(parts.iter())
             );
         }
         self.logged = now;

@@ -2,10 +2,12 @@
 //! conversions to and from the runner's results (docs/results-format.md).
 
 use crate::inject::Injected;
-use crate::runner::{HeldOut, Rfs, SeedResult, ci95_half_width, heldout_scores, mean_final, mean_heldout, mean_last_iteration};
+use crate::runner::{HeldOut, SeedResult, SeedStop};
 use crate::scenario::Scenario;
+use crate::stats::{Rfs, ci95_half_width, heldout_scores, mean_final, mean_heldout, mean_last_iteration};
 use crate::{SimAction, SimLearned};
 use causal_probe_core::fault::FaultCounts;
+use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{IterationRecord, Learned, StopReason};
 use causal_probe_core::score::Score;
 use causal_probe_core::series::Series;
@@ -140,31 +142,83 @@ pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, String> {
     })
 }
 
-/// Why a seed's learning stopped, as stored.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Why a seed's learning ended, as stored: `"iterations"`, `"target_reached"`, or an object
+/// for a seed that stopped early (`{"faults": {..}}`, `{"nothing_scored": {..}}`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopJson {
     /// It ran every iteration.
     Iterations,
     /// The best reward reached the target.
     TargetReached,
+    /// It stopped on faults; what it learned before is kept.
+    Faults {
+        /// The kind of the last failure (`timeout`, `sensor_lost`, ...).
+        kind: String,
+        /// Failed trials in a row.
+        consecutive: u32,
+        /// The latest failed trial's reason.
+        last: Option<String>,
+    },
+    /// No action could be scored.
+    NothingScored {
+        /// Failed actions.
+        failed: u32,
+        /// The latest failed trial's reason.
+        last: Option<String>,
+    },
 }
 
-impl From<StopReason> for StopJson {
-    fn from(s: StopReason) -> Self {
+impl From<&SeedStop> for StopJson {
+    fn from(s: &SeedStop) -> Self {
         match s {
-            StopReason::Iterations => Self::Iterations,
-            StopReason::TargetReached => Self::TargetReached,
+            SeedStop::Finished(StopReason::Iterations) => Self::Iterations,
+            SeedStop::Finished(StopReason::TargetReached) => Self::TargetReached,
+            SeedStop::Faults { kind, consecutive, last } => Self::Faults {
+                kind: kind_name(*kind).into(),
+                consecutive: *consecutive,
+                last: last.clone(),
+            },
+            SeedStop::NothingScored { failed, last } => Self::NothingScored {
+                failed: *failed,
+                last: last.clone(),
+            },
         }
     }
 }
 
-impl From<StopJson> for StopReason {
-    fn from(s: StopJson) -> Self {
-        match s {
-            StopJson::Iterations => Self::Iterations,
-            StopJson::TargetReached => Self::TargetReached,
-        }
+impl TryFrom<&StopJson> for SeedStop {
+    type Error = String;
+    fn try_from(s: &StopJson) -> Result<Self, String> {
+        Ok(match s {
+            StopJson::Iterations => Self::Finished(StopReason::Iterations),
+            StopJson::TargetReached => Self::Finished(StopReason::TargetReached),
+            StopJson::Faults { kind, consecutive, last } => Self::Faults {
+                kind: ErrorKind::ALL
+                    .into_iter()
+                    .find(|k| kind_name(*k) == kind)
+                    .ok_or_else(|| format!("stop.faults.kind `{kind}` is not a fault kind"))?,
+                consecutive: *consecutive,
+                last: last.clone(),
+            },
+            StopJson::NothingScored { failed, last } => Self::NothingScored {
+                failed: *failed,
+                last: last.clone(),
+            },
+        })
+    }
+}
+
+/// An error kind's name in files: the counter's name of [`FaultCounts::named`].
+fn kind_name(kind: ErrorKind) -> &'static str {
+    match kind {
+        ErrorKind::SensorLost => "sensor_lost",
+        ErrorKind::ActuatorFault => "actuator_fault",
+        ErrorKind::Timeout => "timeout",
+        ErrorKind::OutOfRange => "out_of_range",
+        ErrorKind::NonFinite => "non_finite",
+        ErrorKind::InvalidConfig => "invalid_config",
+        _ => "other",
     }
 }
 
@@ -179,10 +233,15 @@ pub struct SeedJson {
     pub final_best: Option<LearnedJson>,
     /// Best action of any iteration.
     pub best_ever: Option<LearnedJson>,
-    /// Held-out score of `final_best` (null if a held-out trial failed).
+    /// Held-out score of `final_best` over its trials that did not fail (null when fewer
+    /// than two did not, or when learning stopped early).
     pub heldout: Option<ScoreJson>,
     /// Held-out environments.
     pub heldout_environments: usize,
+    /// Held-out trials scored: `heldout_environments` less the failed ones (absent in files
+    /// written before it: all of them).
+    #[serde(default)]
+    pub heldout_scored: Option<usize>,
     /// Why learning stopped.
     pub stop: StopJson,
     /// Rollouts.
@@ -219,7 +278,7 @@ impl From<&IterationJson> for IterationRecord {
 /// # Errors
 /// What is wrong with the stored seed (its stop reason or a learned action).
 pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, String> {
-    let stop = j.stop.into();
+    let stop = SeedStop::try_from(&j.stop).map_err(|e| format!("seed {}: {e}", j.seed))?;
     let learned = |l: &Option<LearnedJson>| l.as_ref().map(learned_from_json).transpose();
     Ok(SeedResult {
         seed: j.seed,
@@ -229,10 +288,9 @@ pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, String> {
         stop,
         heldout: HeldOut {
             score: j.heldout.map(Score::from),
-            environments: Vec::new(),
-            series: Vec::new(),
-            labels: Vec::new(),
+            scored: j.heldout_scored.unwrap_or(j.heldout_environments),
             count: j.heldout_environments,
+            ..HeldOut::none()
         },
         rollouts: j.rollouts,
         seconds: j.seconds,
@@ -251,8 +309,12 @@ pub struct SummaryJson {
     pub final_score: Rfs,
     /// Mean of the last iteration's mean scores.
     pub last_iteration_mean: Rfs,
-    /// Mean held-out score of the final action.
+    /// Mean held-out score of the final action, over the seeds that have one.
     pub heldout: Rfs,
+    /// Seeds with a held-out score (a seed that stopped early, or whose held-out trials
+    /// nearly all failed, has none and is left out of the mean, never counted as 0).
+    #[serde(default)]
+    pub heldout_seeds: Option<usize>,
     /// Half-width of the 95% confidence interval of the mean held-out reward over seeds
     /// (null for one seed).
     pub heldout_reward_ci95: Option<f64>,
@@ -337,7 +399,8 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             best_ever: r.best_ever.as_ref().map(LearnedJson::from),
             heldout: r.heldout.score.map(ScoreJson::from),
             heldout_environments: r.heldout.count,
-            stop: r.stop.into(),
+            heldout_scored: Some(r.heldout.scored),
+            stop: (&r.stop).into(),
             rollouts: r.rollouts,
             seconds: r.seconds,
             faults: r.faults,
@@ -354,6 +417,7 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             final_score: mean_final(results),
             last_iteration_mean: mean_last_iteration(results),
             heldout: mean_heldout(results),
+            heldout_seeds: Some(heldout_scores(results).len()),
             heldout_reward_ci95: Some(ci95_half_width(
                 &heldout_scores(results).iter().map(|s| s.reward).collect::<Vec<_>>(),
             ))

@@ -7,19 +7,15 @@ mod json;
 pub use json::*;
 
 use crate::SimSeries;
+use crate::counts::faults_line;
 use crate::inject::Injected;
-use crate::runner::{Rfs, SeedResult, ci95_half_width, heldout_scores, mean_final, mean_heldout, mean_last_iteration};
+use crate::runner::SeedResult;
 use crate::scenario::{Factor, Scenario};
+use crate::stats::{Rfs, ci95_half_width, heldout_scores, mean_final, mean_heldout, mean_last_iteration};
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::score::Score;
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// The fault counters as `name count` pairs, the non-zero ones only ("none" when all are 0).
-pub fn faults_line(f: &FaultCounts) -> String {
-    let parts: Vec<String> = f.named().iter().filter(|(_, v)| *v > 0).map(|(n, v)| format!("{n} {v}")).collect();
-    if parts.is_empty() { "none".into() } else { parts.join(", ") }
-}
 
 /// `history.csv`: one row per seed and iteration, tidy (every row names its case, profile and
 /// actions per iteration), for `scenario`'s runs.
@@ -191,7 +187,24 @@ pub fn seeds_table(results: &[SeedResult]) -> String {
     if ci.is_finite() {
         let _ = writeln!(s, "95% confidence interval of the mean held-out R: ± {ci:.3}");
     }
+    let scored = heldout_scores(results).len();
+    if scored < results.len() {
+        let _ = writeln!(
+            s,
+            "held-out means over the {scored} of {} seeds with a held-out score",
+            results.len()
+        );
+    }
     for r in results {
+        if !r.stop.finished() {
+            let _ = writeln!(s, "seed {} {} (what it learned is kept; --resume runs it again)", r.seed, r.stop);
+        } else if r.heldout.scored < r.heldout.count {
+            let _ = writeln!(
+                s,
+                "seed {} held-out: {} of {} trials scored (the others failed after their retries)",
+                r.seed, r.heldout.scored, r.heldout.count
+            );
+        }
         let _ = writeln!(s, "seed {} faults: {}", r.seed, faults_line(&r.faults));
         if r.injected != Injected::default() {
             let _ = writeln!(s, "seed {} injected: {}", r.seed, r.injected.line());

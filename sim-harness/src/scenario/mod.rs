@@ -4,14 +4,17 @@
 //! numbers, so a file only has to name what it changes. Unknown fields are rejected, and
 //! every bad value is reported with the file, the field and the value.
 
+mod faults;
+mod overrides;
 mod resolve;
 mod sections;
 mod validate;
 
+pub use faults::{FAULT_NAMES, FaultsConfig};
+pub use overrides::{OverrideError, Overrides, Physics, Profile};
 pub use resolve::RunConfig;
 pub use sections::{CaseConfig, LearningConfig, ResponseConfig, SensorConfig, TrialConfig, WorldConfig};
 
-use crate::inject::FaultsConfig;
 use causal_probe_core::fault::MonitorLimits;
 use serde::{Deserialize, Serialize};
 use std::fmt;

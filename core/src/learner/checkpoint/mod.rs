@@ -7,7 +7,7 @@
 
 use super::requests::{Pass, Stage};
 use super::{IterationRecord, Learned, Learner, LearnerOptions, StopReason};
-use crate::evaluator::Evaluator;
+use crate::learner::evaluator::Evaluator;
 use crate::score::Score;
 use crate::wire::{Reader, Wire, WireError, Writer};
 use crc::{CRC_32_ISO_HDLC, Crc};

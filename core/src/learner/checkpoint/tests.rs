@@ -2,7 +2,8 @@
 //! typed errors for every damaged buffer.
 
 use super::*;
-use crate::hal::{Environments, ErrorKind, TrialOutcome};
+use crate::batch::{Environments, TrialOutcome};
+use crate::hal::ErrorKind;
 use crate::learner::{LearnerError, Request};
 use crate::series::Series;
 use crate::synthetic::SyntheticBatch;

@@ -3,7 +3,7 @@
 
 use super::super::requests::{Pass, Stage};
 use super::super::{IterationRecord, Learned, LearnerOptions, StopReason};
-use crate::evaluator::Evaluator;
+use crate::learner::evaluator::Evaluator;
 use crate::score::Score;
 use crate::wire::{Reader, Wire, WireError, Writer, wire_size_of_field, wire_struct};
 use heapless::Vec;
@@ -184,7 +184,7 @@ impl<const T: usize, const N: usize> Wire for Evaluator<T, N> {
     const SIZE: usize = <[crate::series::Series<T>; N]>::SIZE
         + <[Option<u8>; N]>::SIZE
         + crate::kmeans::Clustering::<N, 2, T>::SIZE
-        + <[crate::hal::TrialOutcome; N]>::SIZE;
+        + <[crate::batch::TrialOutcome; N]>::SIZE;
     fn put(&self, w: &mut Writer<'_>) {
         self.series.put(w);
         self.classes.put(w);
@@ -208,7 +208,7 @@ impl<const T: usize, const N: usize> Wire for Evaluator<T, N> {
         <[crate::series::Series<T>; N]>::check(r)?;
         <[Option<u8>; N]>::check(r)?;
         crate::kmeans::Clustering::<N, 2, T>::check(r)?;
-        <[crate::hal::TrialOutcome; N]>::check(r)
+        <[crate::batch::TrialOutcome; N]>::check(r)
     }
 }
 

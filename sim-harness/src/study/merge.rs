@@ -6,10 +6,11 @@
 
 use super::best_plot::{self, BestPlot};
 use super::plan::{Cell, Plan, Row};
-use super::reproduce::write_tables;
+use super::seeds::Progress;
 use super::shard::{MANIFEST, Manifest, cells_json};
-use causal_probe_sim::runner::SeedResult;
-use causal_probe_sim::{checkpoint, output, report};
+use super::tables::write_tables;
+use crate::runner::SeedResult;
+use crate::{checkpoint, output, report};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -20,7 +21,7 @@ type Found = BTreeMap<Cell, (usize, SeedResult)>;
 ///
 /// # Errors
 /// A refused shard (see the module), an unusable `out`, a failed write.
-pub fn execute(dirs: &[PathBuf], out: &Path) -> Result<(), String> {
+pub fn execute(dirs: &[PathBuf], out: &Path, progress: &dyn Progress) -> Result<String, String> {
     let shards = manifests(dirs)?;
     let Some(first) = shards.first() else {
         return Err("--merge needs at least one shard folder".into());
@@ -41,15 +42,14 @@ pub fn execute(dirs: &[PathBuf], out: &Path) -> Result<(), String> {
     let found = collect(&plan, dirs, &shards, &assignment)?;
     check_complete(&plan, &found, dirs, &shards, &assignment)?;
     output::prepare_dir(out)?;
-    let mut md = write_tables(out, &plan, |row| row_of(row, &plan, &found, dirs, &shards))?;
+    let mut md = write_tables(out, &plan, |row| row_of(row, &plan, &found, dirs, &shards), progress)?;
     let secs: f64 = found.values().map(|(_, r)| r.seconds).sum();
     md.push_str(&format!(
         "Wall time: merged from {} shards; the seeds ran {secs:.0} s in all (each seed's own in its results.json).\n",
         dirs.len()
     ));
     report::write(&out.join("results.md"), &md)?;
-    print!("{md}");
-    Ok(())
+    Ok(md)
 }
 
 /// The manifests of `dirs`, checked: this version, one reproduction's flags, one shard count,

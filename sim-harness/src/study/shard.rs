@@ -5,9 +5,9 @@
 
 use super::best_plot::{self, BestPlot};
 use super::plan::{Cell, Flags, Plan, Row, ShardSpec};
-use super::seeds::run_seed_list;
-use causal_probe_sim::runner::SeedResult;
-use causal_probe_sim::{checkpoint, output, report};
+use super::seeds::{Progress, run_seed_list};
+use crate::runner::SeedResult;
+use crate::{checkpoint, output, report};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -86,28 +86,28 @@ pub fn cells_json(plan: &Plan, cells: &[Cell]) -> Vec<CellJson> {
 /// # Errors
 /// An unusable `out`, a refused `--resume` (another reproduction's or shard's folder), a
 /// failed seed.
-pub fn execute(plan: &Plan, spec: ShardSpec, out: &Path, resume: bool) -> Result<(), String> {
+pub fn execute(plan: &Plan, spec: ShardSpec, out: &Path, resume: bool, progress: &dyn Progress) -> Result<(), String> {
     output::prepare_dir(out)?;
     let mine = plan.assign(spec.count).into_iter().nth(spec.index).unwrap_or_default();
     claim(out, &Manifest::new(plan, spec, &mine), resume)?;
     let cost: u64 = mine.iter().map(|c| plan.cost(*c)).sum();
     let total: u64 = plan.cells().iter().map(|c| plan.cost(*c)).sum();
-    println!(
+    progress.note(&format!(
         "causal-probe reproduce --shard {spec}: {} of {} cells, {cost} of {total} rollouts, into {}",
         mine.len(),
         plan.cells().len(),
         out.display()
-    );
+    ));
     for (r, row) in plan.rows.iter().enumerate() {
         let seeds: Vec<u64> = mine.iter().filter(|c| c.row == r).map(|c| c.seed).collect();
         if !seeds.is_empty() {
-            run_row(row, &seeds, &out.join(&row.name), resume, spec)?;
+            run_row(row, &seeds, &out.join(&row.name), resume, spec, progress)?;
         }
     }
-    println!(
+    progress.note(&format!(
         "shard {spec} done; when every shard is: causal-probe reproduce --merge SHARD_DIR... --out OUT (the shard folders, all {} of them)",
         spec.count
-    );
+    ));
     Ok(())
 }
 
@@ -129,7 +129,7 @@ fn claim(out: &Path, manifest: &Manifest, resume: bool) -> Result<(), String> {
 }
 
 /// Runs the `seeds` (ascending) of one row into `sub`.
-fn run_row(row: &Row, seeds: &[u64], sub: &Path, resume: bool, spec: ShardSpec) -> Result<(), String> {
+fn run_row(row: &Row, seeds: &[u64], sub: &Path, resume: bool, spec: ShardSpec, progress: &dyn Progress) -> Result<(), String> {
     output::prepare_dir(sub)?;
     let (earlier, mut plot) = if resume {
         resumed(row, seeds, sub, spec)?
@@ -137,7 +137,7 @@ fn run_row(row: &Row, seeds: &[u64], sub: &Path, resume: bool, spec: ShardSpec) 
         remove_stale_plot(sub)?;
         (Vec::new(), None)
     };
-    let results = run_seed_list(&row.scenario, seeds, &row.label, earlier, |done, new| {
+    let results = run_seed_list(&row.scenario, seeds, &row.label, progress, earlier, |done, new| {
         // The figure first: a kill between the two writes reruns the seed, which draws the same.
         if new.heldout.score.is_some() && !new.heldout.series.is_empty() {
             let candidate = BestPlot::of(new);
@@ -149,7 +149,7 @@ fn run_row(row: &Row, seeds: &[u64], sub: &Path, resume: bool, spec: ShardSpec) 
         checkpoint::write(sub, &row.scenario, done)
     })?;
     let list: Vec<String> = results.iter().map(|r| r.seed.to_string()).collect();
-    println!("{}: seeds {} in {}", row.label, list.join(", "), sub.display());
+    progress.note(&format!("{}: seeds {} in {}", row.label, list.join(", "), sub.display()));
     Ok(())
 }
 

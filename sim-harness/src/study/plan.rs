@@ -2,10 +2,8 @@
 //! divides them: greedily by cost (rollouts per seed), so that every shard gets about the same
 //! work, deterministically from the flags alone.
 
-use super::args::Profile;
-use super::reproduce::{ReproduceArgs, profile_label, row_scenario};
 use super::seeds::rollouts_per_seed;
-use causal_probe_sim::scenario::{Factor, RunConfig};
+use crate::scenario::{Factor, OverrideError, Overrides, Profile, RunConfig, case_file};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -28,18 +26,6 @@ pub struct Flags {
 }
 
 impl Flags {
-    /// The flags of a `reproduce` command line.
-    pub fn of(a: &ReproduceArgs) -> Self {
-        Self {
-            seeds: a.seeds,
-            cases: a.cases.clone(),
-            profiles: a.profiles.clone(),
-            actions: a.actions.clone(),
-            iterations: a.iterations,
-            rescore: a.rescore,
-        }
-    }
-
     /// The first flag that differs from `other`'s, as `--flag mine vs theirs`.
     pub fn difference(&self, other: &Self) -> Option<String> {
         let pairs = [
@@ -54,6 +40,54 @@ impl Flags {
             .into_iter()
             .find(|(_, a, b)| a != b)
             .map(|(f, a, b)| format!("{f} {a} vs {b}"))
+    }
+}
+
+/// The label of a reproduction's rows and figures: `paper`, `default`, or `rescore` for the
+/// default profile with a rescore.
+pub fn profile_label(profile: Profile, rescore: Option<usize>) -> &'static str {
+    match (profile, rescore) {
+        (Profile::Paper, _) => "paper",
+        (Profile::Default, Some(k)) if k > 0 => "rescore",
+        (Profile::Default, _) => "default",
+    }
+}
+
+/// The scenario of one reproduction row: the case's shipped file with the row's settings.
+///
+/// # Errors
+/// The refused file or value (the field is named).
+pub fn row_scenario(
+    case: Factor,
+    profile: Profile,
+    actions: usize,
+    iterations: Option<usize>,
+    rescore: Option<usize>,
+) -> Result<RunConfig, OverrideError> {
+    let o = Overrides {
+        actions: Some(actions),
+        iterations,
+        rescore: if profile == Profile::Paper { None } else { rescore },
+        profile,
+        ..Overrides::default()
+    };
+    o.load(&case_file(case))
+}
+
+/// A refused row as the reproduction's flag that set the field (`--actions 61: ...`).
+fn flag_error(e: OverrideError) -> String {
+    let flag = |field: &str| match field {
+        "learning.actions" => Some("--actions"),
+        "learning.iterations" => Some("--iterations"),
+        "learning.rescore" => Some("--rescore"),
+        _ => None,
+    };
+    match &e {
+        OverrideError::Scenario(s) => match flag(&s.field) {
+            Some(f) => format!("{f} {}: {}", s.value, s.reason),
+            None => e.to_string(),
+        },
+        OverrideError::File(_) | OverrideError::Fault(_) => e.to_string(),
     }
 }
 
@@ -105,7 +139,7 @@ impl Plan {
         for &case in &flags.cases {
             for &profile in &flags.profiles {
                 for &m in &flags.actions {
-                    let scenario = row_scenario(case, profile, m, flags.iterations, flags.rescore)?;
+                    let scenario = row_scenario(case, profile, m, flags.iterations, flags.rescore).map_err(flag_error)?;
                     let tag = profile_label(profile, flags.rescore);
                     let (name, label) = (format!("{}-{tag}-{m}", case.name()), format!("{} {tag} {m}", case.name()));
                     rows.push(Row {

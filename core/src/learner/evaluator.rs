@@ -2,10 +2,11 @@
 //! score the clustering; a failed trial fails the action. Also the held-out evaluation, and
 //! drawing environments with retries.
 
+use super::{Learned, LearnerError, LearnerOptions};
+use crate::batch::{Environments, TrialOutcome, TrialStatus};
 use crate::fault::{FaultCounts, FaultStop};
-use crate::hal::{self, Environments, ErrorKind, TrialOutcome, TrialStatus};
+use crate::hal::{self, ErrorKind};
 use crate::kmeans::{self, Clustering};
-use crate::learner::{Learned, LearnerError, LearnerOptions};
 use crate::score::{self, Score};
 use crate::series::Series;
 use crate::trajectory::Action;
@@ -32,6 +33,8 @@ pub struct Evaluator<const T: usize, const N: usize> {
 struct Slicing<const T: usize, const N: usize> {
     stage: Slice,
     n: usize,
+    /// The buffers hold only good trials (the held-out evaluation): no failure check.
+    good_only: bool,
     run: kmeans::Run<N, 2, T>,
 }
 
@@ -62,6 +65,7 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         slicing: Slicing {
             stage: Slice::Idle,
             n: 0,
+            good_only: false,
             run: kmeans::Run::NEW,
         },
     };
@@ -71,6 +75,17 @@ impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
     fn default() -> Self {
         Self::NEW
     }
+}
+
+/// The held-out evaluation's result: the score of the trials that did not fail.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeldOutScore {
+    /// The score of the good trials; `Failed` with the first failure's kind when fewer than
+    /// two trials were good (nothing to cluster).
+    pub scored: Scored,
+    /// Trials scored: the first `trials` series and classes of the buffers, in environment
+    /// order (the outcomes stay in environment order: the good ones are those `Ok`).
+    pub trials: usize,
 }
 
 /// Outcome of scoring one action.
@@ -101,6 +116,23 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         B: Environments + ?Sized,
         R: Rng + ?Sized,
     {
+        if let Some(kind) = self.roll_out(batch, action, n)? {
+            return Ok(Scored::Failed(kind));
+        }
+        self.finish(n, options, rng)
+    }
+
+    /// Runs `action` in the batch's current `n` environments into the buffers; a batch that
+    /// reports a fault as an error gives one failed trial of that kind (returned).
+    fn roll_out<B, const W: usize>(
+        &mut self,
+        batch: &mut B,
+        action: &Action<W>,
+        n: usize,
+    ) -> Result<Option<ErrorKind>, LearnerError<B::Error>>
+    where
+        B: Environments + ?Sized,
+    {
         let (Some(series), Some(classes), Some(outcomes)) =
             (self.series.get_mut(..n), self.classes.get_mut(..n), self.outcomes.get_mut(..n))
         else {
@@ -112,16 +144,14 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
             if kind.is_config() {
                 return Err(LearnerError::Batch(e));
             }
-            // A batch that reports a fault as an error: one failed trial of that kind.
             outcomes.fill(TrialOutcome::default());
             if let Some(first) = outcomes.first_mut() {
                 first.status = TrialStatus::Failed(kind);
-                first.faults.record(kind);
-                first.faults.failed_trials = 1;
+                first.faults.record_failed(kind);
             }
-            return Ok(Scored::Failed(kind));
+            return Ok(Some(kind));
         }
-        self.finish(n, options, rng)
+        Ok(None)
     }
 
     /// Scores the trials already in the first `n` buffers (series, classes, outcomes): a failed
@@ -131,6 +161,11 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
     /// [`LearnerError::KMeans`] for series that cannot be clustered, `Option` for `n > N`.
     pub fn finish<E, R: Rng + ?Sized>(&mut self, n: usize, options: &LearnerOptions, rng: &mut R) -> Result<Scored, LearnerError<E>> {
         self.begin_slices(n);
+        self.run_slices(n, options, rng)
+    }
+
+    /// Every slice of a begun scoring, within [`MAX_SLICES`].
+    fn run_slices<E, R: Rng + ?Sized>(&mut self, n: usize, options: &LearnerOptions, rng: &mut R) -> Result<Scored, LearnerError<E>> {
         for _ in 0..MAX_SLICES {
             if let Some(scored) = self.slice(options, rng)? {
                 return Ok(scored);
@@ -144,6 +179,7 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
     pub(crate) fn begin_slices(&mut self, n: usize) {
         self.slicing.stage = Slice::Check;
         self.slicing.n = n;
+        self.slicing.good_only = false;
     }
 
     /// Whether a scoring is in progress.
@@ -172,10 +208,9 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         match stage {
             Slice::Idle => Ok(None),
             Slice::Check => {
-                if let Some(kind) = outcomes.iter().find_map(|o| match o.status {
-                    TrialStatus::Failed(k) => Some(k),
-                    _ => None,
-                }) {
+                if let Some(kind) = first_failure(outcomes)
+                    && !self.slicing.good_only
+                {
                     return Ok(Some(Scored::Failed(kind)));
                 }
                 let run = &mut self.slicing.run;
@@ -201,18 +236,21 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         }
     }
 
-    /// Draws `n` fresh environments, then scores `action` in them (the held-out evaluation).
+    /// Draws `n` fresh held-out environments, runs `action` in them (every trial with its own
+    /// retries, as always) and scores the trials that did not fail: a failed trial is left
+    /// out, never counted as a bad score. With every trial good this is a draw, then
+    /// [`Evaluator::score`].
     ///
     /// # Errors
     /// As [`Evaluator::score`], and the batch's error from drawing.
-    pub fn evaluate<B, R, const W: usize>(
+    pub fn evaluate_heldout<B, R, const W: usize>(
         &mut self,
         batch: &mut B,
         action: &Action<W>,
         n: usize,
         options: &LearnerOptions,
         rng: &mut R,
-    ) -> Result<Scored, LearnerError<B::Error>>
+    ) -> Result<HeldOutScore, LearnerError<B::Error>>
     where
         B: Environments + ?Sized,
         R: Rng + ?Sized,
@@ -222,11 +260,43 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
         }
         let (mut drawn, mut total) = (FaultCounts::ZERO, FaultCounts::ZERO);
         draw(batch, n, options, &mut drawn, &mut total)?;
-        let scored = self.score(batch, action, n, options, rng)?;
+        let failed = self.roll_out(batch, action, n)?;
         if let Some(first) = self.outcomes.first_mut() {
             first.faults.add(&drawn);
         }
-        Ok(scored)
+        let failed = failed.or_else(|| self.outcomes.get(..n).and_then(first_failure));
+        let good = if failed.is_some() { self.keep_good(n) } else { n };
+        match failed {
+            Some(kind) if good < 2 => Ok(HeldOutScore {
+                scored: Scored::Failed(kind),
+                trials: 0,
+            }),
+            _ => {
+                self.begin_slices(good);
+                self.slicing.good_only = true;
+                let scored = self.run_slices(good, options, rng)?;
+                Ok(HeldOutScore { scored, trials: good })
+            }
+        }
+    }
+
+    /// Moves the series and classes of the good trials among the first `n` to the front, in
+    /// environment order; returns how many there are.
+    fn keep_good(&mut self, n: usize) -> usize {
+        let mut good = 0;
+        for i in 0..n.min(N) {
+            let ok = self.outcomes.get(i).is_some_and(|o| o.status == TrialStatus::Ok);
+            if !ok {
+                continue;
+            }
+            if let (Some(&s), Some(&c)) = (self.series.get(i), self.classes.get(i))
+                && let (Some(ds), Some(dc)) = (self.series.get_mut(good), self.classes.get_mut(good))
+            {
+                (*ds, *dc) = (s, c);
+            }
+            good = good.saturating_add(1);
+        }
+        good
     }
 
     /// The last scored action's result as a [`Learned`].
@@ -270,6 +340,14 @@ pub(crate) fn draw<B: Environments + ?Sized>(
         consecutive: u32::from(options.draw_retries).saturating_add(1),
         counts: *total,
     }))
+}
+
+/// The kind of the first failed trial among `outcomes`.
+fn first_failure(outcomes: &[TrialOutcome]) -> Option<ErrorKind> {
+    outcomes.iter().find_map(|o| match o.status {
+        TrialStatus::Failed(k) => Some(k),
+        _ => None,
+    })
 }
 
 /// `n` environments asked of buffers that hold `limit`.

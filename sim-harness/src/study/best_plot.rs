@@ -2,9 +2,9 @@
 //! held-out reward. `results.json` does not keep series, so a shard stores its own best seed's
 //! beside it (`heldout_plot.json`), and `--merge` draws the figure of the best of all seeds.
 
-use causal_probe_sim::plot::LabelledSeries;
-use causal_probe_sim::report::{self, fnv1a_hex};
-use causal_probe_sim::runner::SeedResult;
+use crate::plot::LabelledSeries;
+use crate::report::{self, fnv1a_hex};
+use crate::runner::SeedResult;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::path::Path;
