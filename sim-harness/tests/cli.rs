@@ -541,3 +541,74 @@ fn regression_a_seed_stopped_on_faults_is_written_and_the_run_goes_on() {
     assert_eq!(again["runs"][1]["rollouts"], v["runs"][1]["rollouts"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `run` into a folder that holds results, without `--resume`, is refused and the
+/// results are kept (it silently replaced them: 2 seeds became 1).
+#[test]
+fn regression_run_into_a_folder_with_results_needs_resume_and_keeps_them() {
+    let dir = std::env::temp_dir().join(format!("causal-probe-keep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_string_lossy().into_owned();
+    let small = [
+        "run",
+        "--actions",
+        "4",
+        "--iterations",
+        "2",
+        "--envs",
+        "4",
+        "--heldout",
+        "4",
+        "--out",
+        &out,
+    ];
+    let go = |seeds: &str, extra: &[&str]| {
+        let mut a: Vec<&str> = small.to_vec();
+        a.extend(["--seeds", seeds]);
+        a.extend(extra);
+        Command::new(env!("CARGO_BIN_EXE_causal-probe"))
+            .args(&a)
+            .output()
+            .unwrap()
+            .status
+            .code()
+    };
+    assert_eq!(go("2", &[]), Some(0));
+    let before = std::fs::read(dir.join("results.json")).unwrap();
+    assert_eq!(go("1", &[]), Some(1), "refused");
+    assert_eq!(std::fs::read(dir.join("results.json")).unwrap(), before, "kept as it was");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// the figures of a resumed run are those of an uninterrupted one (they came from the
+/// seeds computed in the resuming process), and they are drawn when every seed came from the
+/// file (they were missing, while the program said it wrote them).
+#[test]
+fn regression_figures_after_resume_are_the_uninterrupted_runs() {
+    let base = std::env::temp_dir().join(format!("causal-probe-figs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (whole, split) = (base.join("whole"), base.join("split"));
+    let small = ["run", "--actions", "4", "--iterations", "2", "--envs", "4", "--heldout", "8"];
+    let go = |dir: &std::path::Path, seeds: &str, resume: bool| {
+        let mut a: Vec<String> = small.iter().map(|s| s.to_string()).collect();
+        a.extend(["--seeds".into(), seeds.into(), "--out".into(), dir.to_string_lossy().into_owned()]);
+        if resume {
+            a.push("--resume".into());
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_causal-probe")).args(&a).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    go(&whole, "3", false);
+    go(&split, "1", false);
+    go(&split, "3", true);
+    let same = |name: &str| std::fs::read(whole.join(name)).unwrap() == std::fs::read(split.join(name)).unwrap();
+    assert!(
+        same("heldout_plot.json") && same("clustered_series.svg"),
+        "the figure of the best of all seeds"
+    );
+    // Every seed from the file: the figures are drawn again.
+    std::fs::remove_file(split.join("clustered_series.svg")).unwrap();
+    go(&split, "3", true);
+    assert!(same("clustered_series.svg"));
+    let _ = std::fs::remove_dir_all(&base);
+}

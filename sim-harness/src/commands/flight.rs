@@ -9,9 +9,9 @@ use causal_probe_link::LinkStats;
 use causal_probe_sim::link::flight::{FlightBatch, FlightRig, LinkBench};
 use causal_probe_sim::link::transport::{Address, Connector, LinkTiming};
 use causal_probe_sim::runner::{self, RunError};
-use causal_probe_sim::study::outputs::write_run_outputs;
-use causal_probe_sim::study::seeds::run_seeds_with;
-use causal_probe_sim::{SAMPLES, WAYPOINTS, checkpoint, link, output, report};
+use causal_probe_sim::study::outputs::{run_title, write_outputs};
+use causal_probe_sim::study::seeds::{Start, run_seeds};
+use causal_probe_sim::{SAMPLES, WAYPOINTS, link, output, report};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -54,11 +54,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), Failure> {
     let timing = LinkTiming::new(args.reply_timeout_ms, args.reconnect_s)?;
     let s = load_scenario(&args.scenario, &args.learning, &FaultArgs::default())?;
     output::prepare_dir(&args.out)?;
-    let earlier = if args.resume {
-        checkpoint::earlier_seeds(&args.out.join("results.json"), &s, args.seeds)?
-    } else {
-        Vec::new()
-    };
+    let start = Start::in_dir(&args.out, &s, args.seeds, args.resume)?;
     let asset = runner::load_asset(&s).map_err(|e| e.to_string())?;
     let exec = Executor::new::<WAYPOINTS, SAMPLES>(s.arm(asset.arm), s.plan(), s.exec())
         .map_err(|e| format!("trial configuration refused by the core: {e}"))?;
@@ -78,27 +74,14 @@ pub fn execute(args: &FlightArgs) -> Result<(), Failure> {
     );
     let started = Instant::now();
     let label = format!("{} {} over the link", s.case.name, s.learning.actions);
-    let results = run_seeds_with(
-        &s,
-        args.seeds,
-        &label,
-        &Bars::default(),
-        earlier,
-        &args.out,
-        |seed, on_iteration| {
-            let t = Instant::now();
-            let mut bench = LinkBench::new(&mut batch, &s, seed).map_err(RunError::Sim)?;
-            runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
-        },
-    )?;
+    let all: Vec<u64> = (0..args.seeds).collect();
+    let (results, plot) = run_seeds(&s, &all, &label, &Bars::default(), start, &args.out, |seed, on_iteration| {
+        let t = Instant::now();
+        let mut bench = LinkBench::new(&mut batch, &s, seed).map_err(RunError::Sim)?;
+        runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
+    })?;
     print!("{}", report::seeds_table(&results));
-    let title = format!(
-        "{}: {} actions per iteration over the link, {}",
-        s.case.name,
-        s.learning.actions,
-        plural(args.seeds, "seed")
-    );
-    write_run_outputs(&s, &results, &args.out, &title)?;
+    write_outputs(&s, &results, &args.out, &run_title(&s, args.seeds), plot.as_ref())?;
     let secs = started.elapsed().as_secs_f64();
     println!("{}", link_summary(batch.rig_ref().stats(), secs));
     every_seed_a_result(&results)

@@ -3,9 +3,9 @@
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
 use super::progress::Bars;
 use super::{Failure, every_seed_a_result};
-use causal_probe_sim::study::outputs::write_run_outputs;
-use causal_probe_sim::study::seeds::run_seeds_after;
-use causal_probe_sim::{checkpoint, output, report};
+use causal_probe_sim::study::outputs::{run_title, write_outputs};
+use causal_probe_sim::study::seeds::{Start, run_seeds_here};
+use causal_probe_sim::{output, report};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -49,11 +49,7 @@ pub fn execute(args: &RunArgs) -> Result<(), Failure> {
     }
     let s = load_scenario(a, l, f)?;
     output::prepare_dir(out)?;
-    let earlier = if resume {
-        checkpoint::earlier_seeds(&out.join("results.json"), &s, seeds)?
-    } else {
-        Vec::new()
-    };
+    let start = Start::in_dir(out, &s, seeds, resume)?;
     let started = Instant::now();
     println!(
         "causal-probe run: case {} ({}), {} actions x {} iterations x {} environments, sensor resolution {} m, {}",
@@ -68,28 +64,19 @@ pub fn execute(args: &RunArgs) -> Result<(), Failure> {
     if s.faults.enabled() {
         println!("injecting faults: {:?}", s.faults);
     }
-    let results = run_seeds_after(
-        &s,
-        seeds,
-        &format!("{} {}", s.case.name, s.learning.actions),
-        &Bars::default(),
-        earlier,
-        Some(out),
-    )?;
+    let all: Vec<u64> = (0..seeds).collect();
+    let label = format!("{} {}", s.case.name, s.learning.actions);
+    let (results, plot) = run_seeds_here(&s, &all, &label, &Bars::default(), start, out)?;
     print!("{}", report::seeds_table(&results));
-    let title = format!(
-        "{}: {} actions per iteration, {}",
-        s.case.name,
-        s.learning.actions,
-        plural(seeds, "seed")
-    );
-    write_run_outputs(&s, &results, out, &title)?;
+    let title = run_title(&s, seeds);
+    let written = write_outputs(&s, &results, out, &title, plot.as_ref())?;
     let rollouts: u64 = results.iter().map(|r| r.rollouts).sum();
     let secs = started.elapsed().as_secs_f64();
     println!(
-        "{rollouts} rollouts in {secs:.1} s ({:.0} rollouts/s); wrote {}/{{results.json, history.csv, reward_curve.png/svg, clustered_series.png/svg}}",
+        "{rollouts} rollouts in {secs:.1} s ({:.0} rollouts/s); wrote {}/{{{}}}",
         rollouts as f64 / secs,
-        out.display()
+        out.display(),
+        written.join(", ")
     );
     every_seed_a_result(&results)
 }

@@ -8,8 +8,8 @@ use super::{Failure, every_seed_a_result};
 use causal_probe_link::session::{Budget, Cost};
 use causal_probe_sim::link::faults::LinkFaultsConfig;
 use causal_probe_sim::link::firmware::{self, TargetOptions, TargetSeed};
-use causal_probe_sim::study::outputs::write_run_outputs;
-use causal_probe_sim::study::seeds::run_seeds_with;
+use causal_probe_sim::study::outputs::{run_title, write_outputs};
+use causal_probe_sim::study::seeds::{Start, run_seeds};
 use causal_probe_sim::{output, report, runner};
 use serde_json::json;
 use std::path::PathBuf;
@@ -95,31 +95,19 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
     );
     let mut sessions: Vec<TargetSeed> = Vec::new();
     let label = format!("{} {} on the target", s.case.name, s.learning.actions);
-    let results = run_seeds_with(
-        &s,
-        args.seeds,
-        &label,
-        &Bars::default(),
-        Vec::new(),
-        &args.out,
-        |seed, on_iteration| {
-            let t = firmware::run_seed(&s, &asset, seed, &opts, on_iteration)?;
-            let result = t.result.clone();
-            sessions.push(t);
-            Ok(result)
-        },
-    )?;
+    let start = Start::in_dir(&args.out, &s, args.seeds, false)?;
+    let all: Vec<u64> = (0..args.seeds).collect();
+    let (results, plot) = run_seeds(&s, &all, &label, &Bars::default(), start, &args.out, |seed, on_iteration| {
+        let t = firmware::run_seed(&s, &asset, seed, &opts, on_iteration)?;
+        let result = t.result.clone();
+        sessions.push(t);
+        Ok(result)
+    })?;
     print!("{}", report::seeds_table(&results));
     for t in &sessions {
         println!("{}", summary(t));
     }
-    let title = format!(
-        "{}: {} actions per iteration on the target, {}",
-        s.case.name,
-        s.learning.actions,
-        plural(args.seeds, "seed")
-    );
-    write_run_outputs(&s, &results, &args.out, &title)?;
+    write_outputs(&s, &results, &args.out, &run_title(&s, args.seeds), plot.as_ref())?;
     let doc = json!({
         "schema": "causal-probe target/1",
         "command": std::env::args().collect::<Vec<_>>().join(" "),

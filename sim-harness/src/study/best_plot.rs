@@ -86,6 +86,18 @@ impl BestPlot {
         report::write(&dir.join(FILE), &text)
     }
 
+    /// Removes `dir/heldout_plot.json`, if there is one (a fresh run starts without).
+    ///
+    /// # Errors
+    /// The file and what failed.
+    pub fn remove(dir: &Path) -> Result<(), String> {
+        let path = dir.join(FILE);
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!("{}: cannot remove: {e}", path.display())),
+            _ => Ok(()),
+        }
+    }
+
     /// Reads `dir/heldout_plot.json` (none when there is no such file).
     ///
     /// # Errors

@@ -42,7 +42,21 @@ pub fn execute(dirs: &[PathBuf], out: &Path, progress: &dyn Progress) -> Result<
     let found = collect(&plan, dirs, &shards, &assignment)?;
     check_complete(&plan, &found, dirs, &shards, &assignment)?;
     output::prepare_dir(out)?;
-    let mut md = write_tables(out, &plan, |row| row_of(row, &plan, &found, dirs, &shards), progress)?;
+    let mut md = write_tables(
+        out,
+        &plan,
+        |row| {
+            let (results, plot) = row_of(row, &plan, &found, dirs, &shards)?;
+            let sub = out.join(&row.name);
+            output::prepare_dir(&sub)?;
+            if let Some(p) = &plot {
+                p.write(&sub)?; // the files of one unsharded run, heldout_plot.json too
+            }
+            checkpoint::write(&sub, &row.scenario, &results)?;
+            Ok((results, plot))
+        },
+        progress,
+    )?;
     let secs: f64 = found.values().map(|(_, r)| r.seconds).sum();
     md.push_str(&format!(
         "Wall time: merged from {} shards; the seeds ran {secs:.0} s in all (each seed's own in its results.json).\n",

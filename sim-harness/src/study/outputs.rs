@@ -4,7 +4,7 @@
 use super::best_plot::BestPlot;
 use crate::runner::SeedResult;
 use crate::scenario::Scenario;
-use crate::{checkpoint, output, plot, report};
+use crate::{output, plot, report};
 use std::path::Path;
 
 /// Seconds between two samples of a series.
@@ -12,17 +12,32 @@ pub fn dt_sample(s: &Scenario) -> f64 {
     1.0 / s.trial.sample_hz
 }
 
-/// Writes a run's outputs to `out`: results.json, history.csv, the reward curve, and the
-/// clustered series of the seed with the best held-out reward.
-pub fn write_run_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &str) -> Result<(), String> {
-    write_row_outputs(s, results, out, title, BestPlot::best_of(results).as_ref())
+/// The figures' title of a run of `seeds` seeds of `s`: the same for `run`, `flight` and
+/// `target`, whose outputs are the same files.
+pub fn run_title(s: &Scenario, seeds: u64) -> String {
+    let seeds = if seeds == 1 {
+        "1 seed".to_string()
+    } else {
+        format!("{seeds} seeds")
+    };
+    format!("{}: {} actions per iteration, {seeds}", s.case.name, s.learning.actions)
 }
 
-/// [`write_run_outputs`] with the clustered-series figure drawn from `plot` (none: no figure),
-/// for results read back from files, which keep no held-out series.
-pub fn write_row_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title: &str, plot: Option<&BestPlot>) -> Result<(), String> {
+/// Writes a run's outputs beside its results.json (which [`super::seeds::run_seeds`] keeps
+/// current): history.csv, the reward curve and, from `plot` (the best seed's figure data,
+/// none: no figure), the clustered series; returns the names of the files written.
+///
+/// # Errors
+/// The file and what failed.
+pub fn write_outputs(
+    s: &Scenario,
+    results: &[SeedResult],
+    out: &Path,
+    title: &str,
+    plot: Option<&BestPlot>,
+) -> Result<Vec<&'static str>, String> {
     output::prepare_dir(out)?;
-    checkpoint::write(out, s, results)?;
+    let mut written = vec!["results.json", "history.csv", "reward_curve.png/svg"];
     report::write(
         &out.join("history.csv"),
         &report::history_csv(s, results).map_err(|e| format!("history.csv: {e}"))?,
@@ -36,6 +51,7 @@ pub fn write_row_outputs(s: &Scenario, results: &[SeedResult], out: &Path, title
     if let Some(best) = plot {
         let t = format!("{title}: seed {} best action on {} held-out objects", best.seed, best.series.len());
         plot::clustered_series(&out.join("clustered_series"), &t, &best.series, dt_sample(s))?;
+        written.push("clustered_series.png/svg");
     }
-    Ok(())
+    Ok(written)
 }

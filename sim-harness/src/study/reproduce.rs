@@ -1,13 +1,12 @@
 //! A whole reproduction in one process: every row's seeds into its folder, then the tables.
 
-use super::best_plot::BestPlot;
 use super::plan::Plan;
-use super::seeds::{Progress, run_seeds_after};
+use super::seeds::{Progress, Start, run_seeds_here};
 use super::status::not_results;
 use super::tables::write_tables;
 use crate::bench::SimBench;
 use crate::scenario::RunConfig;
-use crate::{ENVIRONMENTS, SimAction, SimSeries, checkpoint, output, report};
+use crate::{ENVIRONMENTS, SimAction, SimSeries, output, report};
 use causal_probe_core::batch::{Environments, TrialOutcome};
 use std::path::Path;
 use std::time::Instant;
@@ -29,16 +28,12 @@ pub fn run(plan: &Plan, out: &Path, resume: bool, progress: &dyn Progress) -> Re
         |row| {
             let sub = out.join(&row.name);
             output::prepare_dir(&sub)?;
-            let earlier = if resume {
-                checkpoint::earlier_seeds(&sub.join("results.json"), &row.scenario, seeds)?
-            } else {
-                Vec::new()
-            };
-            let results = run_seeds_after(&row.scenario, seeds, &row.label, progress, earlier, Some(&sub))?;
+            let start = Start::in_dir(&sub, &row.scenario, seeds, resume)?;
+            let all: Vec<u64> = (0..seeds).collect();
+            let (results, plot) = run_seeds_here(&row.scenario, &all, &row.label, progress, start, &sub)?;
             if let Some(why) = not_results(&results) {
                 incomplete.push(format!("{}: {why}", row.label));
             }
-            let plot = BestPlot::best_of(&results);
             Ok((results, plot))
         },
         progress,

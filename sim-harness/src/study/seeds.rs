@@ -1,5 +1,6 @@
 //! Running a scenario's seeds with progress and a checkpoint after each.
 
+use super::best_plot::BestPlot;
 use crate::checkpoint;
 use crate::runner::{self, RunError, SeedResult};
 use crate::scenario::RunConfig;
@@ -28,69 +29,86 @@ impl Progress for Quiet {
     fn note(&self, _: &str) {}
 }
 
-/// Runs seeds `0..seeds`, reusing the results in `earlier` for the seeds it holds; with a
-/// `checkpoint` folder, rewrites its results.json after every new seed.
-pub fn run_seeds_after(
-    s: &RunConfig,
-    seeds: u64,
-    label: &str,
-    progress: &dyn Progress,
-    earlier: Vec<SeedResult>,
-    checkpoint: Option<&Path>,
-) -> Result<Vec<SeedResult>, String> {
-    let all: Vec<u64> = (0..seeds).collect();
-    run_seed_list(s, &all, label, progress, earlier, |done, _| match checkpoint {
-        Some(dir) => checkpoint::write(dir, s, done),
-        None => Ok(()),
-    })
+/// Where a run of seeds starts: the seeds an earlier run already finished and the figure data
+/// of the best of them.
+#[derive(Debug, Default)]
+pub struct Start {
+    /// Finished seeds, reused as they are.
+    pub earlier: Vec<SeedResult>,
+    /// The clustered-series figure's data of the best of them (`heldout_plot.json`).
+    pub plot: Option<BestPlot>,
 }
 
-/// Runs the seeds of `wanted` (ascending), reusing the results in `earlier` for the seeds it
-/// holds; after every new seed calls `after_seed` with the results so far and the new one.
-/// A seed's results depend only on its number (the learner's RNG is seeded with it).
-pub fn run_seed_list(
+impl Start {
+    /// With `resume`, what `dir` holds of an earlier run of scenario `s` (its seeds below
+    /// `seeds` that finished, and the figure data if it shows one of them); without, nothing:
+    /// a `dir` that holds an earlier run's results is refused (they are never replaced
+    /// silently), and an earlier figure data is removed.
+    ///
+    /// # Errors
+    /// Results in `dir` without `resume`; a refused results.json or heldout_plot.json (named,
+    /// with why); a failed removal.
+    pub fn in_dir(dir: &Path, s: &RunConfig, seeds: u64, resume: bool) -> Result<Self, String> {
+        if !resume {
+            let file = dir.join("results.json");
+            if file.exists() {
+                return Err(format!(
+                    "{}: holds the results of an earlier run: `--resume` continues it; to start again, remove the file or give another --out",
+                    file.display()
+                ));
+            }
+            BestPlot::remove(dir)?;
+            return Ok(Self::default());
+        }
+        let earlier = checkpoint::earlier_seeds(&dir.join("results.json"), s, seeds)?;
+        let plot = BestPlot::read(dir)
+            .map_err(|e| format!("{e}: cannot resume (remove it or run without --resume)"))?
+            .filter(|p| earlier.iter().any(|r| r.seed == p.seed));
+        Ok(Self { earlier, plot })
+    }
+}
+
+/// What a run of seeds gives: every seed's result, ascending, and the best one's figure data.
+pub type Ran = (Vec<SeedResult>, Option<BestPlot>);
+
+/// Runs the seeds of `wanted` (ascending) in this process into folder `dir`, as [`run_seeds`].
+///
+/// # Errors
+/// An unusable asset, a failed seed, a failed write.
+pub fn run_seeds_here(
     s: &RunConfig,
     wanted: &[u64],
     label: &str,
     progress: &dyn Progress,
-    earlier: Vec<SeedResult>,
-    after_seed: impl FnMut(&[SeedResult], &SeedResult) -> Result<(), String>,
-) -> Result<Vec<SeedResult>, String> {
+    start: Start,
+    dir: &Path,
+) -> Result<Ran, String> {
     let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
-    run_seed_list_with(s, wanted, label, progress, earlier, after_seed, |seed, on_iteration| {
+    run_seeds(s, wanted, label, progress, start, dir, |seed, on_iteration| {
         runner::run_seed(s, &asset, seed, on_iteration)
     })
 }
 
-/// Runs seeds `0..seeds` with `run_one` (a plant over a HIL link), reusing `earlier` and
-/// rewriting `checkpoint`'s results.json after every new seed, as [`run_seeds_after`].
-pub fn run_seeds_with(
-    s: &RunConfig,
-    seeds: u64,
-    label: &str,
-    progress: &dyn Progress,
-    earlier: Vec<SeedResult>,
-    checkpoint: &Path,
-    run_one: impl FnMut(u64, &mut dyn FnMut(&IterationRecord)) -> Result<SeedResult, RunError>,
-) -> Result<Vec<SeedResult>, String> {
-    let all: Vec<u64> = (0..seeds).collect();
-    let after = |done: &[SeedResult], _: &SeedResult| checkpoint::write(checkpoint, s, done);
-    run_seed_list_with(s, &all, label, progress, earlier, after, run_one)
-}
-
-/// [`run_seed_list`] with `run_one` running a seed (the bench in this process, or a plant
-/// over a link).
-fn run_seed_list_with(
+/// Runs the seeds of `wanted` (ascending) with `run_one` (the bench in this process, or a
+/// plant over a link) into folder `dir`, reusing the seeds `start` holds. After every new seed
+/// it writes the best seed's figure data (`heldout_plot.json`, first: a kill between the two
+/// writes runs the seed again, which draws the same) and results.json, so a resumed run ends
+/// with the files of an uninterrupted one. A seed's results depend only on its number (the
+/// learner's RNG is seeded with it).
+///
+/// # Errors
+/// A failed seed, a failed write.
+pub fn run_seeds(
     s: &RunConfig,
     wanted: &[u64],
     label: &str,
     progress: &dyn Progress,
-    mut earlier: Vec<SeedResult>,
-    mut after_seed: impl FnMut(&[SeedResult], &SeedResult) -> Result<(), String>,
+    start: Start,
+    dir: &Path,
     mut run_one: impl FnMut(u64, &mut dyn FnMut(&IterationRecord)) -> Result<SeedResult, RunError>,
-) -> Result<Vec<SeedResult>, String> {
-    let l = &s.learning;
-    let o = s.learner();
+) -> Result<Ran, String> {
+    let (l, o) = (&s.learning, s.learner());
+    let Start { mut earlier, mut plot } = start;
     let missing = wanted.iter().filter(|k| !earlier.iter().any(|r| r.seed == **k)).count() as u64;
     progress.start(label, rollouts_per_seed(s) * missing);
     let mut results = Vec::new();
@@ -100,15 +118,23 @@ fn run_seed_list_with(
             continue;
         }
         let mut on_iteration = |r: &IterationRecord| progress.advance((o.evaluations_in(r.iteration as usize) * l.environments) as u64);
-        let r = run_one(seed, &mut on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
+        let new = run_one(seed, &mut on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
         progress.advance(l.heldout_environments as u64);
-        results.push(r);
-        if let Some(new) = results.last() {
-            after_seed(&results, new)?;
+        if new.heldout.score.is_some() && !new.heldout.series.is_empty() {
+            let candidate = BestPlot::of(&new);
+            if plot.as_ref().is_none_or(|p| candidate.beats(p)) {
+                candidate.write(dir)?;
+                plot = Some(candidate);
+            }
         }
+        results.push(new);
+        checkpoint::write(dir, s, &results)?;
+    }
+    if missing == 0 {
+        checkpoint::write(dir, s, &results)?; // every seed came from the file: these, exactly
     }
     progress.finish();
-    Ok(results)
+    Ok((results, plot))
 }
 
 /// Rollouts of one seed of `s` (learning and held-out).

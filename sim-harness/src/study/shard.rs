@@ -5,7 +5,7 @@
 
 use super::best_plot::{self, BestPlot};
 use super::plan::{Cell, Flags, Plan, Row, ShardSpec};
-use super::seeds::{Progress, run_seed_list};
+use super::seeds::{Progress, Start, run_seeds_here};
 use crate::runner::SeedResult;
 use crate::{checkpoint, output, report};
 use serde::{Deserialize, Serialize};
@@ -131,31 +131,21 @@ fn claim(out: &Path, manifest: &Manifest, resume: bool) -> Result<(), String> {
 /// Runs the `seeds` (ascending) of one row into `sub`.
 fn run_row(row: &Row, seeds: &[u64], sub: &Path, resume: bool, spec: ShardSpec, progress: &dyn Progress) -> Result<(), String> {
     output::prepare_dir(sub)?;
-    let (earlier, mut plot) = if resume {
+    let start = if resume {
         resumed(row, seeds, sub, spec)?
     } else {
-        remove_stale_plot(sub)?;
-        (Vec::new(), None)
+        BestPlot::remove(sub)?;
+        Start::default()
     };
-    let results = run_seed_list(&row.scenario, seeds, &row.label, progress, earlier, |done, new| {
-        // The figure first: a kill between the two writes reruns the seed, which draws the same.
-        if new.heldout.score.is_some() && !new.heldout.series.is_empty() {
-            let candidate = BestPlot::of(new);
-            if plot.as_ref().is_none_or(|p| candidate.beats(p)) {
-                candidate.write(sub)?;
-                plot = Some(candidate);
-            }
-        }
-        checkpoint::write(sub, &row.scenario, done)
-    })?;
+    let (results, _) = run_seeds_here(&row.scenario, seeds, &row.label, progress, start, sub)?;
     let list: Vec<String> = results.iter().map(|r| r.seed.to_string()).collect();
     progress.note(&format!("{}: seeds {} in {}", row.label, list.join(", "), sub.display()));
     Ok(())
 }
 
 /// With `--resume`: the seeds `sub` already holds (all of them cells of this shard) and the
-/// figure data of the best of them.
-fn resumed(row: &Row, seeds: &[u64], sub: &Path, spec: ShardSpec) -> Result<(Vec<SeedResult>, Option<BestPlot>), String> {
+/// figure data of the best of them; a seed that stopped early runs again.
+fn resumed(row: &Row, seeds: &[u64], sub: &Path, spec: ShardSpec) -> Result<Start, String> {
     let file = sub.join("results.json");
     let refuse = |what: String| format!("{what}: cannot resume (use another --out, or run without --resume)");
     let earlier = if file.exists() {
@@ -178,14 +168,7 @@ fn resumed(row: &Row, seeds: &[u64], sub: &Path, spec: ShardSpec) -> Result<(Vec
             p.seed
         )));
     }
-    Ok((earlier, plot))
-}
-
-/// Removes the figure data an earlier run left in `sub` (a fresh shard starts without one).
-fn remove_stale_plot(sub: &Path) -> Result<(), String> {
-    let path = sub.join(best_plot::FILE);
-    match std::fs::remove_file(&path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!("{}: cannot remove: {e}", path.display())),
-        _ => Ok(()),
-    }
+    let earlier: Vec<SeedResult> = earlier.into_iter().filter(|r| r.stop.finished()).collect();
+    let plot = plot.filter(|p| earlier.iter().any(|r| r.seed == p.seed));
+    Ok(Start { earlier, plot })
 }

@@ -2,7 +2,7 @@
 //! and results.md beside the paper's numbers.
 
 use super::best_plot::BestPlot;
-use super::outputs::write_row_outputs;
+use super::outputs::write_outputs;
 use super::plan::{Plan, Row};
 use super::seeds::Progress;
 use crate::report::{self, TableRow};
@@ -39,7 +39,7 @@ pub fn write_tables(
         for row in table {
             let (results, plot) = row_results(row)?;
             let s = &row.scenario;
-            write_row_outputs(s, &results, &out.join(&row.name), &row.label, plot.as_ref())?;
+            write_outputs(s, &results, &out.join(&row.name), &row.label, plot.as_ref())?;
             let line = table_row(row, &results);
             progress.note(&row_line(row, &line));
             rows.push(line);
