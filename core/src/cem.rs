@@ -93,15 +93,20 @@ impl core::fmt::Display for CemError {
 }
 
 impl CemOptions {
-    /// Checks every option.
+    /// Checks every option: `low` and `high` within [-10, 10] m, `low < high` (else `high`),
+    /// `elite_fraction` and `smoothing` in (0, 1], `min_elites` at least 1, `sigma_floor` in
+    /// [0, high - low].
     ///
     /// # Errors
     /// [`CemError::Option`] naming the bad option.
     pub fn validate(&self) -> Result<(), CemError> {
         let bad = |field, value| Err(CemError::Option { field, value });
         let m = crate::trajectory::MAX_DISPLACEMENT;
-        if !(self.low >= -m && self.high <= m && self.low < self.high) {
-            return bad("low/high (within [-10, 10] m, low < high)", self.high - self.low);
+        if !(self.low >= -m && self.low <= m) {
+            return bad("low", self.low);
+        }
+        if !(self.high >= -m && self.high <= m && self.low < self.high) {
+            return bad("high", self.high);
         }
         if !(self.elite_fraction > 0.0 && self.elite_fraction <= 1.0) {
             return bad("elite_fraction", self.elite_fraction);
@@ -112,7 +117,8 @@ impl CemOptions {
         if !(self.smoothing > 0.0 && self.smoothing <= 1.0) {
             return bad("smoothing", self.smoothing);
         }
-        if !(self.sigma_floor >= 0.0 && self.sigma_floor.is_finite()) {
+        // A floor wider than the box would hold every entry's spread beyond the box itself.
+        if !(self.sigma_floor >= 0.0 && self.sigma_floor <= self.high - self.low) {
             return bad("sigma_floor", self.sigma_floor);
         }
         Ok(())
@@ -258,6 +264,23 @@ mod tests {
     use super::*;
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// Regression: a bad `high` was named `low/high (...)` (which a loader read as `low`), and
+    /// a floor of 1e30 passed.
+    #[test]
+    fn regression_low_high_and_sigma_floor_are_named_and_bounded() {
+        let o = CemOptions::DEFAULT;
+        let field = |o: CemOptions| match o.validate() {
+            Err(CemError::Option { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(field(CemOptions { low: -11.0, ..o }), "low");
+        assert_eq!(field(CemOptions { high: 11.0, ..o }), "high");
+        assert_eq!(field(CemOptions { high: -0.6, ..o }), "high");
+        assert_eq!(field(CemOptions { sigma_floor: 1e30, ..o }), "sigma_floor");
+        assert!(CemOptions { sigma_floor: 1.0, ..o }.validate().is_ok());
+        assert_eq!(field(CemOptions { sigma_floor: 1.01, ..o }), "sigma_floor");
+    }
 
     #[test]
     fn converges_on_a_9d_quadratic() {

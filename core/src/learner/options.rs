@@ -117,6 +117,8 @@ impl LearnerOptions {
                 });
             }
         }
+        // The CEM's own options first: `min_elites = 0` is the CEM's error, not the actions'.
+        o.cem.validate().map_err(LearnerError::Cem)?;
         if o.cem.elites(o.actions) < 1 {
             return Err(LearnerError::Option {
                 field: "actions",
@@ -133,7 +135,7 @@ impl LearnerOptions {
                 limit: o.actions.max(o.first_actions),
             });
         }
-        o.cem.validate().map_err(LearnerError::Cem)
+        Ok(())
     }
 
     /// Actions in iteration `iteration` (from 1): in the first, the larger of `first_actions`

@@ -327,3 +327,20 @@ fn same_seed_same_bits() {
     }
     assert_eq!(a.1, b.1);
 }
+
+/// Regression: `min_elites = 0` with too few actions for one elite was reported as `actions`.
+#[test]
+fn regression_min_elites_zero_is_the_cems_error_not_the_actions() {
+    let o = LearnerOptions {
+        actions: 2,
+        cem: crate::cem::CemOptions {
+            min_elites: 0,
+            ..crate::cem::CemOptions::DEFAULT
+        },
+        ..Default::default()
+    };
+    assert!(matches!(
+        o.validate::<50, 16, 20, 20>(),
+        Err(LearnerError::Cem(CemError::Option { field: "min_elites", .. }))
+    ));
+}

@@ -5,14 +5,7 @@ use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
 use clap::ValueEnum;
 use std::path::PathBuf;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Profile {
-    /// 1 mm sensor and the measured best learner options (the scenario file as it is).
-    Default,
-    /// Exact positions and the paper's method as docs/scenario.md fixes it (no options beyond it).
-    Paper,
-}
+pub use causal_probe_sim::scenario::Profile;
 
 /// Physics settings over the scenario file's `[world]` (docs/performance.md, S-14).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -143,7 +136,7 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs, faults: &FaultArgs) -> 
     }
     // Flags override the file: validate again; a field a flag set is the flag's error.
     s.resolve().map_err(|e| match flag_of(&e.field, l) {
-        Some(flag) => format!("{flag} {}: {}", e.value, e.reason),
+        Some(flag) => format!("{flag} {}: {}", e.value, e.kind),
         None => format!("{e} (after command-line flags)"),
     })
 }

@@ -53,7 +53,7 @@ pub fn history_csv(scenario: &Scenario, results: &[SeedResult]) -> Result<String
             w.write_record(
                 [
                     scenario.case.name.clone(),
-                    scenario.profile.clone(),
+                    scenario.profile.to_string(),
                     scenario.learning.actions.to_string(),
                     r.seed.to_string(),
                     h.iteration.to_string(),

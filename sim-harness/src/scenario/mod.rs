@@ -4,10 +4,15 @@
 //! numbers, so a file only has to name what it changes. Unknown fields are rejected, and
 //! every bad value is reported with the file, the field and the value.
 
+mod error;
+mod limits;
+#[cfg(test)]
+mod regressions;
 mod resolve;
 mod sections;
 mod validate;
 
+pub use error::{ErrorKind, Range, ScenarioError};
 pub use resolve::RunConfig;
 pub use sections::{CaseConfig, LearningConfig, ResponseConfig, SensorConfig, TrialConfig, WorldConfig};
 
@@ -49,6 +54,33 @@ impl Factor {
     }
 }
 
+/// A profile: what is applied on top of a scenario file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Profile {
+    /// 1 mm sensor and the measured best learner options (the scenario file as it is).
+    #[default]
+    Default,
+    /// Exact positions and the paper's method as docs/scenario.md fixes it (no options beyond it).
+    Paper,
+}
+
+impl Profile {
+    /// Lowercase name, as in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Default => "default",
+            Self::Paper => "paper",
+        }
+    }
+}
+
+impl fmt::Display for Profile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// A whole scenario file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -72,17 +104,14 @@ pub struct Scenario {
     /// Fault injection (off by default).
     #[serde(default)]
     pub faults: FaultsConfig,
-    /// The profile applied on top of the file: `default` (the file as it is) or `paper`
-    /// (set by `--profile paper`, [`Scenario::paper_faithful`]).
-    #[serde(default = "default_profile")]
-    pub profile: String,
+    /// The profile applied on top of the file's other fields: `default` (the file as it is) or
+    /// `paper` ([`Scenario::paper_faithful`]), from the file or `--profile paper`; applied on
+    /// loading and again on resolving, so both give the same configuration.
+    #[serde(default)]
+    pub profile: Profile,
     /// Where the file was read from (not in the file).
     #[serde(skip)]
     pub source: Option<PathBuf>,
-}
-
-fn default_profile() -> String {
-    "default".into()
 }
 
 impl Default for Scenario {
@@ -96,36 +125,11 @@ impl Default for Scenario {
             monitor: MonitorLimits::default(),
             response: ResponseConfig::default(),
             faults: FaultsConfig::default(),
-            profile: default_profile(),
+            profile: Profile::Default,
             source: None,
         }
     }
 }
-
-/// A bad scenario: which file, which field, what value, why.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ScenarioError {
-    /// The file (or `<built-in>`).
-    pub file: String,
-    /// The field, as `section.name`.
-    pub field: String,
-    /// The offending value, as text.
-    pub value: String,
-    /// Why it is rejected.
-    pub reason: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.field.is_empty() {
-            write!(f, "{}: {}", self.file, self.reason)
-        } else {
-            write!(f, "{}: field `{}` = {}: {}", self.file, self.field, self.value, self.reason)
-        }
-    }
-}
-
-impl std::error::Error for ScenarioError {}
 
 /// Directory of the shipped assets, found at run time: `$CAUSAL_PROBE_ASSETS`, else an
 /// `assets/` folder beside the program or in a folder above it (a clone's `target/release`),
@@ -181,58 +185,91 @@ impl Scenario {
     /// [`ScenarioError`] naming the file and, where it can, the field and value.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        let at = |field: String, value: String, kind| ScenarioError {
             file: file.clone(),
-            field: String::new(),
-            value: String::new(),
-            reason: format!(
-                "cannot read: {e} (the shipped scenarios are looked for in $CAUSAL_PROBE_ASSETS, an assets/ folder beside the program or above it, then {})",
-                Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets").display()
-            ),
+            field,
+            value,
+            kind,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            let fallback = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets");
+            let kind = ErrorKind::Read {
+                message: e.to_string(),
+                fallback: fallback.display().to_string(),
+            };
+            at(String::new(), String::new(), kind)
         })?;
-        let mut s: Scenario = toml::from_str(&text).map_err(|e| ScenarioError {
-            file: file.clone(),
-            field: String::new(),
-            value: String::new(),
-            reason: e.to_string().trim().replace('\n', " | "),
+        // Serde fills a fixed-size array from the first entries of a longer one: compare
+        // every array's length with the built-in scenario's first.
+        let shape = serde_json::to_value(Scenario::default()).unwrap_or_default();
+        if let Some((field, value, expected, found)) = error::wrong_length(&text, &shape) {
+            return Err(at(field, value, ErrorKind::Length { expected, found }));
+        }
+        let mut s: Scenario = toml::from_str(&text).map_err(|e| {
+            let (field, value) = e.span().and_then(|span| error::locate(&text, span.start)).unwrap_or_default();
+            let message = e.to_string().trim().replace('\n', " | ");
+            at(field, value, ErrorKind::Parse { message })
         })?;
         s.source = Some(path.to_path_buf());
+        s.apply_profile();
         s.validate()?;
         Ok(s)
     }
 
-    /// Path of the arm model, resolved against the scenario file's folder.
-    pub fn urdf_path(&self) -> PathBuf {
-        if self.world.urdf.is_absolute() {
-            return self.world.urdf.clone();
+    /// Where a relative `world.urdf` is looked for, in order: against the scenario file's
+    /// folder, then against the shipped scenarios' folder (`assets_dir()/scenarios`, as the
+    /// shipped files' `../arm.urdf` means). An absolute path is the only candidate.
+    pub fn urdf_candidates(&self) -> Vec<PathBuf> {
+        let urdf = &self.world.urdf;
+        if urdf.is_absolute() {
+            return vec![urdf.clone()];
         }
-        let base = self
-            .source
-            .as_ref()
-            .and_then(|p| p.parent().map(Path::to_path_buf))
-            .unwrap_or_else(|| assets_dir().join("scenarios"));
-        base.join(&self.world.urdf)
+        let shipped = assets_dir().join("scenarios").join(urdf);
+        let own = self.source.as_ref().and_then(|p| p.parent()).map(|d| d.join(urdf));
+        let mut tried: Vec<PathBuf> = own.into_iter().collect();
+        if !tried.contains(&shipped) {
+            tried.push(shipped);
+        }
+        tried
     }
 
-    fn err(&self, field: &str, value: impl fmt::Debug, reason: &str) -> ScenarioError {
+    /// Path of the arm model: the first of [`Scenario::urdf_candidates`] that is a file (the
+    /// first candidate when none is; validation refuses that).
+    pub fn urdf_path(&self) -> PathBuf {
+        let tried = self.urdf_candidates();
+        tried.iter().find(|p| p.is_file()).or(tried.first()).cloned().unwrap_or_default()
+    }
+
+    fn err(&self, field: &str, value: impl fmt::Debug, kind: ErrorKind) -> ScenarioError {
         ScenarioError {
             file: self.source.as_ref().map_or("<built-in>".into(), |p| p.display().to_string()),
             field: field.into(),
             value: format!("{value:?}"),
-            reason: reason.into(),
+            kind,
         }
     }
 
     /// Switches to the paper-faithful profile: exact positions and the paper's method (no
-    /// options beyond it).
+    /// options beyond it). What `--profile paper` and a file's `profile = "paper"` both do.
     pub fn paper_faithful(&mut self) {
-        self.profile = "paper".into();
-        self.sensor.resolution = 0.0;
-        self.sensor.noise_sigma = 0.0;
-        self.learning.first_actions = 0;
-        self.learning.keep_best = false;
-        self.learning.hold_when_uninformative = false;
-        self.learning.rescore = 0;
+        self.profile = Profile::Paper;
+        self.apply_profile();
+    }
+
+    /// Applies [`Scenario::profile`] over the other fields (nothing for `default`); applying
+    /// it twice changes nothing.
+    pub fn apply_profile(&mut self) {
+        match self.profile {
+            Profile::Default => {}
+            Profile::Paper => {
+                self.sensor.resolution = 0.0;
+                self.sensor.noise_sigma = 0.0;
+                self.learning.first_actions = 0;
+                self.learning.keep_best = false;
+                self.learning.hold_when_uninformative = false;
+                self.learning.rescore = 0;
+            }
+        }
     }
 }
 
@@ -262,7 +299,8 @@ mod tests {
         assert!(e.to_string().contains("bad.toml"));
         std::fs::write(&p, "[world]\nmas = 3\n").unwrap();
         let e = Scenario::load(&p).unwrap_err();
-        assert!(e.reason.contains("mas"), "{e}");
+        assert!(matches!(e.kind, ErrorKind::Parse { .. }), "{e}");
+        assert_eq!(e.field, "world.mas", "{e}");
         std::fs::write(&p, "[world]\nfriction = -0.1\n").unwrap();
         assert_eq!(Scenario::load(&p).unwrap_err().field, "world.friction");
         std::fs::write(&p, "[trial]\nsample_hz = 7\n").unwrap();
@@ -278,7 +316,7 @@ mod tests {
         let p = dir.join("bad.toml");
         for (text, field) in [
             ("[learning]\nkmeans_restarts = 4000000000\n", "learning.kmeans_restarts"),
-            ("[sensor]\nresolution = 1001.0\n", "sensor"),
+            ("[sensor]\nresolution = 1001.0\n", "sensor.resolution"),
             ("[sensor]\nresolution = 1e-39\n", "sensor.resolution"),
             ("[trial]\nmax_speed = inf\n", "trial.max_speed"),
             ("[trial]\nmax_speed = nan\n", "trial.max_speed"),

@@ -97,11 +97,14 @@ pub struct RunConfig {
 }
 
 impl Scenario {
-    /// Validates the scenario and resolves it into the run configuration.
+    /// Applies the profile ([`Scenario::apply_profile`]: a file's `profile = "paper"` and
+    /// `--profile paper` resolve alike), validates the scenario and resolves it into the run
+    /// configuration.
     ///
     /// # Errors
     /// The first bad field ([`Scenario::validate`]).
-    pub fn resolve(self) -> Result<RunConfig, super::ScenarioError> {
+    pub fn resolve(mut self) -> Result<RunConfig, super::ScenarioError> {
+        self.apply_profile();
         self.validate()?;
         Ok(RunConfig {
             plan: self.plan(),

@@ -1,7 +1,16 @@
-//! Checking every value of a scenario, naming the file, the field and the value.
+//! Checking every value of a scenario, naming the file, the field and the value. The core's
+//! own checks (plan, sensor, monitor, responses, learner) report typed errors whose variant and
+//! field identifier name the file's field here.
 
-use super::{Scenario, ScenarioError};
+use super::LearningConfig;
+use super::{ErrorKind, Scenario, ScenarioError};
+use crate::world::ArmAsset;
+use causal_probe_core::cem::CemError;
+use causal_probe_core::kmeans::KMeansError;
+use causal_probe_core::learner::LearnerError;
 use causal_probe_core::series::SensorModel;
+use causal_probe_core::trajectory::PlanError;
+use std::convert::Infallible;
 
 impl Scenario {
     /// Checks every value.
@@ -9,73 +18,33 @@ impl Scenario {
     /// # Errors
     /// The first bad field.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        // Every real goes to the core as f32: finite there too, and not lost to underflow.
-        let f32_ok = |v: f64| v.is_finite() && v.abs() <= f64::from(f32::MAX) && (v == 0.0 || v.abs() >= 1e-30);
-        let pos = |field: &str, v: f64| {
-            if f32_ok(v) && v > 0.0 {
-                Ok(())
-            } else {
-                Err(self.err(field, v, "must be finite and > 0 (within f32 range)"))
-            }
-        };
-        let nonneg = |field: &str, v: f64| {
-            if f32_ok(v) && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(self.err(field, v, "must be finite and >= 0 (within f32 range)"))
-            }
-        };
-        let finite3 = |field: &str, v: [f64; 3]| {
-            if v.iter().all(|x| f32_ok(*x)) {
-                Ok(())
-            } else {
-                Err(self.err(field, v, "must be finite (within f32 range)"))
-            }
-        };
+        let rule = |rule: String| ErrorKind::Rule { rule };
+        self.physical_check()?;
         let c = &self.case;
-        for (i, p) in c.peaks.iter().enumerate() {
-            pos(&format!("case.peaks[{i}]"), *p)?;
-        }
-        nonneg("case.sigma", c.sigma)?;
-        pos("case.minimum", c.minimum)?;
         if c.peaks[0] == c.peaks[1] {
-            return Err(self.err("case.peaks", c.peaks, "the two peaks must differ"));
+            return Err(self.err("case.peaks", c.peaks, rule("the two peaks must differ".into())));
         }
         let w = &self.world;
-        pos("world.cube_side", w.cube_side)?;
-        finite3("world.cube_start", w.cube_start)?;
-        pos("world.mass", w.mass)?;
-        pos("world.friction", w.friction)?;
-        pos("world.gravity", w.gravity)?;
-        nonneg("world.arm_friction", w.arm_friction)?;
-        finite3("world.rover_min", w.rover_min)?;
-        finite3("world.rover_max", w.rover_max)?;
         if w.rover_min.iter().zip(w.rover_max.iter()).any(|(a, b)| a >= b) {
-            return Err(self.err("world.rover_max", w.rover_max, "every coordinate must exceed world.rover_min"));
-        }
-        for j in 0..3 {
-            pos(&format!("world.servo_stiffness[{j}]"), w.servo_stiffness[j])?;
-            nonneg(&format!("world.servo_damping[{j}]"), w.servo_damping[j])?;
+            return Err(self.err(
+                "world.rover_max",
+                w.rover_max,
+                rule("every coordinate must exceed world.rover_min".into()),
+            ));
         }
         if w.solver_iterations == 0 || w.solver_iterations > 100 {
-            return Err(self.err("world.solver_iterations", w.solver_iterations, "must be in 1..=100"));
+            return Err(self.err("world.solver_iterations", w.solver_iterations, rule("must be in 1..=100".into())));
         }
-        pos("world.escape_distance", w.escape_distance)?;
-        nonneg("world.sleep_linear", w.sleep_linear)?;
-        nonneg("world.sleep_angular", w.sleep_angular)?;
-        pos("world.sleep_after", w.sleep_after)?;
+        self.cube_check()?;
         let t = &self.trial;
-        finite3("trial.start", t.start)?;
-        pos("trial.rate_hz", t.rate_hz)?;
-        pos("trial.segment_seconds", t.segment_seconds)?;
-        nonneg("trial.hold_seconds", t.hold_seconds)?;
-        pos("trial.sample_hz", t.sample_hz)?;
-        pos("trial.max_speed", t.max_speed)?;
         if t.waypoints != crate::WAYPOINTS {
             return Err(self.err(
                 "trial.waypoints",
                 t.waypoints,
-                &format!("this build is compiled for {} displacement vectors per action", crate::WAYPOINTS),
+                rule(format!(
+                    "this build is compiled for {} displacement vectors per action",
+                    crate::WAYPOINTS
+                )),
             ));
         }
         let ratio = t.rate_hz / t.sample_hz;
@@ -83,95 +52,109 @@ impl Scenario {
             return Err(self.err(
                 "trial.sample_hz",
                 t.sample_hz,
-                "must divide trial.rate_hz into a whole number of ticks",
+                rule("must divide trial.rate_hz into a whole number of ticks".into()),
             ));
         }
         for (field, secs) in [("trial.segment_seconds", t.segment_seconds), ("trial.hold_seconds", t.hold_seconds)] {
             let ticks = secs * t.rate_hz;
             if (ticks - ticks.round()).abs() > 1e-6 {
-                return Err(self.err(field, secs, "must be a whole number of control ticks"));
+                return Err(self.err(field, secs, rule("must be a whole number of control ticks".into())));
             }
         }
-        nonneg("sensor.resolution", self.sensor.resolution)?;
-        nonneg("sensor.noise_sigma", self.sensor.noise_sigma)?;
+        self.samples_check()?;
+        self.sensor_check()?;
         let l = &self.learning;
         if l.environments < 2 || l.environments > crate::ENVIRONMENTS || l.environments % 2 != 0 {
             return Err(self.err(
                 "learning.environments",
                 l.environments,
-                &format!("must be even, in 2..={}", crate::ENVIRONMENTS),
+                rule(format!("must be even, in 2..={}", crate::ENVIRONMENTS)),
             ));
         }
         if l.heldout_environments < 2 || l.heldout_environments > crate::HELDOUT || l.heldout_environments % 2 != 0 {
             return Err(self.err(
                 "learning.heldout_environments",
                 l.heldout_environments,
-                &format!("must be even, in 2..={}", crate::HELDOUT),
+                rule(format!("must be even, in 2..={}", crate::HELDOUT)),
             ));
         }
         for (field, v) in [("learning.kmeans_tolerance", l.kmeans_tolerance), ("learning.alpha", l.alpha)] {
             if !(v.is_finite() && v.abs() <= 1.0) {
-                return Err(self.err(field, v, "must be finite and in [0, 1]"));
+                return Err(self.err(field, v, rule("must be finite and in [0, 1]".into())));
             }
         }
-        let samples = self.plan().samples;
-        if samples > crate::SAMPLES {
-            return Err(self.err(
-                "trial.sample_hz",
-                t.sample_hz,
-                &format!("gives {samples} samples per series; this build holds {}", crate::SAMPLES),
-            ));
-        }
-        self.arm_speed_check()?;
         self.fault_check()?;
-        if self.profile != "default" && self.profile != "paper" {
-            return Err(self.err("profile", &self.profile, "must be `default` or `paper`"));
-        }
-        self.plan()
-            .validate::<{ crate::WAYPOINTS }, { crate::SAMPLES }>()
-            .map_err(|e| self.err("trial", "", &e.to_string()))?;
+        self.plan_check()?;
         self.learner_check()?;
-        let urdf = self.urdf_path();
-        if !urdf.is_file() {
-            return Err(self.err(
-                "world.urdf",
-                &self.world.urdf,
-                &format!(
-                    "resolves (against the scenario file's folder) to {}, which is not a file",
-                    urdf.display()
-                ),
-            ));
+        let tried = self.urdf_candidates();
+        let Some(urdf) = tried.iter().find(|p| p.is_file()) else {
+            return Err(self.err("world.urdf", &self.world.urdf, ErrorKind::UrdfNotFound { tried }));
+        };
+        let asset = ArmAsset::load(urdf, self.world.arm_friction as f32)
+            .map_err(|e| self.err("world.urdf", &self.world.urdf, ErrorKind::Asset { message: e.to_string() }))?;
+        self.reach_check(&asset.arm)
+    }
+
+    /// A series holds at most `crate::SAMPLES` samples: the trial's length times the sample
+    /// rate. The segments are blamed when they alone overflow it, else the hold.
+    fn samples_check(&self) -> Result<(), ScenarioError> {
+        let t = &self.trial;
+        let plan = self.plan();
+        let segments = u64::from(plan.segment_ticks) * t.waypoints as u64 / u64::from(plan.sample_every);
+        if plan.samples <= crate::SAMPLES {
+            return Ok(());
         }
-        Ok(())
+        let kind = ErrorKind::Samples {
+            samples: plan.samples,
+            capacity: crate::SAMPLES,
+            seconds: t.segment_seconds * t.waypoints as f64 + t.hold_seconds,
+            sample_hz: t.sample_hz,
+        };
+        if segments > crate::SAMPLES as u64 {
+            Err(self.err("trial.segment_seconds", t.segment_seconds, kind))
+        } else {
+            Err(self.err("trial.hold_seconds", t.hold_seconds, kind))
+        }
+    }
+
+    /// The trial plan, checked by the core; its typed error named by the file's field.
+    fn plan_check(&self) -> Result<(), ScenarioError> {
+        let t = &self.trial;
+        let Err(e) = self.plan().validate::<{ crate::WAYPOINTS }, { crate::SAMPLES }>() else {
+            return Ok(());
+        };
+        let (field, value) = match e {
+            PlanError::Field { field: "start", .. } => ("trial.start", format!("{:?}", t.start)),
+            PlanError::Field { field: "dt", .. } => ("trial.rate_hz", format!("{:?}", t.rate_hz)),
+            PlanError::Field {
+                field: "segment_ticks", ..
+            }
+            | PlanError::TooLong { .. } => ("trial.segment_seconds", format!("{:?}", t.segment_seconds)),
+            PlanError::Field { .. } | PlanError::SamplesExceedTrial { .. } | PlanError::Capacity { .. } => {
+                ("trial.sample_hz", format!("{:?}", t.sample_hz))
+            }
+        };
+        Err(ScenarioError {
+            field: field.into(),
+            value,
+            ..self.err("", "", ErrorKind::Core { message: e.to_string() })
+        })
     }
 
     /// The learner's options, checked by the core itself (the checks live there once), its
-    /// errors named by the file's fields; then the k-means work of the held-out evaluation.
+    /// typed errors named by the file's fields; then the k-means work of the held-out evaluation.
     fn learner_check(&self) -> Result<(), ScenarioError> {
-        use causal_probe_core::learner::LearnerError as E;
-        let o = self.learner_options();
-        let field = |core: &str| match core {
-            "max_consecutive_failures" | "draw_retries" => format!("response.{core}"),
-            "restarts" | "restarts x max_iterations" => "learning.kmeans_restarts".into(),
-            "max_iterations" | "tolerance" => format!("learning.kmeans_{core}"),
-            "low/high (within [-10, 10] m, low < high)" => "learning.action_low".into(),
-            other => format!("learning.{other}"),
+        let checked = self
+            .learner_options()
+            .validate::<{ crate::SAMPLES }, { crate::ENVIRONMENTS }, { crate::ACTIONS }, { crate::ITERATIONS }>();
+        let Err(e) = checked else {
+            return self.heldout_work_check();
         };
-        let checked = o.validate::<{ crate::SAMPLES }, { crate::ENVIRONMENTS }, { crate::ACTIONS }, { crate::ITERATIONS }>();
-        let (name, value) = match checked {
-            Ok(()) => return self.heldout_work_check(),
-            Err(E::Option { field, value, .. }) => (field, value.to_string()),
-            Err(E::RealOption { field, value }) => (field, value.to_string()),
-            Err(E::Cem(causal_probe_core::cem::CemError::Option { field, value })) => (field, value.to_string()),
-            Err(E::KMeans(causal_probe_core::kmeans::KMeansError::Option { field })) => (field, String::new()),
-            Err(_) => ("", String::new()),
-        };
-        let e = checked.err().map(|e| e.to_string()).unwrap_or_default();
+        let (field, value) = learner_field(&e, &self.learning);
         Err(ScenarioError {
-            field: field(name),
+            field,
             value,
-            reason: e,
-            ..self.err("", "", "")
+            ..self.err("", "", ErrorKind::Core { message: e.to_string() })
         })
     }
 
@@ -180,41 +163,92 @@ impl Scenario {
         self.learner_options()
             .kmeans
             .check_work(crate::HELDOUT, crate::SAMPLES)
-            .map_err(|e| self.err("learning.kmeans_restarts", l.kmeans_restarts, &e.to_string()))
+            .map_err(|e| {
+                self.err(
+                    "learning.kmeans_restarts",
+                    l.kmeans_restarts,
+                    ErrorKind::Core { message: e.to_string() },
+                )
+            })
     }
 
     fn fault_check(&self) -> Result<(), ScenarioError> {
+        let core = |e: &dyn std::fmt::Display| ErrorKind::Core { message: e.to_string() };
         let o = self.exec_options();
         o.monitor
             .validate()
-            .map_err(|e| self.err(&format!("monitor.{}", e.field), e.value, &e.to_string()))?;
-        o.policy.validate().map_err(|e| self.err("response", e.value, &e.to_string()))?;
+            .map_err(|e| self.err(&format!("monitor.{}", e.field), e.value, core(&e)))?;
+        o.policy.validate().map_err(|e| {
+            let field = match e.field {
+                "bridge" => "response.bridge_samples",
+                "retries" => "response.trial_retries",
+                _ => "response",
+            };
+            self.err(field, e.value, core(&e))
+        })?;
+        let rule = |rule: &str| ErrorKind::Rule { rule: rule.into() };
         for (field, p) in self.faults.rates() {
             if !(0.0..=1.0).contains(&p) {
-                return Err(self.err(&format!("faults.{field}"), p, "must be a probability in [0, 1]"));
+                return Err(self.err(&format!("faults.{field}"), p, rule("must be a probability in [0, 1]")));
             }
         }
         let f = &self.faults;
         if !(f.outlier_gain.is_finite() && f.outlier_gain.abs() <= 1e30) {
-            return Err(self.err("faults.outlier_gain", f.outlier_gain, "must be finite, |gain| <= 1e30"));
+            return Err(self.err("faults.outlier_gain", f.outlier_gain, rule("must be finite, |gain| <= 1e30")));
         }
         if !(f.encoder_offset_rad.is_finite() && f.encoder_offset_rad.abs() <= 1e30) {
             return Err(self.err(
                 "faults.encoder_offset_rad",
                 f.encoder_offset_rad,
-                "must be finite, |offset| <= 1e30",
+                rule("must be finite, |offset| <= 1e30"),
             ));
         }
         Ok(())
     }
 
-    fn arm_speed_check(&self) -> Result<(), ScenarioError> {
+    /// The sensor, checked by the core (resolution 0 or in [1e-6, 1] m, noise in [0, 1] m).
+    fn sensor_check(&self) -> Result<(), ScenarioError> {
         let s = &self.sensor;
-        SensorModel {
+        let model = SensorModel {
             resolution: s.resolution as f32,
             noise_sigma: s.noise_sigma as f32,
+        };
+        model.validate().map_err(|e| {
+            let value = if e.field == "noise_sigma" { s.noise_sigma } else { s.resolution };
+            self.err(&format!("sensor.{}", e.field), value, ErrorKind::Core { message: e.to_string() })
+        })
+    }
+}
+
+/// The file's field (and the value) of a learner option the core refused, by the error's
+/// variant and the core's field identifier.
+fn learner_field(e: &LearnerError<Infallible>, l: &LearningConfig) -> (String, String) {
+    let learning = |name: &str| format!("learning.{name}");
+    match *e {
+        LearnerError::Option { field, value, .. } => {
+            let name = match field {
+                "max_consecutive_failures" | "draw_retries" => format!("response.{field}"),
+                other => learning(other),
+            };
+            (name, value.to_string())
         }
-        .validate()
-        .map_err(|e| self.err("sensor", "", &e.to_string()))
+        LearnerError::RealOption { field, value } => (learning(field), value.to_string()),
+        LearnerError::Cem(CemError::Option { field, value }) => {
+            let name = match field {
+                "low" => "action_low",
+                "high" => "action_high",
+                other => other,
+            };
+            (learning(name), value.to_string())
+        }
+        LearnerError::KMeans(KMeansError::Option { field }) => {
+            match field {
+                "max_iterations" => (learning("kmeans_max_iterations"), l.kmeans_max_iterations.to_string()),
+                "tolerance" => (learning("kmeans_tolerance"), l.kmeans_tolerance.to_string()),
+                // `restarts`, and the work `restarts x max_iterations`.
+                _ => (learning("kmeans_restarts"), l.kmeans_restarts.to_string()),
+            }
+        }
+        _ => ("learning".into(), String::new()),
     }
 }
