@@ -38,13 +38,12 @@ impl fmt::Display for Range {
 pub enum ErrorKind {
     /// The file cannot be read.
     #[error(
-        "cannot read: {message} (the shipped scenarios are looked for in $CAUSAL_PROBE_ASSETS, an assets/ folder beside the program or above it, then {fallback})"
+        "cannot read: {message} (the shipped scenarios are looked for in $CAUSAL_PROBE_ASSETS, an assets/ folder beside the program or above it, then {})",
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets").display()
     )]
     Read {
         /// The operating system's message.
         message: String,
-        /// The last folder looked in.
-        fallback: String,
     },
     /// Not TOML, an unknown field, a wrong type or an unknown name (the parser's message).
     #[error("{message}")]
@@ -77,12 +76,10 @@ pub enum ErrorKind {
         min_z: f64,
     },
     /// The cube overlaps the rover body.
-    #[error("the cube overlaps the rover body (world.rover_min {rover_min:?} to world.rover_max {rover_max:?})")]
+    #[error("the cube overlaps the rover body (world.rover_min {:?} to world.rover_max {:?})", rover[0], rover[1])]
     InsideRover {
-        /// The body's lower corner (m).
-        rover_min: [f64; 3],
-        /// The body's upper corner (m).
-        rover_max: [f64; 3],
+        /// The body's lower and upper corners (m).
+        rover: Box<[[f64; 3]; 2]>,
     },
     /// No point of the cube is within the arm's reach.
     #[error(

@@ -135,8 +135,7 @@ impl Scenario {
                 "world.cube_start",
                 w.cube_start,
                 ErrorKind::InsideRover {
-                    rover_min: w.rover_min,
-                    rover_max: w.rover_max,
+                    rover: Box::new([w.rover_min, w.rover_max]),
                 },
             ));
         }

@@ -191,14 +191,8 @@ impl Scenario {
             value,
             kind,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            let fallback = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets");
-            let kind = ErrorKind::Read {
-                message: e.to_string(),
-                fallback: fallback.display().to_string(),
-            };
-            at(String::new(), String::new(), kind)
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| at(String::new(), String::new(), ErrorKind::Read { message: e.to_string() }))?;
         // Serde fills a fixed-size array from the first entries of a longer one: compare
         // every array's length with the built-in scenario's first.
         let shape = serde_json::to_value(Scenario::default()).unwrap_or_default();

@@ -113,8 +113,7 @@ fn regression_cube_inside_the_rover_body_is_refused() {
     assert_eq!(
         e.kind,
         ErrorKind::InsideRover {
-            rover_min: [-1.3, -0.5, 0.4],
-            rover_max: [-0.1, 0.5, 0.8]
+            rover: Box::new([[-1.3, -0.5, 0.4], [-0.1, 0.5, 0.8]])
         },
         "{e}"
     );
