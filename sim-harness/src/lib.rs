@@ -10,6 +10,7 @@
 //! | module | what it holds |
 //! | --- | --- |
 //! | [`output`] | atomic file writes, the output folder check |
+//! | [`asset`] | the arm's URDF, read once, and the core's arm model from it |
 //! | [`scenario`] | scenario files -> validated configuration; overrides; the `[faults]` section |
 //! | [`world`] | one rapier world (arm from the URDF, cube, ground, rover) as a per-trial rig |
 //! | [`inject`] | deterministic fault injection around a rig |
@@ -24,6 +25,7 @@
 //! | [`link`] | HIL over a socket: the plant server and the flight side; the firmware's plant |
 //! | [`study`] | many seeds: checkpoints, output files, a reproduction's plan, shards, tables, merge |
 
+pub mod asset;
 pub mod bench;
 pub mod budget;
 pub mod checkpoint;

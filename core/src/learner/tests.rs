@@ -381,3 +381,20 @@ fn regression_a_failed_heldout_trial_is_left_out_not_scored_as_zero() {
         .unwrap();
     assert_eq!((h.scored, h.trials), (Scored::Failed(ErrorKind::SensorLost), 0));
 }
+
+/// Regression: `min_elites = 0` with too few actions for one elite was reported as `actions`.
+#[test]
+fn regression_min_elites_zero_is_the_cems_error_not_the_actions() {
+    let o = LearnerOptions {
+        actions: 2,
+        cem: crate::cem::CemOptions {
+            min_elites: 0,
+            ..crate::cem::CemOptions::DEFAULT
+        },
+        ..Default::default()
+    };
+    assert!(matches!(
+        o.validate::<50, 16, 20, 20>(),
+        Err(LearnerError::Cem(CemError::Option { field: "min_elites", .. }))
+    ));
+}

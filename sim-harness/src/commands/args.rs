@@ -104,7 +104,7 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs, faults: &FaultArgs) -> 
     };
     o.load(&path).map_err(|e| match e {
         OverrideError::Scenario(e) => match flag_of(&e.field, l) {
-            Some(flag) => format!("{flag} {}: {}", e.value, e.reason),
+            Some(flag) => format!("{flag} {}: {}", e.value, e.kind),
             None => format!("{e} (after command-line flags)"),
         },
         e => e.to_string(),

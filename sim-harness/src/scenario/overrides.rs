@@ -2,20 +2,9 @@
 //! profile, the physics, learning numbers and injected faults, applied in one fixed order and
 //! then validated again.
 
-use super::{FaultsConfig, RunConfig, Scenario, ScenarioError};
+use super::{FaultsConfig, Profile, RunConfig, Scenario, ScenarioError};
 use std::fmt;
 use std::path::Path;
-
-/// The profile a run uses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Profile {
-    /// 1 mm sensor and the measured best learner options (the scenario file as it is).
-    #[default]
-    Default,
-    /// Exact positions and the paper's method as docs/scenario.md fixes it (no options beyond it).
-    Paper,
-}
 
 /// Physics settings over the scenario file's `[world]` (docs/performance.md, S-14).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

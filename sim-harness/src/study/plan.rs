@@ -84,7 +84,7 @@ fn flag_error(e: OverrideError) -> String {
     };
     match &e {
         OverrideError::Scenario(s) => match flag(&s.field) {
-            Some(f) => format!("{f} {}: {}", s.value, s.reason),
+            Some(f) => format!("{f} {}: {}", s.value, s.kind),
             None => e.to_string(),
         },
         OverrideError::File(_) | OverrideError::Fault(_) => e.to_string(),

@@ -16,13 +16,12 @@ use rapier3d::prelude::*;
 use std::fmt;
 use std::sync::Arc;
 
-mod asset;
 mod probes;
 mod rig;
 mod scene;
 mod servo;
 
-pub use asset::{ArmAsset, URDF_JOINTS};
+pub use crate::asset::{ArmAsset, URDF_JOINTS};
 
 /// Why the simulated bench failed.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,6 +79,15 @@ impl fmt::Display for SimError {
 }
 
 impl std::error::Error for SimError {}
+
+impl From<crate::asset::AssetError> for SimError {
+    fn from(e: crate::asset::AssetError) -> Self {
+        Self::Asset {
+            file: e.file,
+            reason: e.reason,
+        }
+    }
+}
 
 impl hal::Error for SimError {
     fn kind(&self) -> ErrorKind {

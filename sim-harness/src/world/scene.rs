@@ -1,7 +1,7 @@
 //! Building a trial's scene: ground, rover body, cube, and the arm multibody at its start pose.
 
-use super::asset::asset_err;
 use super::{Live, SimError, World};
+use crate::asset::asset_err;
 use causal_probe_core::arm::{JOINT_NAMES, JointAngles};
 use rapier3d::prelude::*;
 use rapier3d_urdf::UrdfMultibodyOptions;

@@ -1,6 +1,6 @@
-//! The arm asset: the URDF parsed once, and the core's arm model derived from it.
+//! The arm asset: the URDF parsed once, and the core's arm model derived from it (below the
+//! scenario, which checks a cube against the arm's reach, and the world, which builds it).
 
-use super::SimError;
 use causal_probe_core::arm::{ArmModel, JointLimit};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfRobot, urdf_rs};
@@ -25,8 +25,26 @@ pub struct ArmAsset {
     pub arm: ArmModel,
 }
 
-pub(super) fn asset_err(path: &Path, reason: impl Into<String>) -> SimError {
-    SimError::Asset {
+/// An unusable arm asset: the file and what is wrong with it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AssetError {
+    /// The file.
+    pub file: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+impl std::fmt::Display for AssetError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.file, self.reason)
+    }
+}
+
+impl std::error::Error for AssetError {}
+
+/// The error for `path`.
+pub(crate) fn asset_err(path: &Path, reason: impl Into<String>) -> AssetError {
+    AssetError {
         file: path.display().to_string(),
         reason: reason.into(),
     }
@@ -36,8 +54,8 @@ impl ArmAsset {
     /// Loads the URDF and derives the arm model from it.
     ///
     /// # Errors
-    /// [`SimError::Asset`] naming the file and the missing or unsupported element.
-    pub fn load(path: &Path, arm_friction: f32) -> Result<Self, SimError> {
+    /// [`AssetError`] naming the file and the missing or unsupported element.
+    pub fn load(path: &Path, arm_friction: f32) -> Result<Self, AssetError> {
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
             enable_joint_collisions: false,
@@ -53,7 +71,7 @@ impl ArmAsset {
             return Err(asset_err(path, "file not found"));
         }
         let (robot, urdf) = UrdfRobot::from_file(path, options, None).map_err(|e| asset_err(path, format!("not a valid URDF: {e}")))?;
-        let joint = |name: &str| -> Result<(usize, &urdf_rs::Joint), SimError> {
+        let joint = |name: &str| -> Result<(usize, &urdf_rs::Joint), AssetError> {
             let (ui, j) = urdf
                 .joints
                 .iter()
