@@ -8,7 +8,7 @@
 
 use crate::inject::{FaultyRig, Injected};
 use crate::scenario::FaultsConfig;
-use crate::scenario::{Factor, RunConfig};
+use crate::scenario::RunConfig;
 use crate::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
 use crate::{SAMPLES, WAYPOINTS};
 use causal_probe_core::arm::ArmModel;
@@ -186,7 +186,7 @@ impl SimBench {
     /// the cube (mass or friction), and the shortcut is on.
     fn can_share(&self) -> bool {
         let s = &self.spec.scenario;
-        s.world.share_untouched && s.case.factor != Factor::Gravity && !self.faults.enabled()
+        s.world.share_untouched && s.case.factor.only_the_cube() && !self.faults.enabled()
     }
 
     /// Rollouts run so far (shared counter, for progress and throughput).

@@ -99,15 +99,16 @@ pub fn measure_stack<F: FnOnce() + Send + 'static>(work: F) -> usize {
 /// batch, every learner option beyond the paper on) with the learner itself held outside the
 /// stack, as flight software would hold it in a static.
 pub fn learner_run_stack() -> usize {
-    measure_stack(|| {
-        let Ok(config) = Scenario::reference(Factor::Mass).resolve() else {
-            return;
-        };
-        // rescore is off by default; on here, so that its deeper path counts.
-        let options = LearnerOptions {
-            rescore: 2,
-            ..config.learner()
-        };
+    // The configuration is resolved before: only the learner's run is measured.
+    let Ok(config) = Scenario::reference(Factor::Mass).resolve() else {
+        return 0;
+    };
+    // rescore is off by default; on here, so that its deeper path counts.
+    let options = LearnerOptions {
+        rescore: 2,
+        ..config.learner()
+    };
+    measure_stack(move || {
         let mut learner: Box<ReferenceLearner> = Box::new(match ReferenceLearner::new(options) {
             Ok(l) => l,
             Err(_) => return,

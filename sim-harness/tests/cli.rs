@@ -162,7 +162,11 @@ fn reproduce_resume_equals_one_uninterrupted_run() {
         "default",
         "--resume",
     ]);
-    assert!(!ok && err.contains("results.json") && err.contains("different scenario"), "{err}");
+    // Which refusal it is: checkpoint::tests::edited_foreign_or_broken_results_are_refused_by_kind.
+    assert!(
+        !ok && err.contains("results.json") && err.contains("learning.iterations"),
+        "the file and the field: {err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -197,7 +201,7 @@ fn run_resume_refuses_an_edited_results_file() {
     again[2] = "3";
     again.push("--resume");
     let (ok, _, err) = run(&again);
-    assert!(!ok && err.contains("results.json") && err.contains("checksum"), "{err}");
+    assert!(!ok && err.contains("results.json"), "refused, naming the file: {err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -223,7 +227,7 @@ fn regression_a_results_file_with_its_checksum_emptied_or_removed_is_refused_by_
         }
         std::fs::write(&file, serde_json::to_string_pretty(&v).unwrap()).unwrap();
         let (ok, _, err) = run(&again);
-        assert!(!ok && err.contains("results.json") && err.contains("no checksum"), "{edit}: {err}");
+        assert!(!ok && err.contains("results.json"), "{edit}: refused, naming the file: {err}");
         let after: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
         assert_eq!(
             after["runs"][0]["faults"]["sensor_lost"], 7,

@@ -55,6 +55,17 @@ impl Factor {
             Self::Gravity => " m/s^2",
         }
     }
+
+    /// True when the factor changes only the cube (its mass, its friction with the ground):
+    /// an arm motion that never touches the cube is then the same in every environment, which
+    /// the untouched-rollout shortcut relies on (S-12). Gravity also loads the arm. A new
+    /// factor must answer here (the match has no default).
+    pub fn only_the_cube(self) -> bool {
+        match self {
+            Self::Mass | Self::Friction => true,
+            Self::Gravity => false,
+        }
+    }
 }
 
 /// A profile: what is applied on top of a scenario file.

@@ -60,7 +60,8 @@ impl Start {
             BestPlot::remove(dir)?;
             return Ok(Self::default());
         }
-        let earlier = checkpoint::earlier_seeds(&dir.join("results.json"), s, seeds)?;
+        let earlier = checkpoint::earlier_seeds(&dir.join("results.json"), s, seeds)
+            .map_err(|e| format!("{e}: cannot resume (remove it or run without --resume)"))?;
         let plot = BestPlot::read(dir)
             .map_err(|e| format!("{e}: cannot resume (remove it or run without --resume)"))?
             .filter(|p| earlier.iter().any(|r| r.seed == p.seed));

@@ -149,7 +149,7 @@ fn resumed(row: &Row, seeds: &[u64], sub: &Path, spec: ShardSpec) -> Result<Star
     let file = sub.join("results.json");
     let refuse = |what: String| format!("{what}: cannot resume (use another --out, or run without --resume)");
     let earlier = if file.exists() {
-        checkpoint::stored_seeds(&file, &row.scenario).map_err(refuse)?
+        checkpoint::stored_seeds(&file, &row.scenario).map_err(|e| refuse(e.to_string()))?
     } else {
         Vec::new()
     };
