@@ -7,9 +7,9 @@ use crate::clock::{Clock, TIMER_HZ};
 use crate::host::File;
 use crate::nvm::Nvm;
 use crate::uart::Uart;
-use causal_probe_core::learner::{Evaluator, Scored};
+use causal_probe_core::batch::TrialStatus;
 use causal_probe_core::hal::{self, ErrorKind};
-use causal_probe_core::batch::{TrialStatus};
+use causal_probe_core::learner::{Evaluator, Scored};
 use causal_probe_core::learner::{Learner, LearnerError, Request, Worked};
 use causal_probe_core::reference::{ACTIONS, ENVIRONMENTS, HELDOUT, ITERATIONS, SAMPLES, WAYPOINTS};
 use causal_probe_core::rng::Xoshiro;
@@ -86,10 +86,12 @@ struct Meter {
 }
 
 impl Meter {
-    /// Counts from `start` to now, less the link waits since `waited_before`.
-    fn since(&self, start: u64, waited_before: u64, batch: &mut Batch) -> u64 {
+    /// Runs `f` on `batch`; its result and the counts it took, less the link's waits.
+    fn time<T>(&self, batch: &mut Batch, f: impl FnOnce(&mut Batch) -> T) -> (T, u64) {
+        let (start, waited_before) = (self.clock.now(), batch.rig().io().waited);
+        let out = f(batch);
         let waited = batch.rig().io().waited.saturating_sub(waited_before);
-        self.clock.now().saturating_sub(start).saturating_sub(waited)
+        (out, self.clock.now().saturating_sub(start).saturating_sub(waited))
     }
 }
 
@@ -182,38 +184,33 @@ fn serve(learner: &mut FwLearner, batch: &mut Batch, rng: &mut Xoshiro, meter: &
     let request = learner
         .next_request::<ErrorKind>()
         .map_err(|e| fail("learning", learner_kind(&e)))?;
-    let (start, waited) = (meter.clock.now(), batch.rig().io().waited);
     match request {
         Request::Draw { count } => {
-            let drawn = batch.select(count).map_err(|e| hal::Error::kind(&e));
-            learner.submit_draw(drawn, rng).map_err(|e| fail("draw", learner_kind(&e)))?;
-            let spent = meter.since(start, waited, batch);
+            let (submitted, spent) = meter.time(batch, |b| {
+                let drawn = b.select(count).map_err(|e| hal::Error::kind(&e));
+                learner.submit_draw(drawn, rng)
+            });
+            submitted.map_err(|e| fail("draw", learner_kind(&e)))?;
             meter.budget.draw.add(spent);
         }
         Request::Trial { environment, action } => {
             let mut series = Series::<SAMPLES>::new();
-            let trial = batch
-                .trial(environment, &action, &mut series)
-                .map_err(|e| fail("trial", hal::Error::kind(&e)))?;
-            let spent = meter.since(start, waited, batch);
+            let (trial, spent) = meter.time(batch, |b| b.trial(environment, &action, &mut series));
+            let trial = trial.map_err(|e| fail("trial", hal::Error::kind(&e)))?;
             let ticks = u64::from(batch.executor().ticks());
             meter.budget.trial.add(spent);
             meter.budget.tick.add(spent / ticks.max(1));
-            let (start, waited) = (meter.clock.now(), batch.rig().io().waited);
-            learner
-                .receive_trial(environment, &series, Some(trial.class), trial.outcome)
-                .map_err(|e| fail("trial", learner_kind(&e)))?;
-            let spent = meter.since(start, waited, batch);
+            let (received, spent) = meter.time(batch, |_| {
+                learner.receive_trial(environment, &series, Some(trial.class), trial.outcome)
+            });
+            received.map_err(|e| fail("trial", learner_kind(&e)))?;
             meter.budget.receive.add(spent);
         }
         Request::Work => {
-            match learner
-                .work::<ErrorKind, _>(1, rng)
-                .map_err(|e| fail("scoring", learner_kind(&e)))?
-            {
+            let (worked, spent) = meter.time(batch, |_| learner.work::<ErrorKind, _>(1, rng));
+            match worked.map_err(|e| fail("scoring", learner_kind(&e)))? {
                 Worked::More | Worked::Done(_) => {}
             }
-            let spent = meter.since(start, waited, batch);
             meter.budget.slice.add(spent);
         }
     }
@@ -238,11 +235,8 @@ fn heldout(
         });
     };
     let n = usize::from(cfg.heldout);
-    let (start, waited) = (meter.clock.now(), batch.rig().io().waited);
-    let h = held
-        .evaluate_heldout(batch, &best.action, n, &cfg.learner, rng)
-        .map_err(|e| fail("held-out", hal::Error::kind(&e)))?;
-    let spent = meter.since(start, waited, batch);
+    let (h, spent) = meter.time(batch, |b| held.evaluate_heldout(b, &best.action, n, &cfg.learner, rng));
+    let h = h.map_err(|e| fail("held-out", hal::Error::kind(&e)))?;
     meter.budget.heldout.add(spent);
     let score = match h.scored {
         Scored::Ok(s) => Some(s),

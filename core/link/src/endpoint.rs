@@ -48,6 +48,28 @@ pub struct LinkStats {
     pub duplicates: u64,
 }
 
+impl LinkStats {
+    /// Adds `o`, field by field (saturating): the totals of several connections.
+    pub fn add(&mut self, o: &Self) {
+        let pairs = [
+            (&mut self.frames_out, o.frames_out),
+            (&mut self.bytes_out, o.bytes_out),
+            (&mut self.frames_in, o.frames_in),
+            (&mut self.bytes_in, o.bytes_in),
+            (&mut self.corrupt, o.corrupt),
+            (&mut self.timeouts, o.timeouts),
+            (&mut self.stale, o.stale),
+            (&mut self.gaps, o.gaps),
+            (&mut self.resyncs, o.resyncs),
+            (&mut self.disconnects, o.disconnects),
+            (&mut self.duplicates, o.duplicates),
+        ];
+        for (total, v) in pairs {
+            *total = total.saturating_add(v);
+        }
+    }
+}
+
 /// A framed stream.
 #[derive(Clone, Debug)]
 pub struct Endpoint<L> {

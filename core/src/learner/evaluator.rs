@@ -319,27 +319,48 @@ pub(crate) fn draw<B: Environments + ?Sized>(
     faults: &mut FaultCounts,
     total: &mut FaultCounts,
 ) -> Result<(), LearnerError<B::Error>> {
-    let mut kind = ErrorKind::Other;
-    for attempt in 0..=options.draw_retries {
-        if attempt > 0 {
-            faults.retries = faults.retries.saturating_add(1);
-            total.retries = total.retries.saturating_add(1);
-        }
+    for failed in 0..=options.draw_retries {
         match batch.draw(n) {
             Ok(()) => return Ok(()),
             Err(e) if hal::Error::kind(&e).is_config() => return Err(LearnerError::Batch(e)),
             Err(e) => {
-                kind = hal::Error::kind(&e);
-                faults.record(kind);
-                total.record(kind);
+                if let Some(stop) = failed_draw(hal::Error::kind(&e), failed, options.draw_retries, faults, total) {
+                    return Err(LearnerError::Faults(stop));
+                }
             }
         }
     }
+    // Not reached: the last failure above returns the stop.
     Err(LearnerError::Faults(FaultStop {
-        kind,
+        kind: ErrorKind::Other,
         consecutive: u32::from(options.draw_retries).saturating_add(1),
         counts: *total,
     }))
+}
+
+/// A draw that failed with `kind` after `failed` failed draws in a row: counted in `faults`
+/// (the iteration's) and `total` (the learner's); the stop once `retries` are spent, else one
+/// more retry counted. The one rule of a failed draw, for the loop above and for the
+/// host-driven `submit_draw`.
+pub(crate) fn failed_draw(
+    kind: ErrorKind,
+    failed: u8,
+    retries: u8,
+    faults: &mut FaultCounts,
+    total: &mut FaultCounts,
+) -> Option<FaultStop> {
+    faults.record(kind);
+    total.record(kind);
+    if failed >= retries {
+        return Some(FaultStop {
+            kind,
+            consecutive: u32::from(failed).saturating_add(1),
+            counts: *total,
+        });
+    }
+    faults.retries = faults.retries.saturating_add(1);
+    total.retries = total.retries.saturating_add(1);
+    None
 }
 
 /// The kind of the first failed trial among `outcomes`.

@@ -3,10 +3,10 @@
 //! one trial per activation over hours. [`Learner::step`] is a loop over the same stages that
 //! answers a whole action at once through the batch interface.
 
-use super::evaluator::Scored;
+use super::evaluator::{Scored, failed_draw};
 use super::{Expected, FAILED_REWARD, IterationRecord, Learned, Learner, LearnerError, Progress, StopReason};
 use crate::batch::TrialOutcome;
-use crate::fault::{FaultCounts, FaultStop};
+use crate::fault::FaultCounts;
 use crate::hal::ErrorKind;
 use crate::score::Score;
 use crate::series::Series;
@@ -282,19 +282,11 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             }
         };
         if let Err(kind) = result {
-            self.pass.faults.record(kind);
-            self.faults.record(kind);
-            if failed >= self.options.draw_retries {
-                let stop = FaultStop {
-                    kind,
-                    consecutive: u32::from(failed).saturating_add(1),
-                    counts: self.faults,
-                };
+            let stop = failed_draw(kind, failed, self.options.draw_retries, &mut self.pass.faults, &mut self.faults);
+            if let Some(stop) = stop {
                 self.restart_iteration();
                 return Err(LearnerError::Faults(stop));
             }
-            self.pass.faults.retries = self.pass.faults.retries.saturating_add(1);
-            self.faults.retries = self.faults.retries.saturating_add(1);
             let failed = failed.saturating_add(1);
             self.stage = if rescore {
                 Stage::RescoreDraw { failed }

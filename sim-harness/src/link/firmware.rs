@@ -129,14 +129,23 @@ pub fn run_seed(
     let (plant_stats, injected) = plant.join().unwrap_or_default();
     let _ = std::fs::remove_file(&socket);
     let resets = outcome?;
-    let mut seed_result = read_session(scenario, &dir, seed, started, on_iteration)?;
-    seed_result.plant = plant_stats;
-    seed_result.injected = injected;
-    seed_result.resets = resets;
-    Ok(seed_result)
+    let (result, budget, link, resumed) = read_session(scenario, &dir, seed, started, on_iteration)?;
+    Ok(TargetSeed {
+        result,
+        budget,
+        link,
+        plant: plant_stats,
+        injected,
+        resets,
+        resumed,
+    })
 }
 
 type PlantLog = (LinkStats, [u64; 4]);
+
+/// What the firmware's report and learner checkpoint give: the seed's result, the budget it
+/// measured, its side's link counts, and the requests it had served before a reset.
+type Session = (SeedResult, Budget, LinkStats, u64);
 
 /// Serves the plant to every connection until `stop`; the summed counts and injected faults.
 fn spawn_plant(
@@ -163,19 +172,8 @@ fn spawn_plant(
                 st.frames_in,
                 st.frames_out
             );
-            for (t, v) in [
-                (&mut total.frames_in, st.frames_in),
-                (&mut total.frames_out, st.frames_out),
-                (&mut total.bytes_in, st.bytes_in),
-                (&mut total.bytes_out, st.bytes_out),
-                (&mut total.corrupt, st.corrupt),
-                (&mut total.gaps, st.gaps),
-                (&mut total.duplicates, st.duplicates),
-                (&mut total.resyncs, st.resyncs),
-            ] {
-                *t += v;
-            }
-            total.disconnects += 1;
+            // Each connection that closed is one disconnect, however it ended.
+            total.add(&LinkStats { disconnects: 1, ..st });
         }
         (total, faults.injected)
     })
@@ -245,7 +243,7 @@ fn read_session(
     seed: u64,
     started: Instant,
     on_iteration: &mut dyn FnMut(&IterationRecord),
-) -> Result<TargetSeed, RunError> {
+) -> Result<Session, RunError> {
     let report = std::fs::read(dir.join("report.bin")).map_err(|e| {
         let log = std::fs::read_to_string(dir.join("qemu.log")).unwrap_or_default();
         failed(format!(
@@ -336,15 +334,7 @@ fn read_session(
         faults,
         injected: crate::inject::Injected::default(),
     };
-    Ok(TargetSeed {
-        result,
-        budget,
-        link,
-        plant: LinkStats::default(),
-        injected: [0; 4],
-        resets: 0,
-        resumed,
-    })
+    Ok((result, budget, link, resumed))
 }
 
 /// The report's records: each a little-endian length, then postcard.
