@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 /// The file and what failed.
 pub fn write(dir: &Path, scenario: &Scenario, results: &[SeedResult]) -> Result<(), String> {
     let json = serde_json::to_string_pretty(&report::results_json(scenario, results)).map_err(|e| format!("results.json: {e}"))?;
-    report::write(&dir.join("results.json"), &json)
+    Ok(report::write(&dir.join("results.json"), &json)?)
 }
 
 /// Why a stored `results.json` is refused as the earlier part of this run.

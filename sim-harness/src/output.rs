@@ -8,6 +8,52 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
+/// A file or folder that could not be written: which, what failed, and the system's error.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: cannot {op}: {source}", path.display())]
+pub struct OutputError {
+    /// The file or folder.
+    pub path: PathBuf,
+    /// What failed.
+    pub op: Op,
+    /// The system's error.
+    pub source: std::io::Error,
+}
+
+/// The step of an output that failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Op {
+    /// Writing the temporary file.
+    Write,
+    /// Renaming it into place.
+    Rename,
+    /// Creating the output folder.
+    CreateDir,
+    /// Writing a probe file into the output folder (it is not writable).
+    Probe,
+    /// Removing a file.
+    Remove,
+}
+
+impl std::fmt::Display for Op {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Write => "write",
+            Self::Rename => "rename into place",
+            Self::CreateDir => "create the output folder",
+            Self::Probe => "write into the output folder",
+            Self::Remove => "remove",
+        })
+    }
+}
+
+/// Every program's error is text at its boundary (the command line prints it).
+impl From<OutputError> for String {
+    fn from(e: OutputError) -> Self {
+        e.to_string()
+    }
+}
+
 /// Held while a file is being written and renamed (see [`hold_writes`]).
 static WRITING: Mutex<()> = Mutex::new(());
 
@@ -36,8 +82,8 @@ fn temp_path(path: &Path) -> PathBuf {
 /// Writes `bytes` to `path` atomically (temp file, fsync, rename, fsync of the folder).
 ///
 /// # Errors
-/// The file's name and what failed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+/// [`OutputError`]: the file and what failed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     write_with(path, |tmp| {
         let mut f = File::create(tmp)?;
         f.write_all(bytes)?;
@@ -49,20 +95,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
 /// (for writers that want a path, such as the plotting library).
 ///
 /// # Errors
-/// The file's name and what failed.
-pub fn write_with(path: &Path, make: impl FnOnce(&Path) -> std::io::Result<()>) -> Result<(), String> {
-    let err = |what: &str, e: &dyn std::fmt::Display| format!("{}: cannot {what}: {e}", path.display());
+/// [`OutputError`]: the file and what failed.
+pub fn write_with(path: &Path, make: impl FnOnce(&Path) -> std::io::Result<()>) -> Result<(), OutputError> {
+    let err = |op, source| OutputError {
+        path: path.to_path_buf(),
+        op,
+        source,
+    };
     let tmp = temp_path(path);
     let _guard = hold_writes();
     let made = make(&tmp).and_then(|()| File::open(&tmp)?.sync_all());
     write_delay();
     if let Err(e) = made {
         let _ = fs::remove_file(&tmp);
-        return Err(err("write", &e));
+        return Err(err(Op::Write, e));
     }
     fs::rename(&tmp, path).map_err(|e| {
         let _ = fs::remove_file(&tmp);
-        err("rename into place", &e)
+        err(Op::Rename, e)
     })?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         // Flush the rename itself; a folder that cannot be opened for this is not an error.
@@ -77,13 +127,18 @@ pub fn write_with(path: &Path, make: impl FnOnce(&Path) -> std::io::Result<()>) 
 /// computing starts.
 ///
 /// # Errors
-/// The folder and why it cannot be used.
-pub fn prepare_dir(dir: &Path) -> Result<(), String> {
-    fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the output folder: {e}", dir.display()))?;
+/// [`OutputError`]: the folder and why it cannot be used.
+pub fn prepare_dir(dir: &Path) -> Result<(), OutputError> {
+    let err = |path: &Path, op, source| OutputError {
+        path: path.to_path_buf(),
+        op,
+        source,
+    };
+    fs::create_dir_all(dir).map_err(|e| err(dir, Op::CreateDir, e))?;
     remove_stale_temporaries(dir);
     let probe = dir.join(format!(".write-test-{}", std::process::id()));
-    write_atomic(&probe, b"ok").map_err(|e| format!("the output folder is not writable: {e}"))?;
-    fs::remove_file(&probe).map_err(|e| format!("{}: cannot remove: {e}", probe.display()))
+    write_atomic(&probe, b"ok").map_err(|e| err(dir, Op::Probe, e.source))?;
+    fs::remove_file(&probe).map_err(|e| err(&probe, Op::Remove, e))
 }
 
 /// Removes temporary files a killed process left in `dir` (hidden `.NAME.tmp-PID.EXT` files of
@@ -123,7 +178,8 @@ mod tests {
             .collect();
         assert_eq!(names, ["a.json"], "no temporary file is left");
         let failed = write_with(&p, |_| Err(std::io::Error::other("disk full")));
-        assert!(failed.unwrap_err().contains("a.json"));
+        let e = failed.unwrap_err();
+        assert_eq!((e.path.as_path(), e.op), (p.as_path(), Op::Write));
         assert_eq!(fs::read(&p).unwrap(), b"second", "a failed write leaves the old file");
         fs::remove_dir_all(&dir).unwrap();
     }
@@ -133,7 +189,7 @@ mod tests {
         let file = std::env::temp_dir().join(format!("cp-out-file-{}", std::process::id()));
         fs::write(&file, b"x").unwrap();
         let e = prepare_dir(&file.join("sub")).unwrap_err();
-        assert!(e.contains("cannot create the output folder"), "{e}");
+        assert_eq!((e.path, e.op), (file.join("sub"), Op::CreateDir), "matched by kind");
         fs::remove_file(&file).unwrap();
     }
 }

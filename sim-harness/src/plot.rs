@@ -80,8 +80,8 @@ where
 /// Mean best reward against iteration, one curve per label; writes `stem.png` and `stem.svg`.
 ///
 /// # Errors
-/// A message naming the file that could not be drawn.
-pub fn reward_curves(stem: &Path, title: &str, curves: &[(String, Vec<f64>)]) -> Result<(), String> {
+/// [`crate::output::OutputError`] naming the file that could not be drawn.
+pub fn reward_curves(stem: &Path, title: &str, curves: &[(String, Vec<f64>)]) -> Result<(), crate::output::OutputError> {
     register_font();
     let png = stem.with_extension("png");
     write_with(&png, |tmp| {
@@ -157,8 +157,8 @@ where
 /// `stem.png` and `stem.svg`.
 ///
 /// # Errors
-/// A message naming the file that could not be drawn.
-pub fn clustered_series(stem: &Path, title: &str, series: &[LabelledSeries], dt: f64) -> Result<(), String> {
+/// [`crate::output::OutputError`] naming the file that could not be drawn.
+pub fn clustered_series(stem: &Path, title: &str, series: &[LabelledSeries], dt: f64) -> Result<(), crate::output::OutputError> {
     register_font();
     let png = stem.with_extension("png");
     write_with(&png, |tmp| {

@@ -28,6 +28,12 @@ impl From<String> for Failure {
     }
 }
 
+impl From<causal_probe_sim::output::OutputError> for Failure {
+    fn from(e: causal_probe_sim::output::OutputError) -> Self {
+        Self::Error(e.to_string())
+    }
+}
+
 impl From<&str> for Failure {
     fn from(e: &str) -> Self {
         Self::Error(e.into())

@@ -111,7 +111,7 @@ pub fn run_seed(
     }
     let cfg = session_config(scenario, asset, seed, opts)?;
     let bytes = postcard::to_allocvec(&cfg).map_err(|e| failed(format!("configuration: {e}")))?;
-    crate::output::write_atomic(&dir.join("config.bin"), &bytes).map_err(failed)?;
+    crate::output::write_atomic(&dir.join("config.bin"), &bytes).map_err(|e| failed(e.to_string()))?;
     let socket = std::env::temp_dir().join(format!("causal-probe-fw-{}-{seed}.sock", std::process::id()));
     let _ = std::fs::remove_file(&socket);
     let listener = UnixListener::bind(&socket).map_err(|e| failed(format!("{}: {e}", socket.display())))?;

@@ -74,8 +74,8 @@ pub fn history_csv(scenario: &Scenario, results: &[SeedResult]) -> Result<String
 /// Writes a text file atomically ([`crate::output::write_atomic`]), naming it in the error.
 ///
 /// # Errors
-/// The file and what failed.
-pub fn write(path: &Path, text: &str) -> Result<(), String> {
+/// [`crate::output::OutputError`]: the file and what failed.
+pub fn write(path: &Path, text: &str) -> Result<(), crate::output::OutputError> {
     crate::output::write_atomic(path, text.as_bytes())
 }
 

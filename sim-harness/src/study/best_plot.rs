@@ -83,7 +83,7 @@ impl BestPlot {
             plot: self.clone(),
         };
         let text = serde_json::to_string(&stored).map_err(|e| format!("{FILE}: {e}"))?;
-        report::write(&dir.join(FILE), &text)
+        Ok(report::write(&dir.join(FILE), &text)?)
     }
 
     /// Removes `dir/heldout_plot.json`, if there is one (a fresh run starts without).

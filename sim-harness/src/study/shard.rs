@@ -125,7 +125,7 @@ fn claim(out: &Path, manifest: &Manifest, resume: bool) -> Result<(), String> {
         }
     }
     let text = serde_json::to_string_pretty(manifest).map_err(|e| format!("{MANIFEST}: {e}"))?;
-    report::write(&path, &text)
+    Ok(report::write(&path, &text)?)
 }
 
 /// Runs the `seeds` (ascending) of one row into `sub`.
