@@ -105,7 +105,7 @@ impl SimBench {
     /// [`SimError::Asset`] when the arm asset cannot be loaded, [`SimError::Request`] for a
     /// trial configuration the core refuses.
     pub fn new(scenario: &RunConfig, seed: u64) -> Result<Self, SimError> {
-        let asset = Arc::new(ArmAsset::load(&scenario.urdf_path(), scenario.world.arm_friction as f32)?);
+        let asset = Arc::new(scenario.arm_asset()?);
         Self::with_asset(scenario, asset, seed)
     }
 

@@ -173,9 +173,7 @@ impl SeedResult {
 /// # Errors
 /// [`RunError::Sim`] for an unusable asset.
 pub fn load_asset(scenario: &Scenario) -> Result<Arc<ArmAsset>, RunError> {
-    ArmAsset::load(&scenario.urdf_path(), scenario.world.arm_friction as f32)
-        .map(Arc::new)
-        .map_err(|e| RunError::Sim(e.into()))
+    scenario.arm_asset().map(Arc::new).map_err(|e| RunError::Sim(e.into()))
 }
 
 /// What a learning run needs of a bench beyond the batch interface: the simulated bench in

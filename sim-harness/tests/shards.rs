@@ -2,6 +2,8 @@
 //! in-process without Slurm: shards merged give the files of one unsharded run (byte for byte
 //! but for the fields that hold wall time and the command line), a killed shard resumes, and
 //! merges of missing, overlapping, mismatched or edited shards are refused, naming what is wrong.
+use causal_probe_sim::study::Quiet;
+use causal_probe_sim::study::merge::{self, MergeError, Refusal};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -216,6 +218,15 @@ fn a_killed_shard_resumes_to_the_same_merge() {
     assert!(!ok && err.contains("shard.json") && err.contains("--shard 0/2 vs 1/2"), "{err}");
 }
 
+/// What the library refuses a merge of `dirs` into `out` for (the program prints its message).
+fn refusal(dirs: &[&Path], out: &Path) -> Option<Refusal> {
+    let dirs: Vec<std::path::PathBuf> = dirs.iter().map(|d| d.to_path_buf()).collect();
+    match merge::execute(&dirs, out, &Quiet) {
+        Err(MergeError::Refused { refusal, .. }) => Some(refusal),
+        _ => None,
+    }
+}
+
 fn copy_dir(from: &Path, to: &Path) {
     for name in files(from) {
         std::fs::create_dir_all(to.join(&name).parent().unwrap()).unwrap();
@@ -235,8 +246,10 @@ fn merges_of_wrong_shards_are_refused() {
         !ok && err.contains("cells missing: mass-default-4 seed 1, friction-default-4 seeds 0, 2: shard 1/2 (not given)"),
         "{err}"
     );
+    assert_eq!(refusal(&[s0], &out), Some(Refusal::Missing));
     let (ok, err) = merge(&[s0, s1, s0], &out);
-    assert!(!ok && err.contains(&format!("{} and {} are both shard 0/2", s(s0), s(s0))), "{err}");
+    assert!(!ok && err.contains(s(s0)), "{err}");
+    assert_eq!(refusal(&[s0, s1, s0], &out), Some(Refusal::Overlap));
     let other = f.root.join("other-flags");
     let mut a = vec![
         "reproduce",
@@ -254,9 +267,10 @@ fn merges_of_wrong_shards_are_refused() {
     assert!(ok, "{err}");
     let (ok, err) = merge(&[s0, &other], &out);
     assert!(
-        !ok && err.contains(s(&other)) && err.contains("other flags") && err.contains("--cases"),
-        "{err}"
+        !ok && err.contains(s(&other)) && err.contains("--cases"),
+        "the folder and the flag: {err}"
     );
+    assert_eq!(refusal(&[s0, &other], &out), Some(Refusal::OtherFlags));
     let edited = f.root.join("edited");
     copy_dir(s1, &edited);
     let file = edited.join("friction-default-4/results.json");
@@ -264,9 +278,11 @@ fn merges_of_wrong_shards_are_refused() {
     v["runs"][0]["heldout"]["reward"] = serde_json::json!(0.42);
     std::fs::write(&file, serde_json::to_string_pretty(&v).unwrap()).unwrap();
     let (ok, err) = merge(&[s0, &edited], &out);
-    assert!(!ok && err.contains(s(&file)) && err.contains("checksum"), "{err}");
+    assert!(!ok && err.contains(s(&file)), "the file: {err}");
+    assert_eq!(refusal(&[s0, &edited], &out), Some(Refusal::Stored));
     let (ok, err) = merge(&[s0, s1], s1);
-    assert!(!ok && err.contains("is the shard folder"), "{err}");
+    assert!(!ok && err.contains(s(s1)), "{err}");
+    assert_eq!(refusal(&[s0, s1], s1), Some(Refusal::OutIsShard));
     assert!(!out.exists(), "a refused merge writes nothing");
 }
 

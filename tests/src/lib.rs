@@ -4,7 +4,7 @@
 use causal_probe_core::arm::JointAngles;
 use causal_probe_core::hal::{ControlClock, ErrorType, JointServos, JointState, ObjectSensor, TrialSetup};
 use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
-use causal_probe_sim::world::{ArmAsset, EnvParams, SimError, World, WorldSpec};
+use causal_probe_sim::world::{EnvParams, SimError, World, WorldSpec};
 use std::sync::Arc;
 
 /// The shipped scenario of a case (change it, then [`config`]).
@@ -33,7 +33,7 @@ pub fn config(s: &Scenario) -> RunConfig {
 
 /// A world spec for a scenario.
 pub fn spec(s: &RunConfig) -> WorldSpec {
-    let asset = match ArmAsset::load(&s.urdf_path(), s.world.arm_friction as f32) {
+    let asset = match s.arm_asset() {
         Ok(a) => a,
         Err(e) => panic!("arm asset: {e}"),
     };

@@ -91,7 +91,7 @@ pub fn print_estimate(rows: &[RunConfig], seeds: u64) -> Result<(), String> {
 /// A bad flag, an unusable `--out`, a refused `--resume` or `--merge`, a failed seed.
 pub fn execute(args: &ReproduceArgs) -> Result<(), Failure> {
     if !args.merge.is_empty() {
-        let md = merge::execute(&args.merge, &args.out, &Bars::default())?;
+        let md = merge::execute(&args.merge, &args.out, &Bars::default()).map_err(|e| e.to_string())?;
         print!("{md}");
         return Ok(());
     }

@@ -248,6 +248,14 @@ impl Scenario {
         tried.iter().find(|p| p.is_file()).or(tried.first()).cloned().unwrap_or_default()
     }
 
+    /// The arm asset of this scenario (its URDF, with its arm friction): the one loader of it.
+    ///
+    /// # Errors
+    /// [`crate::asset::AssetError`] naming the file and what is wrong.
+    pub fn arm_asset(&self) -> Result<crate::asset::ArmAsset, crate::asset::AssetError> {
+        crate::asset::ArmAsset::load(&self.urdf_path(), self.world.arm_friction as f32)
+    }
+
     fn err(&self, field: &str, value: impl fmt::Debug, kind: ErrorKind) -> ScenarioError {
         ScenarioError {
             file: self.source.as_ref().map_or("<built-in>".into(), |p| p.display().to_string()),

@@ -14,39 +14,111 @@ use crate::{checkpoint, output, report};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// What a merge is refused for (its message names the folder and the details).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refusal {
+    /// No shard folder given.
+    NoShards,
+    /// A folder's shard.json is missing or unreadable.
+    Manifest,
+    /// A shard's cells are not those its flags give it (edited).
+    NotItsCells,
+    /// Written by another version.
+    OtherVersion,
+    /// Shards of other flags.
+    OtherFlags,
+    /// Shards of another `--shard` count.
+    OtherCount,
+    /// A shard given twice.
+    Overlap,
+    /// `--out` is one of the shard folders.
+    OutIsShard,
+    /// A shard's results.json is refused ([`checkpoint::StoredError`]).
+    Stored,
+    /// A shard holds a seed that is not one of its cells.
+    ForeignCell,
+    /// Cells are missing.
+    Missing,
+    /// A row's best seed has no matching figure data (`heldout_plot.json`) in its shard.
+    Plot,
+}
+
+/// Why a merge failed.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// The shards are refused: nothing is written.
+    #[error("{message}")]
+    Refused {
+        /// For what.
+        refusal: Refusal,
+        /// Naming the folder and what is wrong.
+        message: String,
+    },
+    /// Writing the merged files failed.
+    #[error("{0}")]
+    Write(String),
+}
+
+impl From<String> for MergeError {
+    fn from(e: String) -> Self {
+        Self::Write(e)
+    }
+}
+
+impl From<crate::output::OutputError> for MergeError {
+    fn from(e: crate::output::OutputError) -> Self {
+        Self::Write(e.to_string())
+    }
+}
+
+/// A refusal for `refusal` with its message.
+fn refused(refusal: Refusal, message: String) -> MergeError {
+    MergeError::Refused { refusal, message }
+}
+
 /// Every cell found, with the index of the shard folder it came from.
 type Found = BTreeMap<Cell, (usize, SeedResult)>;
 
 /// Merges the shard folders `dirs` into `out`.
 ///
 /// # Errors
-/// A refused shard (see the module), an unusable `out`, a failed write.
-pub fn execute(dirs: &[PathBuf], out: &Path, progress: &dyn Progress) -> Result<String, String> {
+/// [`MergeError::Refused`] for refused shards (see the module; nothing is written then),
+/// [`MergeError::Write`] for an unusable `out` or a failed write.
+pub fn execute(dirs: &[PathBuf], out: &Path, progress: &dyn Progress) -> Result<String, MergeError> {
     let shards = manifests(dirs)?;
     let Some(first) = shards.first() else {
-        return Err("--merge needs at least one shard folder".into());
+        return Err(refused(Refusal::NoShards, "--merge needs at least one shard folder".into()));
     };
-    let plan = Plan::new(first.flags.clone()).map_err(|e| format!("{}: {e}", dirs[0].join(MANIFEST).display()))?;
+    let plan =
+        Plan::new(first.flags.clone()).map_err(|e| refused(Refusal::Manifest, format!("{}: {e}", dirs[0].join(MANIFEST).display())))?;
     let assignment = plan.assign(first.shard.count);
     for (dir, m) in dirs.iter().zip(&shards) {
         let expected = assignment.get(m.shard.index).map(|c| cells_json(&plan, c));
         if expected.as_ref() != Some(&m.cells) {
-            return Err(format!(
-                "{}: its cells are not those of shard {} of its flags (edited?)",
-                dir.join(MANIFEST).display(),
-                m.shard
+            return Err(refused(
+                Refusal::NotItsCells,
+                format!(
+                    "{}: its cells are not those of shard {} of its flags (edited?)",
+                    dir.join(MANIFEST).display(),
+                    m.shard
+                ),
             ));
         }
     }
     refuse_out_among(out, dirs)?;
     let found = collect(&plan, dirs, &shards, &assignment)?;
     check_complete(&plan, &found, dirs, &shards, &assignment)?;
+    let rows = plan
+        .rows
+        .iter()
+        .map(|row| row_of(row, &plan, &found, dirs, &shards))
+        .collect::<Result<Vec<_>, MergeError>>()?;
     output::prepare_dir(out)?;
     let mut md = write_tables(
         out,
         &plan,
         |row| {
-            let (results, plot) = row_of(row, &plan, &found, dirs, &shards)?;
+            let (results, plot) = rows.get(row.index).cloned().unwrap_or_default();
             let sub = out.join(&row.name);
             output::prepare_dir(&sub)?;
             if let Some(p) = &plot {
@@ -68,43 +140,55 @@ pub fn execute(dirs: &[PathBuf], out: &Path, progress: &dyn Progress) -> Result<
 
 /// The manifests of `dirs`, checked: this version, one reproduction's flags, one shard count,
 /// every shard at most once.
-fn manifests(dirs: &[PathBuf]) -> Result<Vec<Manifest>, String> {
+fn manifests(dirs: &[PathBuf]) -> Result<Vec<Manifest>, MergeError> {
     let mut shards: Vec<Manifest> = Vec::new();
     for dir in dirs {
-        let m = Manifest::read(dir)?;
+        let m = Manifest::read(dir).map_err(|e| refused(Refusal::Manifest, e))?;
         let path = dir.join(MANIFEST);
         if m.version != env!("CARGO_PKG_VERSION") {
-            return Err(format!(
-                "{}: written by version {}, this is {}: cannot merge",
-                path.display(),
-                m.version,
-                env!("CARGO_PKG_VERSION")
+            return Err(refused(
+                Refusal::OtherVersion,
+                format!(
+                    "{}: written by version {}, this is {}: cannot merge",
+                    path.display(),
+                    m.version,
+                    env!("CARGO_PKG_VERSION")
+                ),
             ));
         }
         if let Some((d0, m0)) = dirs.first().zip(shards.first()) {
             if let Some(d) = m0.flags.difference(&m.flags) {
-                return Err(format!(
-                    "{}: a shard of other flags than {} ({d}): cannot merge",
-                    dir.display(),
-                    d0.display()
+                return Err(refused(
+                    Refusal::OtherFlags,
+                    format!(
+                        "{}: a shard of other flags than {} ({d}): cannot merge",
+                        dir.display(),
+                        d0.display()
+                    ),
                 ));
             }
             if m0.shard.count != m.shard.count {
-                return Err(format!(
-                    "{}: shard {}, but {} is shard {}: shards of one --shard count only",
-                    dir.display(),
-                    m.shard,
-                    d0.display(),
-                    m0.shard
+                return Err(refused(
+                    Refusal::OtherCount,
+                    format!(
+                        "{}: shard {}, but {} is shard {}: shards of one --shard count only",
+                        dir.display(),
+                        m.shard,
+                        d0.display(),
+                        m0.shard
+                    ),
                 ));
             }
         }
         if let Some(j) = shards.iter().position(|o| o.shard == m.shard) {
             let other = dirs.get(j).map_or_else(String::new, |d| d.display().to_string());
-            return Err(format!(
-                "{} and {other} are both shard {}: overlapping shards (give each shard once)",
-                dir.display(),
-                m.shard
+            return Err(refused(
+                Refusal::Overlap,
+                format!(
+                    "{} and {other} are both shard {}: overlapping shards (give each shard once)",
+                    dir.display(),
+                    m.shard
+                ),
             ));
         }
         shards.push(m);
@@ -113,13 +197,16 @@ fn manifests(dirs: &[PathBuf]) -> Result<Vec<Manifest>, String> {
 }
 
 /// Refuses an `--out` that is one of the shard folders (merging would overwrite its files).
-fn refuse_out_among(out: &Path, dirs: &[PathBuf]) -> Result<(), String> {
+fn refuse_out_among(out: &Path, dirs: &[PathBuf]) -> Result<(), MergeError> {
     let Ok(o) = out.canonicalize() else { return Ok(()) }; // not there yet: no shard's folder
     match dirs.iter().find(|d| d.canonicalize().is_ok_and(|d| d == o)) {
-        Some(d) => Err(format!(
-            "--out {} is the shard folder {}: merge into another folder",
-            out.display(),
-            d.display()
+        Some(d) => Err(refused(
+            Refusal::OutIsShard,
+            format!(
+                "--out {} is the shard folder {}: merge into another folder",
+                out.display(),
+                d.display()
+            ),
         )),
         None => Ok(()),
     }
@@ -127,7 +214,7 @@ fn refuse_out_among(out: &Path, dirs: &[PathBuf]) -> Result<(), String> {
 
 /// Every seed the shards hold, each checked (version, scenario, checksum, summary) and a cell
 /// of its own shard.
-fn collect(plan: &Plan, dirs: &[PathBuf], shards: &[Manifest], assignment: &[Vec<Cell>]) -> Result<Found, String> {
+fn collect(plan: &Plan, dirs: &[PathBuf], shards: &[Manifest], assignment: &[Vec<Cell>]) -> Result<Found, MergeError> {
     let mut found = Found::new();
     for (k, (dir, m)) in dirs.iter().zip(shards).enumerate() {
         let mine = assignment.get(m.shard.index).map_or(&[][..], Vec::as_slice);
@@ -136,18 +223,22 @@ fn collect(plan: &Plan, dirs: &[PathBuf], shards: &[Manifest], assignment: &[Vec
             if !file.exists() {
                 continue; // its cells are reported missing
             }
-            let seeds = checkpoint::stored_seeds(&file, &row.scenario).map_err(|e| format!("{e}: cannot merge"))?;
+            let seeds =
+                checkpoint::stored_seeds(&file, &row.scenario).map_err(|e| refused(Refusal::Stored, format!("{e}: cannot merge")))?;
             for r in seeds {
                 let cell = Cell {
                     row: row.index,
                     seed: r.seed,
                 };
                 if !mine.contains(&cell) {
-                    return Err(format!(
-                        "{}: holds seed {}, not a cell of shard {} (left from another run?): cannot merge",
-                        file.display(),
-                        r.seed,
-                        m.shard
+                    return Err(refused(
+                        Refusal::ForeignCell,
+                        format!(
+                            "{}: holds seed {}, not a cell of shard {} (left from another run?): cannot merge",
+                            file.display(),
+                            r.seed,
+                            m.shard
+                        ),
                     ));
                 }
                 found.insert(cell, (k, r));
@@ -158,7 +249,7 @@ fn collect(plan: &Plan, dirs: &[PathBuf], shards: &[Manifest], assignment: &[Vec
 }
 
 /// Refuses a merge with cells missing, naming them and the shard that should hold them.
-fn check_complete(plan: &Plan, found: &Found, dirs: &[PathBuf], shards: &[Manifest], assignment: &[Vec<Cell>]) -> Result<(), String> {
+fn check_complete(plan: &Plan, found: &Found, dirs: &[PathBuf], shards: &[Manifest], assignment: &[Vec<Cell>]) -> Result<(), MergeError> {
     let mut parts = Vec::new();
     for (index, cells) in assignment.iter().enumerate() {
         let missing: Vec<Cell> = cells.iter().copied().filter(|c| !found.contains_key(c)).collect();
@@ -178,7 +269,7 @@ fn check_complete(plan: &Plan, found: &Found, dirs: &[PathBuf], shards: &[Manife
     if parts.is_empty() {
         return Ok(());
     }
-    Err(format!("cells missing: {}", parts.join("; ")))
+    Err(refused(Refusal::Missing, format!("cells missing: {}", parts.join("; "))))
 }
 
 /// Cells grouped by row: `mass-default-20 seeds 1, 3, friction-default-20 seed 0`.
@@ -205,7 +296,7 @@ fn row_of(
     found: &Found,
     dirs: &[PathBuf],
     shards: &[Manifest],
-) -> Result<(Vec<SeedResult>, Option<BestPlot>), String> {
+) -> Result<(Vec<SeedResult>, Option<BestPlot>), MergeError> {
     let results: Vec<SeedResult> = (0..plan.flags.seeds)
         .filter_map(|seed| found.get(&Cell { row: row.index, seed }).map(|(_, r)| r.clone()))
         .collect();
@@ -218,9 +309,12 @@ fn row_of(
     let file = sub.join(best_plot::FILE);
     let rerun = |why: String| {
         let spec = spec.map_or_else(String::new, |s| s.to_string());
-        format!("{}: {why} (run shard {spec} again without --resume): cannot merge", file.display())
+        refused(
+            Refusal::Plot,
+            format!("{}: {why} (run shard {spec} again without --resume): cannot merge", file.display()),
+        )
     };
-    match BestPlot::read(&sub)? {
+    match BestPlot::read(&sub).map_err(|e| refused(Refusal::Plot, e))? {
         None => Err(rerun(format!("missing: seed {seed}'s held-out series, the best of {}", row.name))),
         Some(p) if p.seed != seed || p.reward.to_bits() != reward.to_bits() => Err(rerun(format!(
             "shows seed {}, but seed {seed} has the best held-out reward of {}",
