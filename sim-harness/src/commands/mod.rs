@@ -34,6 +34,12 @@ impl From<causal_probe_sim::output::OutputError> for Failure {
     }
 }
 
+impl From<causal_probe_sim::study::seeds::SeedsError> for Failure {
+    fn from(e: causal_probe_sim::study::seeds::SeedsError) -> Self {
+        Self::Error(e.to_string())
+    }
+}
+
 impl From<&str> for Failure {
     fn from(e: &str) -> Self {
         Self::Error(e.into())

@@ -39,6 +39,40 @@ pub struct Start {
     pub plot: Option<BestPlot>,
 }
 
+/// Why a run of seeds could not start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum SeedsError {
+    /// The folder holds an earlier run's results and `--resume` was not given.
+    #[error("{}: holds the results of an earlier run: `--resume` continues it; to start again, remove the file or give another --out", .0.display())]
+    Existing(std::path::PathBuf),
+    /// The earlier results.json is refused for a resume.
+    #[error("{0}: cannot resume (remove it or run without --resume)")]
+    Resume(#[from] checkpoint::StoredError),
+    /// The earlier figure data (heldout_plot.json) is refused, or cannot be written or removed.
+    #[error("{0}")]
+    Plot(String),
+    /// A seed failed (its learner or its bench).
+    #[error("seed {seed}: {source}")]
+    Seed {
+        /// The seed.
+        seed: u64,
+        /// Why.
+        source: RunError,
+    },
+    /// The arm asset cannot be loaded.
+    #[error("{0}")]
+    Asset(RunError),
+    /// Writing results.json failed.
+    #[error("{0}")]
+    Write(String),
+}
+
+impl From<SeedsError> for String {
+    fn from(e: SeedsError) -> Self {
+        e.to_string()
+    }
+}
+
 impl Start {
     /// With `resume`, what `dir` holds of an earlier run of scenario `s` (its seeds below
     /// `seeds` that finished, and the figure data if it shows one of them); without, nothing:
@@ -46,24 +80,21 @@ impl Start {
     /// silently), and an earlier figure data is removed.
     ///
     /// # Errors
-    /// Results in `dir` without `resume`; a refused results.json or heldout_plot.json (named,
-    /// with why); a failed removal.
-    pub fn in_dir(dir: &Path, s: &RunConfig, seeds: u64, resume: bool) -> Result<Self, String> {
+    /// [`SeedsError::Existing`] for results in `dir` without `resume`; [`SeedsError::Resume`]
+    /// for a refused results.json, [`SeedsError::Plot`] for a refused heldout_plot.json or a
+    /// failed removal.
+    pub fn in_dir(dir: &Path, s: &RunConfig, seeds: u64, resume: bool) -> Result<Self, SeedsError> {
         if !resume {
             let file = dir.join("results.json");
             if file.exists() {
-                return Err(format!(
-                    "{}: holds the results of an earlier run: `--resume` continues it; to start again, remove the file or give another --out",
-                    file.display()
-                ));
+                return Err(SeedsError::Existing(file));
             }
-            BestPlot::remove(dir)?;
+            BestPlot::remove(dir).map_err(SeedsError::Plot)?;
             return Ok(Self::default());
         }
-        let earlier = checkpoint::earlier_seeds(&dir.join("results.json"), s, seeds)
-            .map_err(|e| format!("{e}: cannot resume (remove it or run without --resume)"))?;
+        let earlier = checkpoint::earlier_seeds(&dir.join("results.json"), s, seeds)?;
         let plot = BestPlot::read(dir)
-            .map_err(|e| format!("{e}: cannot resume (remove it or run without --resume)"))?
+            .map_err(|e| SeedsError::Plot(format!("{e}: cannot resume (remove it or run without --resume)")))?
             .filter(|p| earlier.iter().any(|r| r.seed == p.seed));
         Ok(Self { earlier, plot })
     }
@@ -75,7 +106,7 @@ pub type Ran = (Vec<SeedResult>, Option<BestPlot>);
 /// Runs the seeds of `wanted` (ascending) in this process into folder `dir`, as [`run_seeds`].
 ///
 /// # Errors
-/// An unusable asset, a failed seed, a failed write.
+/// [`SeedsError::Asset`] for an unusable asset, else as [`run_seeds`].
 pub fn run_seeds_here(
     s: &RunConfig,
     wanted: &[u64],
@@ -83,8 +114,8 @@ pub fn run_seeds_here(
     progress: &dyn Progress,
     start: Start,
     dir: &Path,
-) -> Result<Ran, String> {
-    let asset = runner::load_asset(s).map_err(|e| e.to_string())?;
+) -> Result<Ran, SeedsError> {
+    let asset = runner::load_asset(s).map_err(SeedsError::Asset)?;
     run_seeds(s, wanted, label, progress, start, dir, |seed, on_iteration| {
         runner::run_seed(s, &asset, seed, on_iteration)
     })
@@ -98,7 +129,8 @@ pub fn run_seeds_here(
 /// learner's RNG is seeded with it).
 ///
 /// # Errors
-/// A failed seed, a failed write.
+/// [`SeedsError::Seed`] for a failed seed, [`SeedsError::Plot`] or [`SeedsError::Write`] for a
+/// failed write.
 pub fn run_seeds(
     s: &RunConfig,
     wanted: &[u64],
@@ -107,7 +139,7 @@ pub fn run_seeds(
     start: Start,
     dir: &Path,
     mut run_one: impl FnMut(u64, &mut dyn FnMut(&IterationRecord)) -> Result<SeedResult, RunError>,
-) -> Result<Ran, String> {
+) -> Result<Ran, SeedsError> {
     let (l, o) = (&s.learning, s.learner());
     let Start { mut earlier, mut plot } = start;
     let missing = wanted.iter().filter(|k| !earlier.iter().any(|r| r.seed == **k)).count() as u64;
@@ -119,20 +151,21 @@ pub fn run_seeds(
             continue;
         }
         let mut on_iteration = |r: &IterationRecord| progress.advance((o.evaluations_in(r.iteration as usize) * l.environments) as u64);
-        let new = run_one(seed, &mut on_iteration).map_err(|e| format!("seed {seed}: {e}"))?;
+        let new = run_one(seed, &mut on_iteration).map_err(|source| SeedsError::Seed { seed, source })?;
         progress.advance(l.heldout_environments as u64);
         if new.heldout.score.is_some() && !new.heldout.series.is_empty() {
             let candidate = BestPlot::of(&new);
             if plot.as_ref().is_none_or(|p| candidate.beats(p)) {
-                candidate.write(dir)?;
+                candidate.write(dir).map_err(SeedsError::Plot)?;
                 plot = Some(candidate);
             }
         }
         results.push(new);
-        checkpoint::write(dir, s, &results)?;
+        checkpoint::write(dir, s, &results).map_err(SeedsError::Write)?;
     }
     if missing == 0 {
-        checkpoint::write(dir, s, &results)?; // every seed came from the file: these, exactly
+        // Every seed came from the file: these, exactly.
+        checkpoint::write(dir, s, &results).map_err(SeedsError::Write)?;
     }
     progress.finish();
     Ok((results, plot))
@@ -142,4 +175,28 @@ pub fn run_seeds(
 pub fn rollouts_per_seed(s: &RunConfig) -> u64 {
     let (l, o) = (&s.learning, s.learner());
     ((1..=l.iterations).map(|i| o.evaluations_in(i)).sum::<usize>() * l.environments + l.heldout_environments) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{Factor, Scenario};
+
+    #[test]
+    fn a_folder_with_results_is_refused_without_resume_and_read_with_it() {
+        let dir = std::env::temp_dir().join(format!("cp-start-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let s = Scenario::reference(Factor::Mass).resolve().unwrap();
+        assert!(
+            Start::in_dir(&dir, &s, 2, false).unwrap().earlier.is_empty(),
+            "an empty folder starts fresh"
+        );
+        std::fs::write(dir.join("results.json"), "not json").unwrap();
+        assert!(matches!(Start::in_dir(&dir, &s, 2, false), Err(SeedsError::Existing(f)) if f == dir.join("results.json")));
+        assert!(matches!(
+            Start::in_dir(&dir, &s, 2, true),
+            Err(SeedsError::Resume(checkpoint::StoredError::Unreadable { .. }))
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
