@@ -28,15 +28,26 @@ const COLOURS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-fn draw_curves<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, title: &str, curves: &[(String, Vec<f64>)]) -> Result<(), String>
+/// One curve of a reward figure: its label, its mean per iteration and the spread around it
+/// (lowest and highest per iteration; drawn as a band when it is wider than a line).
+pub struct Curve {
+    /// The legend's label.
+    pub label: String,
+    /// The mean best reward per iteration.
+    pub mean: Vec<f64>,
+    /// The lowest and highest per iteration (empty: no band).
+    pub range: Vec<(f64, f64)>,
+}
+
+fn draw_curves<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, title: &str, curves: &[Curve]) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
     area.fill(&WHITE).map_err(|e| e.to_string())?;
-    let n = curves.iter().map(|c| c.1.len()).max().unwrap_or(1).max(1);
+    let n = curves.iter().map(|c| c.mean.len()).max().unwrap_or(1).max(1);
     let lo = curves
         .iter()
-        .flat_map(|c| c.1.iter().copied())
+        .flat_map(|c| c.mean.iter().copied().chain(c.range.iter().map(|r| r.0)))
         .filter(|v| v.is_finite())
         .fold(1.0f64, f64::min)
         .min(0.4);
@@ -50,13 +61,26 @@ where
     chart
         .configure_mesh()
         .x_desc("iteration")
+        .x_labels(n.min(20)) // whole iterations only
         .y_desc("mean best reward R")
         .x_label_formatter(&|x| format!("{x:.0}"))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| e.to_string())?;
-    for (i, (label, ys)) in curves.iter().enumerate() {
+    for (i, c) in curves.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
+        let x = |k: usize| (k + 1) as f64;
+        if c.range.iter().any(|(lo, hi)| lo.is_finite() && hi > lo) {
+            let lower = c.range.iter().enumerate().map(|(k, r)| (x(k), r.0));
+            let upper = c.range.iter().enumerate().rev().map(|(k, r)| (x(k), r.1));
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    lower.chain(upper).collect::<Vec<_>>(),
+                    colour.mix(0.15).filled(),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        let (label, ys) = (&c.label, &c.mean);
         chart
             .draw_series(LineSeries::new(
                 ys.iter().enumerate().map(|(k, y)| ((k + 1) as f64, *y)),
@@ -77,11 +101,12 @@ where
     area.present().map_err(|e| e.to_string())
 }
 
-/// Mean best reward against iteration, one curve per label; writes `stem.png` and `stem.svg`.
+/// Mean best reward against iteration, one curve per label with its spread over seeds as a
+/// band; writes `stem.png` and `stem.svg`.
 ///
 /// # Errors
 /// [`crate::output::OutputError`] naming the file that could not be drawn.
-pub fn reward_curves(stem: &Path, title: &str, curves: &[(String, Vec<f64>)]) -> Result<(), crate::output::OutputError> {
+pub fn reward_curves(stem: &Path, title: &str, curves: &[Curve]) -> Result<(), crate::output::OutputError> {
     register_font();
     let png = stem.with_extension("png");
     write_with(&png, |tmp| {

@@ -110,16 +110,60 @@ pub fn ci95_half_width(values: &[f64]) -> f64 {
     t * (var / n as f64).sqrt()
 }
 
+/// Each seed's best reward in iteration `i` (a seed that stopped early holds its last value).
+fn best_rewards(results: &[SeedResult], i: usize) -> impl Iterator<Item = f64> + '_ {
+    results
+        .iter()
+        .filter_map(move |r| r.history.get(i).or(r.history.last()))
+        .map(|h| f64::from(h.best.reward))
+}
+
 /// Mean best reward per iteration over seeds (a seed that stopped early holds its last value).
 pub fn mean_curve(results: &[SeedResult], iterations: usize) -> Vec<f64> {
+    (0..iterations).map(|i| mean(best_rewards(results, i))).collect()
+}
+
+/// The lowest and highest best reward per iteration over seeds: the spread around
+/// [`mean_curve`].
+pub fn curve_range(results: &[SeedResult], iterations: usize) -> Vec<(f64, f64)> {
     (0..iterations)
-        .map(|i| {
-            mean(
-                results
-                    .iter()
-                    .filter_map(|r| r.history.get(i).or(r.history.last()))
-                    .map(|h| f64::from(h.best.reward)),
-            )
-        })
+        .map(|i| best_rewards(results, i).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v))))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runner::{HeldOut, SeedStop};
+    use causal_probe_core::learner::{IterationRecord, StopReason};
+
+    fn seed(rewards: &[f32]) -> SeedResult {
+        let history = rewards
+            .iter()
+            .map(|&r| IterationRecord {
+                best: Score { reward: r, ..Score::default() },
+                ..IterationRecord::default()
+            })
+            .collect();
+        SeedResult {
+            seed: 0,
+            history,
+            final_best: None,
+            best_ever: None,
+            stop: SeedStop::Finished(StopReason::Iterations),
+            heldout: HeldOut::none(),
+            rollouts: 0,
+            seconds: 0.0,
+            faults: causal_probe_core::fault::FaultCounts::ZERO,
+            injected: crate::inject::Injected::default(),
+        }
+    }
+
+    #[test]
+    fn the_curve_is_the_mean_and_its_band_the_lowest_and_highest_seed() {
+        // The second seed stopped after one iteration: it holds its last value.
+        let r = [seed(&[0.5, 0.75]), seed(&[0.25])];
+        assert_eq!(mean_curve(&r, 2), vec![0.375, 0.5]);
+        assert_eq!(curve_range(&r, 2), vec![(0.25, 0.5), (0.25, 0.75)]);
+    }
 }

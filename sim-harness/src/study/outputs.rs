@@ -12,6 +12,22 @@ pub fn dt_sample(s: &Scenario) -> f64 {
     1.0 / s.trial.sample_hz
 }
 
+/// The reward figure's curve of a run or a row: the mean over its seeds, their lowest and
+/// highest as a band.
+pub fn curve(s: &Scenario, results: &[SeedResult]) -> plot::Curve {
+    let n = s.learning.iterations;
+    let seeds = results.len();
+    plot::Curve {
+        label: if seeds > 1 {
+            format!("{} actions (mean of {seeds} seeds; band: lowest to highest)", s.learning.actions)
+        } else {
+            format!("{} actions", s.learning.actions)
+        },
+        mean: crate::stats::mean_curve(results, n),
+        range: crate::stats::curve_range(results, n),
+    }
+}
+
 /// The figures' title of a run of `seeds` seeds of `s`: the same for `run`, `flight` and
 /// `target`, whose outputs are the same files.
 pub fn run_title(s: &Scenario, seeds: u64) -> String {
@@ -42,12 +58,7 @@ pub fn write_outputs(
         &out.join("history.csv"),
         &report::history_csv(s, results).map_err(|e| format!("history.csv: {e}"))?,
     )?;
-    let curve = crate::stats::mean_curve(results, s.learning.iterations);
-    plot::reward_curves(
-        &out.join("reward_curve"),
-        title,
-        &[(format!("{} actions", s.learning.actions), curve)],
-    )?;
+    plot::reward_curves(&out.join("reward_curve"), title, &[curve(s, results)])?;
     if let Some(best) = plot {
         let t = format!("{title}: seed {} best action on {} held-out objects", best.seed, best.series.len());
         plot::clustered_series(&out.join("clustered_series"), &t, &best.series, dt_sample(s))?;

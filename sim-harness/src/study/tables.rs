@@ -2,7 +2,7 @@
 //! and results.md beside the paper's numbers.
 
 use super::best_plot::BestPlot;
-use super::outputs::write_outputs;
+use super::outputs::{curve, write_outputs};
 use super::plan::{Plan, Row};
 use super::seeds::Progress;
 use crate::report::{self, TableRow};
@@ -43,10 +43,7 @@ pub fn write_tables(
             let line = table_row(row, &results);
             progress.note(&row_line(row, &line));
             rows.push(line);
-            curves.push((
-                format!("{} actions", s.learning.actions),
-                stats::mean_curve(&results, s.learning.iterations),
-            ));
+            curves.push(curve(s, &results));
         }
         md.push_str(&format!("## {} — {profile_name}\n\n", factor.name()));
         md.push_str(&report::markdown_table(factor, &rows));
