@@ -141,7 +141,10 @@ mod tests {
         let history = rewards
             .iter()
             .map(|&r| IterationRecord {
-                best: Score { reward: r, ..Score::default() },
+                best: Score {
+                    reward: r,
+                    ..Score::default()
+                },
                 ..IterationRecord::default()
             })
             .collect();
