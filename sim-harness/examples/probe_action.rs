@@ -1,7 +1,7 @@
 //! Scores hand-written actions on fresh held-out objects, as the learner's final action is
 //! scored (256 objects in batches of 64): for exploring which motions reveal a factor.
 //!
-//! `cargo run --release -p causal-probe-sim --example probe_action -- CASE dx1 dy1 dz1 dx2 dy2 dz2 dx3 dy3 dz3 ...`
+//! `cargo run --release -p causal-probe-sim --example probe_action -- CASE|SCENARIO.toml dx1 dy1 dz1 dx2 dy2 dz2 dx3 dy3 dz3 ...`
 //! (any number of 9-number actions after the case).
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_sim::bench::SimBench;
@@ -10,16 +10,18 @@ use causal_probe_sim::scenario::{Factor, Scenario, case_file};
 use causal_probe_sim::{SimAction, SimLearned};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::path::PathBuf;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let factor = match args.first().map(String::as_str) {
-        Some("friction") => Factor::Friction,
-        Some("gravity") => Factor::Gravity,
-        _ => Factor::Mass,
+    let file = match args.first().map(String::as_str) {
+        Some(path) if path.ends_with(".toml") => PathBuf::from(path),
+        Some("friction") => case_file(Factor::Friction),
+        Some("gravity") => case_file(Factor::Gravity),
+        _ => case_file(Factor::Mass),
     };
     let numbers: Vec<f32> = args.iter().skip(1).map(|a| a.parse().expect("a number")).collect();
-    let s = Scenario::load(&case_file(factor)).and_then(Scenario::resolve).expect("scenario");
+    let s = Scenario::load(&file).and_then(Scenario::resolve).expect("scenario");
     for (k, a) in numbers.chunks_exact(9).enumerate() {
         let action = SimAction {
             steps: [[a[0], a[1], a[2]], [a[3], a[4], a[5]], [a[6], a[7], a[8]]],

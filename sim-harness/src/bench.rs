@@ -136,6 +136,12 @@ impl SimBench {
         })
     }
 
+    /// Batches run so far: the rollout number (`run`) of the latest batch, whose sensor noise
+    /// [`SimBench::noise`] draws from.
+    pub fn batches(&self) -> u64 {
+        self.runs
+    }
+
     /// The arm model the core uses (from the URDF, with the scenario's speed limit).
     pub fn arm(&self) -> ArmModel {
         *self.exec.arm()

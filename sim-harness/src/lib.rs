@@ -23,6 +23,7 @@
 //! | [`report`] | tables, JSON, CSV |
 //! | `plot` | reward curves and clustered series as PNG and SVG |
 //! | [`checkpoint`] | results.json after every seed; `--resume` refuses edited files |
+//! | [`replay`] | a seed's final action re-simulated tick by tick, written as MCAP for Foxglove |
 //! | [`link`] | HIL over a socket: the plant server and the flight side; the firmware's plant |
 //! | [`study`] | many seeds: checkpoints, output files, a reproduction's plan, shards, tables, merge |
 
@@ -37,6 +38,7 @@ pub mod link;
 pub mod output;
 pub mod phases;
 pub(crate) mod plot;
+pub mod replay;
 pub mod report;
 pub mod runner;
 pub mod scenario;

@@ -6,7 +6,7 @@ mod commands;
 
 use causal_probe_sim::output;
 use clap::{Parser, Subcommand};
-use commands::{Failure, bench, budget as budget_cmd, classify, flight, plant, reproduce, run, target};
+use commands::{Failure, bench, budget as budget_cmd, classify, flight, plant, replay, reproduce, run, target};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -28,6 +28,9 @@ enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Classify K new random objects with a learned action and its centroids.
     Classify(classify::ClassifyArgs),
+    /// Re-simulate a seed's final action in some of its held-out environments and write an
+    /// MCAP file (Foxglove's schemas) of every tick: arm, cubes, joints, contacts, readings.
+    Replay(replay::ReplayArgs),
     /// The core's RAM per structure and the measured stack use of a learner run.
     Budget(budget_cmd::BudgetArgs),
     /// Run a core workload for instruction counting under callgrind (docs/budget.md).
@@ -78,6 +81,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run::execute(&a),
         Command::Reproduce(a) => reproduce::execute(&a),
         Command::Classify(a) => classify::execute(&a),
+        Command::Replay(a) => replay::execute(&a),
         Command::Budget(a) => budget_cmd::execute(&a),
         Command::Workload(a) => budget_cmd::workload(&a),
         Command::Bench(a) => bench::execute(&a),

@@ -1,10 +1,8 @@
 //! Shared helpers of the hardware-in-the-loop-style tests: the reference scenario, worlds,
 //! and a recording rig that wraps a simulated world and logs what happens at every tick.
 
-use causal_probe_core::arm::JointAngles;
-use causal_probe_core::hal::{ControlClock, ErrorType, JointServos, JointState, ObjectSensor, TrialSetup};
 use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
-use causal_probe_sim::world::{EnvParams, SimError, World, WorldSpec};
+use causal_probe_sim::world::{EnvParams, World, WorldSpec};
 use std::sync::Arc;
 
 /// The shipped scenario of a case (change it, then [`config`]).
@@ -51,79 +49,8 @@ pub fn spec(s: &RunConfig) -> WorldSpec {
     }
 }
 
-/// One tick as recorded.
-#[derive(Clone, Copy, Debug)]
-pub struct TickLog {
-    /// End-effector centre from the physics.
-    pub effector: [f32; 3],
-    /// Joint angles read back.
-    pub angles: JointAngles,
-    /// Torques applied.
-    pub torque: [f32; 3],
-}
-
-/// A world that records every tick.
-pub struct Recorder {
-    /// The world.
-    pub world: World,
-    /// The log, from the trial start.
-    pub log: Vec<TickLog>,
-}
-
-impl Recorder {
-    /// A recorder around a new world.
-    pub fn new(spec: WorldSpec, env: EnvParams) -> Self {
-        Self {
-            world: World::new(spec, env),
-            log: Vec::new(),
-        }
-    }
-
-    fn record(&mut self) -> Result<(), SimError> {
-        let effector = self.world.effector_position()?;
-        let angles = self.world.joint_state()?.angles;
-        self.log.push(TickLog {
-            effector,
-            angles,
-            torque: self.world.last_torque,
-        });
-        Ok(())
-    }
-}
-
-impl ErrorType for Recorder {
-    type Error = SimError;
-}
-
-impl JointServos for Recorder {
-    fn joint_state(&mut self) -> Result<JointState, SimError> {
-        self.world.joint_state()
-    }
-    fn command_angles(&mut self, angles: &JointAngles) -> Result<(), SimError> {
-        self.world.command_angles(angles)
-    }
-}
-
-impl ControlClock for Recorder {
-    fn wait_tick(&mut self) -> Result<(), SimError> {
-        self.world.wait_tick()?;
-        self.record()
-    }
-}
-
-impl ObjectSensor for Recorder {
-    fn object_position(&mut self) -> Result<[f32; 3], SimError> {
-        self.world.object_position()
-    }
-}
-
-impl TrialSetup for Recorder {
-    fn start_trial(&mut self, angles: &JointAngles) -> Result<(), SimError> {
-        self.world.start_trial(angles)?;
-        self.log.clear();
-        self.record()
-    }
-}
+/// A world that records every tick (the replay's recorder).
+pub use causal_probe_sim::replay::Recorder;
 
 /// Runs one trial attempt with a freshly validated executor (the shape of the core's former
 /// free `execute`, for tests that vary the arm, the plan or the options per trial).

@@ -3,7 +3,7 @@
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::{Action, TrialPlan};
 use causal_probe_sim::scenario::{Factor, Scenario};
-use causal_probe_sim::world::EnvParams;
+use causal_probe_sim::world::{EnvParams, World};
 use causal_probe_tests::{Recorder, accurate_scenario, scenario, spec};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -30,23 +30,23 @@ fn random_actions_respect_ranges_and_torque_limits_on(s: Scenario) {
     for trial in 0..24 {
         let action = Action::<3>::uniform(&mut rng, -0.5, 0.5);
         let mass = if trial % 2 == 0 { 25.0 } else { 50.0 };
-        let mut rec = Recorder::new(
+        let mut rec = Recorder::new(World::new(
             spec.clone(),
             EnvParams {
                 mass,
                 friction: 0.5,
                 gravity: 3.721,
             },
-        );
+        ));
         let mut series = Series::<50>::new();
         causal_probe_tests::execute(&mut rec, &arm, &plan, &exec, &action, &mut rng, &mut series).unwrap();
-        for (tick, t) in rec.log.iter().enumerate() {
+        for (tick, t) in rec.frames().iter().enumerate() {
             for j in 0..3 {
                 let lim = arm.joints[j];
                 assert!(
-                    lim.contains(t.angles[j], tol),
+                    lim.contains(t.joints.angles[j], tol),
                     "trial {trial} tick {tick}: joint {j} at {:.2} deg outside [{:.1}, {:.1}]",
-                    t.angles[j].to_degrees(),
+                    t.joints.angles[j].to_degrees(),
                     lim.lower.to_degrees(),
                     lim.upper.to_degrees()
                 );

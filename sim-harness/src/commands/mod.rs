@@ -7,6 +7,7 @@ pub mod classify;
 pub mod flight;
 pub mod plant;
 pub mod progress;
+pub mod replay;
 pub mod reproduce;
 pub mod run;
 pub mod target;
@@ -52,6 +53,8 @@ failure_from!(
     causal_probe_sim::link::transport::ListenError,
     causal_probe_sim::link::faults::LinkFaultError,
     causal_probe_sim::link::firmware::BoardLimit,
+    causal_probe_sim::replay::ReplayError,
+    causal_probe_sim::replay::McapError,
 );
 
 impl From<&str> for Failure {

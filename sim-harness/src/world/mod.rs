@@ -20,8 +20,10 @@ mod probes;
 mod rig;
 mod scene;
 mod servo;
+mod view;
 
 pub use crate::asset::{ArmAsset, URDF_JOINTS};
+pub use view::{Part, Placement, Role, Shape};
 
 /// Why the simulated bench failed.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,0 +1,337 @@
+//! A replay as an MCAP file: the scene of every replayed environment at every control tick as
+//! Foxglove's `SceneUpdate` and `FrameTransforms` (protobuf), each environment's joints and
+//! sensor readings as JSON, and the run's facts as an MCAP metadata record (docs/replay.md).
+//! Log times are the trial's simulated time, so the same replay gives the same bytes.
+
+use super::{Frame, Replayed, Trial};
+use crate::output::{self, OutputError};
+use crate::world::{Part, Placement, Role, Shape};
+use foxglove::Encode;
+use foxglove::schemas::{
+    Color, CubePrimitive, FrameTransform, FrameTransforms, KeyValuePair, LinePrimitive, Point3, Pose, Quaternion, SceneEntity, SceneUpdate,
+    SpherePrimitive, Timestamp, Vector3,
+};
+use mcap::records::{MessageHeader, Metadata};
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::Path;
+
+/// The topics every replay file has, with their schemas (and, per replayed environment `i`,
+/// `/env_i/joints` and `/env_i/reading`, schemas `causal_probe.Joints` and `causal_probe.Reading`).
+pub const TOPICS: [(&str, &str); 3] = [
+    ("/scene", "foxglove.SceneUpdate"),
+    ("/tf", "foxglove.FrameTransforms"),
+    ("/readings", "foxglove.SceneUpdate"),
+];
+
+/// The world frame, and the gap between two replayed environments along y (m).
+const WORLD: &str = "world";
+const SPACING: f64 = 2.0;
+
+const JOINTS_SCHEMA: &str = r#"{"title":"causal_probe.Joints","type":"object","properties":{"tick":{"type":"integer"},"angles":{"type":"array","items":{"type":"number"},"description":"rad, azimuth shoulder elbow"},"rates":{"type":"array","items":{"type":"number"},"description":"rad/s"},"command":{"type":"array","items":{"type":"number"},"description":"rad"},"torque":{"type":"array","items":{"type":"number"},"description":"N m"},"target":{"type":"array","items":{"type":"number"},"description":"end-effector target, m"},"contacts":{"type":"integer"}}}"#;
+const READING_SCHEMA: &str = r#"{"title":"causal_probe.Reading","type":"object","properties":{"sample":{"type":"integer"},"measured":{"type":"array","items":{"type":"number"},"description":"what the learner read, m"},"truth":{"type":"array","items":{"type":"number"},"description":"the cube's true position, m"}}}"#;
+
+/// Why an MCAP file could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum McapError {
+    /// The MCAP writer refused a record.
+    #[error("MCAP: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A message could not be encoded.
+    #[error("encoding a message: {0}")]
+    Encode(String),
+    /// The file could not be written.
+    #[error(transparent)]
+    Write(#[from] OutputError),
+}
+
+fn frame_of(trial: &Trial) -> String {
+    format!("env_{}", trial.index)
+}
+
+fn nanos(tick: u32, dt: f32) -> u64 {
+    (f64::from(tick) * f64::from(dt) * 1e9).round() as u64
+}
+
+fn stamp(ns: u64) -> Timestamp {
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+fn v3(p: [f32; 3]) -> Vector3 {
+    Vector3 {
+        x: f64::from(p[0]),
+        y: f64::from(p[1]),
+        z: f64::from(p[2]),
+    }
+}
+
+fn pose(p: &Placement) -> Pose {
+    let [x, y, z, w] = p.rotation.map(f64::from);
+    Pose {
+        position: Some(v3(p.position)),
+        orientation: Some(Quaternion { x, y, z, w }),
+    }
+}
+
+fn at(p: [f32; 3]) -> Pose {
+    pose(&Placement {
+        position: p,
+        rotation: [0.0, 0.0, 0.0, 1.0],
+    })
+}
+
+fn rgba(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
+    Some(Color { r, g, b, a })
+}
+
+/// Class 0 blue, class 1 orange (the plots' colours).
+fn class_colour(class: u8, a: f64) -> Option<Color> {
+    if class == 0 {
+        rgba(0.12, 0.47, 0.71, a)
+    } else {
+        rgba(1.0, 0.5, 0.05, a)
+    }
+}
+
+fn sphere(p: [f32; 3], d: f64, color: Option<Color>) -> SpherePrimitive {
+    SpherePrimitive {
+        pose: Some(at(p)),
+        size: Some(Vector3 { x: d, y: d, z: d }),
+        color,
+    }
+}
+
+/// One environment's entities at one tick: each collider, the target and the contacts.
+fn entities(trial: &Trial, frame: &Frame, time: Timestamp) -> Vec<SceneEntity> {
+    let frame_id = frame_of(trial);
+    let entity = |name: &str| SceneEntity {
+        timestamp: Some(time),
+        frame_id: frame_id.clone(),
+        id: format!("{frame_id}/{name}"),
+        ..SceneEntity::default()
+    };
+    let (mut arm, mut cube, mut fixed) = (entity("arm"), entity("cube"), entity("fixed"));
+    cube.metadata = vec![
+        KeyValuePair {
+            key: "class".into(),
+            value: trial.environment.class.to_string(),
+        },
+        KeyValuePair {
+            key: "factor".into(),
+            value: trial.environment.factor.to_string(),
+        },
+    ];
+    for Part { role, shape, pose: p } in &frame.parts {
+        let color = match role {
+            Role::Cube => class_colour(trial.environment.class, 1.0),
+            Role::Arm => rgba(0.55, 0.57, 0.6, 1.0),
+            Role::Rover => rgba(0.3, 0.3, 0.32, 1.0),
+            Role::Ground => rgba(0.72, 0.55, 0.4, 0.35),
+        };
+        let into = match role {
+            Role::Cube => &mut cube,
+            Role::Arm => &mut arm,
+            Role::Rover | Role::Ground => &mut fixed,
+        };
+        match *shape {
+            Shape::Box(h) => into.cubes.push(CubePrimitive {
+                pose: Some(pose(p)),
+                size: Some(v3(h.map(|v| 2.0 * v))),
+                color,
+            }),
+            Shape::Ball(r) => into.spheres.push(sphere(p.position, 2.0 * f64::from(r), color)),
+            Shape::Other => {}
+        }
+    }
+    let mut target = entity("target");
+    target.spheres.push(sphere(frame.target, 0.04, rgba(0.1, 0.8, 0.2, 0.6)));
+    let mut contacts = entity("contacts");
+    contacts.spheres = frame.contacts.iter().map(|c| sphere(*c, 0.03, rgba(0.9, 0.1, 0.1, 1.0))).collect();
+    vec![fixed, arm, cube, target, contacts]
+}
+
+/// The readings of one environment up to sample `upto` (inclusive), as a path and a point,
+/// coloured by the cluster the run put it in.
+fn reading_entity(trial: &Trial, upto: usize, time: Timestamp) -> SceneEntity {
+    let frame_id = frame_of(trial);
+    let samples = &trial.series.samples()[..=upto];
+    let color = class_colour(trial.label.unwrap_or(trial.environment.class), 1.0);
+    let points = samples
+        .iter()
+        .map(|s| Point3 {
+            x: f64::from(s[0]),
+            y: f64::from(s[1]),
+            z: f64::from(s[2]),
+        })
+        .collect();
+    SceneEntity {
+        timestamp: Some(time),
+        id: format!("{frame_id}/readings"),
+        frame_id,
+        lines: vec![LinePrimitive {
+            r#type: 0, // LINE_STRIP
+            pose: Some(at([0.0; 3])),
+            thickness: 0.01,
+            points,
+            color,
+            ..LinePrimitive::default()
+        }],
+        spheres: vec![sphere(samples[upto], 0.03, color)],
+        ..SceneEntity::default()
+    }
+}
+
+/// A typed MCAP writer over a buffer, one sequence number per channel.
+struct Out {
+    w: mcap::Writer<Cursor<Vec<u8>>>,
+    seq: BTreeMap<u16, u32>,
+}
+
+impl Out {
+    fn channel(&mut self, topic: &str, schema: (&str, &str, &[u8]), encoding: &str) -> Result<u16, McapError> {
+        let id = self.w.add_schema(schema.0, schema.1, schema.2)?;
+        Ok(self.w.add_channel(id, topic, encoding, &BTreeMap::new())?)
+    }
+
+    fn typed<T: Encode>(&mut self, topic: &str) -> Result<u16, McapError> {
+        let s = T::get_schema().ok_or_else(|| McapError::Encode(format!("{topic}: no schema")))?;
+        self.channel(topic, (&s.name, &s.encoding, &s.data), &T::get_message_encoding())
+    }
+
+    fn write(&mut self, channel: u16, ns: u64, data: &[u8]) -> Result<(), McapError> {
+        let seq = self.seq.entry(channel).or_insert(0);
+        *seq += 1;
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: *seq,
+            log_time: ns,
+            publish_time: ns,
+        };
+        Ok(self.w.write_to_known_channel(&header, data)?)
+    }
+
+    fn message<T: Encode>(&mut self, channel: u16, ns: u64, msg: &T) -> Result<(), McapError> {
+        let mut buf = Vec::new();
+        msg.encode(&mut buf).map_err(|e| McapError::Encode(e.to_string()))?;
+        self.write(channel, ns, &buf)
+    }
+
+    fn json(&mut self, channel: u16, ns: u64, value: &serde_json::Value) -> Result<(), McapError> {
+        let bytes = serde_json::to_vec(value).map_err(|e| McapError::Encode(e.to_string()))?;
+        self.write(channel, ns, &bytes)
+    }
+}
+
+/// Writes `replay` to `path` (atomically), with `facts` (for example the command and the
+/// commit) in its `causal-probe` metadata record beside the run's own.
+///
+/// # Errors
+/// [`McapError`]: a record the writer refuses, or the file cannot be written.
+pub fn write_mcap(path: &Path, replay: &Replayed, facts: &BTreeMap<String, String>) -> Result<(), McapError> {
+    let mut out = Out {
+        w: mcap::Writer::new(Cursor::new(Vec::new()))?,
+        seq: BTreeMap::new(),
+    };
+    let scene = out.typed::<SceneUpdate>("/scene")?;
+    let tf = out.typed::<FrameTransforms>("/tf")?;
+    let readings = out.typed::<SceneUpdate>("/readings")?;
+    let mut per_env = Vec::with_capacity(replay.trials.len());
+    for t in &replay.trials {
+        let f = frame_of(t);
+        let joints = out.channel(
+            &format!("/{f}/joints"),
+            ("causal_probe.Joints", "jsonschema", JOINTS_SCHEMA.as_bytes()),
+            "json",
+        )?;
+        let reading = out.channel(
+            &format!("/{f}/reading"),
+            ("causal_probe.Reading", "jsonschema", READING_SCHEMA.as_bytes()),
+            "json",
+        )?;
+        per_env.push((joints, reading));
+    }
+    let ticks = replay.trials.iter().map(|t| t.frames.len()).min().unwrap_or(0);
+    let every = replay.sample_every.max(1) as usize;
+    for k in 0..ticks {
+        let ns = nanos(k as u32, replay.dt);
+        let time = stamp(ns);
+        let mut update = SceneUpdate::default();
+        let mut transforms = FrameTransforms::default();
+        let mut seen = SceneUpdate::default();
+        for (slot, (t, &(joints, reading))) in replay.trials.iter().zip(&per_env).enumerate() {
+            let frame = &t.frames[k];
+            update.entities.extend(entities(t, frame, time));
+            transforms.transforms.push(FrameTransform {
+                timestamp: Some(time),
+                parent_frame_id: WORLD.into(),
+                child_frame_id: frame_of(t),
+                translation: Some(Vector3 {
+                    y: slot as f64 * SPACING,
+                    ..Vector3::default()
+                }),
+                rotation: Some(Quaternion {
+                    w: 1.0,
+                    ..Quaternion::default()
+                }),
+            });
+            let j = serde_json::json!({
+                "tick": frame.tick,
+                "angles": frame.joints.angles,
+                "rates": frame.joints.rates,
+                "command": frame.command,
+                "torque": frame.torque,
+                "target": frame.target,
+                "contacts": frame.contacts.len(),
+            });
+            out.json(joints, ns, &j)?;
+            // Sample s is read after tick (s + 1) * every.
+            let sample = (k / every).checked_sub(1).filter(|_| k % every == 0 && k > 0);
+            if let Some(s) = sample.filter(|s| *s < t.series.samples().len()) {
+                let truth = frame
+                    .parts
+                    .iter()
+                    .find(|p| p.role == Role::Cube)
+                    .map_or([0.0; 3], |p| p.pose.position);
+                let r = serde_json::json!({ "sample": s, "measured": t.series.samples()[s], "truth": truth });
+                out.json(reading, ns, &r)?;
+                seen.entities.push(reading_entity(t, s, time));
+            }
+        }
+        out.message(scene, ns, &update)?;
+        out.message(tf, ns, &transforms)?;
+        if !seen.entities.is_empty() {
+            out.message(readings, ns, &seen)?;
+        }
+    }
+    out.w.write_metadata(&Metadata {
+        name: "causal-probe".into(),
+        metadata: run_facts(replay, facts),
+    })?;
+    out.w.finish()?;
+    let bytes = out.w.into_inner().into_inner();
+    output::write_atomic(path, &bytes)?;
+    Ok(())
+}
+
+/// The run's facts for the metadata record: the seed, the action, the held-out score and each
+/// replayed environment's class, factor value and cluster.
+fn run_facts(replay: &Replayed, facts: &BTreeMap<String, String>) -> BTreeMap<String, String> {
+    let mut m = facts.clone();
+    let r = &replay.result;
+    m.insert("seed".into(), r.seed.to_string());
+    m.insert("action".into(), format!("{:?}", replay.action.steps));
+    if let Some(s) = r.heldout.score {
+        m.insert("heldout_reward".into(), s.reward.to_string());
+        m.insert("heldout_f1".into(), s.f1.map_or("none".into(), |f| f.to_string()));
+        m.insert("heldout_silhouette".into(), s.silhouette.to_string());
+    }
+    m.insert("heldout_environments".into(), r.heldout.count.to_string());
+    for t in &replay.trials {
+        let label = t.label.map_or("none".into(), |l| l.to_string());
+        m.insert(
+            frame_of(t),
+            format!("class {} factor {} cluster {label}", t.environment.class, t.environment.factor),
+        );
+    }
+    m
+}

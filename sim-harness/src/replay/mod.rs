@@ -1,0 +1,396 @@
+//! Replay: a seed's final action re-simulated, deterministically, in chosen held-out
+//! environments with every control tick recorded (each collider's pose, the joints, the
+//! commands and torques, the end-effector target, the arm-cube contacts, the sensor's
+//! readings), and written as an MCAP file of Foxglove's well-known schemas (`mcap.rs`).
+//!
+//! The seed is learned again from its scenario (the same seed gives the same bits), so the
+//! held-out environments and the sensor noise of each trial are the run's own; every recorded
+//! trial's series is checked against the run's held-out series, bit for bit.
+
+mod mcap;
+
+pub use mcap::{McapError, TOPICS, write_mcap};
+
+use crate::bench::{Environment, SimBench};
+use crate::report;
+use crate::runner::{RunError, SeedResult, learn_seed, load_asset};
+use crate::scenario::{RunConfig, case_file};
+use crate::world::{ArmAsset, Part, SimError, World};
+use crate::{HELDOUT_BATCH, SimAction, SimSeries};
+use causal_probe_core::arm::{ArmModel, JointAngles};
+use causal_probe_core::fault::FaultCounts;
+use causal_probe_core::hal::{self, ControlClock, JointServos, JointState, ObjectSensor, TrialSetup};
+use causal_probe_core::trial::TrialError;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Why a replay could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// Learning the seed again failed.
+    #[error("learning seed {seed} again: {source}")]
+    Learn {
+        /// The seed.
+        seed: u64,
+        /// Why.
+        #[source]
+        source: RunError,
+    },
+    /// The seed has no held-out evaluation to replay (it stopped early, or scored nothing).
+    #[error("seed {seed} has no held-out evaluation to replay: {why}")]
+    NoHeldOut {
+        /// The seed.
+        seed: u64,
+        /// Why learning ended.
+        why: String,
+    },
+    /// The scenario injects faults: the replay would not see the run's trials.
+    #[error("the scenario injects faults ([faults] or --fault): a replay simulates without them, so it would not show the run's trials")]
+    Faults,
+    /// An environment index outside the held-out set.
+    #[error("held-out environment {index} does not exist: the seed scored {count} (0..{count})")]
+    NoSuchEnvironment {
+        /// The index asked for.
+        index: usize,
+        /// Held-out environments the seed scored.
+        count: usize,
+    },
+    /// Some held-out trials failed, so the held-out environments cannot be matched to their
+    /// trials one for one.
+    #[error("{failed} of the seed's {count} held-out trials failed: replay needs every one")]
+    FailedTrials {
+        /// Failed trials.
+        failed: usize,
+        /// Held-out environments.
+        count: usize,
+    },
+    /// A replayed trial failed.
+    #[error("held-out environment {index}: the replayed trial failed: {error}")]
+    Trial {
+        /// Which environment.
+        index: usize,
+        /// Why.
+        error: TrialError<SimError>,
+    },
+    /// The results file cannot be read, or its scenario is unusable.
+    #[error("{file}: {why}")]
+    Results {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// Learned again, the seed scores differently from the file: another build or scenario.
+    #[error(
+        "seed {seed} learned again scores held-out R {now} where the file has {stored}: the file was made by another build, so this replay would not show its trials"
+    )]
+    NotTheRun {
+        /// The seed.
+        seed: u64,
+        /// The file's held-out R.
+        stored: f32,
+        /// The replay's.
+        now: f32,
+    },
+    /// A replayed trial's series differs from the run's: the replay is not the run.
+    #[error("held-out environment {index}: the replayed series differs from the run's at sample {sample}")]
+    Diverged {
+        /// Which environment.
+        index: usize,
+        /// The first sample that differs.
+        sample: usize,
+    },
+}
+
+/// The world at one control tick.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Ticks since the trial started (0: the start pose, before the first step).
+    pub tick: u32,
+    /// Every collider, posed.
+    pub parts: Vec<Part>,
+    /// Joint angles and rates read back.
+    pub joints: JointState,
+    /// Joint angles commanded (rad).
+    pub command: JointAngles,
+    /// Servo torques applied at this tick (N m).
+    pub torque: [f32; 3],
+    /// Where the command puts the end effector (forward kinematics of `command`, m).
+    pub target: [f32; 3],
+    /// The end-effector centre, from the physics (m).
+    pub effector: [f32; 3],
+    /// Where the arm touches the cube (m).
+    pub contacts: Vec<[f32; 3]>,
+}
+
+/// One replayed trial.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    /// The held-out environment's index in the seed's held-out set.
+    pub index: usize,
+    /// The environment.
+    pub environment: Environment,
+    /// The cluster the run's held-out scoring put it in (read as a class: 1 is class 1).
+    pub label: Option<u8>,
+    /// Every tick, from the start pose on.
+    pub frames: Vec<Frame>,
+    /// The series the learner read (rounded, noisy), equal to the run's.
+    pub series: SimSeries,
+}
+
+/// A seed learned again and some of its held-out trials replayed.
+#[derive(Debug)]
+pub struct Replayed {
+    /// The seed's result (the same as the run's).
+    pub result: SeedResult,
+    /// The action replayed (the seed's final best).
+    pub action: SimAction,
+    /// The replayed trials.
+    pub trials: Vec<Trial>,
+    /// Control period (s).
+    pub dt: f32,
+    /// Ticks between two sensor samples.
+    pub sample_every: u32,
+}
+
+/// A world that records a [`Frame`] at the trial's start and after every tick (a rig the
+/// core's executor drives like any other).
+pub struct Recorder {
+    world: World,
+    arm: ArmModel,
+    frames: Vec<Frame>,
+}
+
+impl Recorder {
+    /// Records the trials run on `world`.
+    pub fn new(world: World) -> Self {
+        Self {
+            arm: world.arm(),
+            world,
+            frames: Vec::new(),
+        }
+    }
+
+    /// The frames of the latest trial, from its start pose on.
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
+    fn snapshot(&mut self) -> Result<(), SimError> {
+        let command = self.world.commanded();
+        let frame = Frame {
+            tick: self.world.tick(),
+            parts: self.world.parts()?,
+            joints: self.world.joint_state()?,
+            command,
+            torque: self.world.last_torque,
+            target: self.arm.forward(&command).into(),
+            effector: self.world.effector_position()?,
+            contacts: self.world.arm_contacts()?,
+        };
+        self.frames.push(frame);
+        Ok(())
+    }
+}
+
+impl hal::ErrorType for Recorder {
+    type Error = SimError;
+}
+
+impl TrialSetup for Recorder {
+    fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), SimError> {
+        self.world.start_trial(arm_angles)?;
+        self.frames.clear();
+        self.snapshot()
+    }
+}
+
+impl JointServos for Recorder {
+    fn joint_state(&mut self) -> Result<JointState, SimError> {
+        self.world.joint_state()
+    }
+
+    fn command_angles(&mut self, angles: &JointAngles) -> Result<(), SimError> {
+        self.world.command_angles(angles)
+    }
+}
+
+impl ControlClock for Recorder {
+    fn wait_tick(&mut self) -> Result<(), SimError> {
+        self.world.wait_tick()?;
+        self.snapshot()
+    }
+
+    fn last_period(&mut self) -> Option<f32> {
+        self.world.last_period()
+    }
+}
+
+impl ObjectSensor for Recorder {
+    fn object_position(&mut self) -> Result<[f32; 3], SimError> {
+        self.world.object_position()
+    }
+}
+
+/// Runs `action` in `env` with the noise of rollout number `run`, recording every tick.
+///
+/// # Errors
+/// The core's [`TrialError`] around the world's [`SimError`].
+pub fn record(bench: &SimBench, env: &Environment, action: &SimAction, run: u64) -> Result<(Vec<Frame>, SimSeries), TrialError<SimError>> {
+    let mut rig = Recorder::new(World::new(bench.spec().clone(), env.params));
+    let mut series = SimSeries::default();
+    let mut faults = FaultCounts::ZERO;
+    bench
+        .executor()
+        .run_trial(&mut rig, action, &SimBench::noise(env, run), &mut series, &mut faults)?;
+    Ok((rig.frames, series))
+}
+
+/// Learns `seed` of `config` again and replays its final action in the held-out environments
+/// `indices` (indices into the seed's held-out set; class 0 first in each batch of
+/// [`HELDOUT_BATCH`]), checking each series against the run's.
+///
+/// # Errors
+/// [`ReplayError`]: the seed cannot be learned again or has no held-out evaluation, the
+/// scenario injects faults, an index is out of range, or a replayed trial fails or differs.
+pub fn replay_heldout(config: &RunConfig, asset: &Arc<ArmAsset>, seed: u64, indices: &[usize]) -> Result<Replayed, ReplayError> {
+    if config.scenario().faults.enabled() {
+        return Err(ReplayError::Faults);
+    }
+    let learn = |source| ReplayError::Learn { seed, source };
+    let mut bench = SimBench::with_asset(config, Arc::clone(asset), seed).map_err(|e| learn(RunError::Sim(e)))?;
+    let result = learn_seed(&mut bench, config, seed, |_| {}, Instant::now()).map_err(learn)?;
+    let h = &result.heldout;
+    let action = match (&result.final_best, h.score) {
+        (Some(b), Some(_)) => b.action,
+        _ => {
+            return Err(ReplayError::NoHeldOut {
+                seed,
+                why: result.stop.to_string(),
+            });
+        }
+    };
+    if h.scored != h.count {
+        return Err(ReplayError::FailedTrials {
+            failed: h.count - h.scored,
+            count: h.count,
+        });
+    }
+    // The held-out batches were the bench's last ones, one rollout number each.
+    let batches = h.count.div_ceil(HELDOUT_BATCH) as u64;
+    let first_run = bench.batches() + 1 - batches;
+    let mut trials = Vec::with_capacity(indices.len());
+    for &index in indices {
+        let environment = *h
+            .environments
+            .get(index)
+            .ok_or(ReplayError::NoSuchEnvironment { index, count: h.count })?;
+        let run = first_run + (index / HELDOUT_BATCH) as u64;
+        let (frames, series) = record(&bench, &environment, &action, run).map_err(|error| ReplayError::Trial { index, error })?;
+        if let Some(sample) = first_difference(&series, &h.series[index]) {
+            return Err(ReplayError::Diverged { index, sample });
+        }
+        trials.push(Trial {
+            index,
+            environment,
+            label: h.labels.get(index).copied(),
+            frames,
+            series,
+        });
+    }
+    let plan = bench.plan();
+    Ok(Replayed {
+        result,
+        action,
+        trials,
+        dt: plan.dt,
+        sample_every: plan.sample_every,
+    })
+}
+
+/// The run a replay starts from: the scenario of a `results.json` and one of its seeds.
+#[derive(Debug)]
+pub struct Source {
+    /// The run's configuration.
+    pub config: RunConfig,
+    /// The seed.
+    pub seed: u64,
+    /// The held-out R the file holds for it, if it has one.
+    pub stored: Option<f32>,
+}
+
+/// Reads `path` (a `results.json`, or the run folder holding one) and picks `seed` (default:
+/// the file's first seed).
+///
+/// # Errors
+/// [`ReplayError::Results`]: unreadable file, unusable scenario, no such seed.
+pub fn source(path: &Path, seed: Option<u64>) -> Result<Source, ReplayError> {
+    let file = if path.is_dir() {
+        path.join("results.json")
+    } else {
+        path.to_path_buf()
+    };
+    let bad = |why: String| ReplayError::Results {
+        file: file.display().to_string(),
+        why,
+    };
+    let results = report::read_results(&file).map_err(|e| bad(e.to_string()))?;
+    let mut s = results.scenario.clone();
+    if s.source.is_none() {
+        s.source = Some(case_file(s.case.factor));
+    }
+    let config = s.resolve().map_err(|e| bad(format!("scenario inside: {e}")))?;
+    let run = match seed {
+        Some(k) => results
+            .runs
+            .iter()
+            .find(|r| r.seed == k)
+            .ok_or_else(|| bad(format!("no run with seed {k}")))?,
+        None => results.runs.first().ok_or_else(|| bad("no runs".into()))?,
+    };
+    Ok(Source {
+        config,
+        seed: run.seed,
+        stored: run.heldout.map(|h| h.reward),
+    })
+}
+
+/// [`replay_heldout`] of a [`Source`], checked against the held-out R its file holds.
+///
+/// # Errors
+/// [`ReplayError`], and [`ReplayError::NotTheRun`] when the seed learned again scores otherwise.
+pub fn replay_source(src: &Source, indices: &[usize]) -> Result<Replayed, ReplayError> {
+    let asset = load_asset(src.config.scenario()).map_err(|source| ReplayError::Learn { seed: src.seed, source })?;
+    let replayed = replay_heldout(&src.config, &asset, src.seed, indices)?;
+    let now = replayed.result.heldout.score.map(|s| s.reward);
+    if let (Some(stored), Some(now)) = (src.stored, now) {
+        if stored.to_bits() != now.to_bits() {
+            return Err(ReplayError::NotTheRun {
+                seed: src.seed,
+                stored,
+                now,
+            });
+        }
+    }
+    Ok(replayed)
+}
+
+/// The first sample where two series differ in any bit (or in length).
+fn first_difference(a: &SimSeries, b: &SimSeries) -> Option<usize> {
+    let (a, b) = (a.samples(), b.samples());
+    let bits = |s: &[f32; 3]| s.map(f32::to_bits);
+    a.iter()
+        .zip(b)
+        .position(|(x, y)| bits(x) != bits(y))
+        .or((a.len() != b.len()).then_some(a.len().min(b.len())))
+}
+
+/// The default held-out environments to replay: the first `per_class` of each class in the
+/// first batch of `count` held-out environments (each batch's first half is class 0).
+pub fn first_of_each_class(count: usize, per_class: usize) -> Vec<usize> {
+    let batch = count.min(HELDOUT_BATCH);
+    let half = batch / 2;
+    let k = per_class.min(half);
+    (0..k).chain(half..half + k).collect()
+}
