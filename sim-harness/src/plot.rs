@@ -12,7 +12,7 @@ use std::sync::Once;
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
-fn register_font() {
+pub(crate) fn register_font() {
     REGISTER.call_once(|| {
         // The font is compiled in; failure here would be a corrupt asset, reported on first draw.
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);

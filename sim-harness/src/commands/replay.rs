@@ -3,7 +3,6 @@
 
 use super::Failure;
 use causal_probe_sim::replay::{self, first_of_each_class};
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// Flags of `replay`.
@@ -25,6 +24,10 @@ pub struct ReplayArgs {
     /// The MCAP file to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also write a storyboard PNG here: side and top views at the start and the end of each
+    /// segment, the cubes and their readings' paths coloured by class.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
 }
 
 /// Runs `replay`.
@@ -45,12 +48,24 @@ pub fn execute(args: &ReplayArgs) -> Result<(), Failure> {
         src.config.scenario().case.name
     );
     let replayed = replay::replay_source(&src, &envs)?;
-    let mut facts = BTreeMap::new();
+    let mut facts = replay::run_facts(&replayed);
     facts.insert("command".into(), std::env::args().collect::<Vec<_>>().join(" "));
     facts.insert("commit".into(), option_env!("CAUSAL_PROBE_COMMIT").unwrap_or("unknown").into());
     facts.insert("case".into(), src.config.scenario().case.name.clone());
-    replay::write_mcap(&args.out, &replayed, &facts)?;
-    for t in &replayed.trials {
+    let rec = &replayed.recording;
+    replay::write_mcap(&args.out, rec, &facts)?;
+    if let Some(png) = &args.png {
+        let title = format!(
+            "{} seed {}: final action {:?}, held-out R {}",
+            src.config.scenario().case.name,
+            src.seed,
+            rec.action.steps.map(|s| s.map(|v| (v * 1000.0).round() / 1000.0)),
+            replayed.result.heldout.score.map_or("-".into(), |s| format!("{:.3}", s.reward))
+        );
+        replay::storyboard::write_png(png, rec, &title)?;
+        println!("wrote {}", png.display());
+    }
+    for t in &rec.trials {
         println!(
             "environment {:3}: class {} factor {:.3} cluster {} ({} ticks, series identical to the run's)",
             t.index,
@@ -63,8 +78,8 @@ pub fn execute(args: &ReplayArgs) -> Result<(), Failure> {
     println!(
         "wrote {} ({} environments, action {:?})",
         args.out.display(),
-        replayed.trials.len(),
-        replayed.action.steps
+        rec.trials.len(),
+        rec.action.steps
     );
     Ok(())
 }

@@ -3,7 +3,7 @@
 //! sensor readings as JSON, and the run's facts as an MCAP metadata record (docs/replay.md).
 //! Log times are the trial's simulated time, so the same replay gives the same bytes.
 
-use super::{Frame, Replayed, Trial};
+use super::{Frame, Recording, Replayed, Trial};
 use crate::output::{self, OutputError};
 use crate::world::{Part, Placement, Role, Shape};
 use foxglove::Encode;
@@ -222,12 +222,12 @@ impl Out {
     }
 }
 
-/// Writes `replay` to `path` (atomically), with `facts` (for example the command and the
-/// commit) in its `causal-probe` metadata record beside the run's own.
+/// Writes `replay` to `path` (atomically), with `facts` (for example [`run_facts`], the command
+/// and the commit) as its `causal-probe` metadata record.
 ///
 /// # Errors
 /// [`McapError`]: a record the writer refuses, or the file cannot be written.
-pub fn write_mcap(path: &Path, replay: &Replayed, facts: &BTreeMap<String, String>) -> Result<(), McapError> {
+pub fn write_mcap(path: &Path, replay: &Recording, facts: &BTreeMap<String, String>) -> Result<(), McapError> {
     let mut out = Out {
         w: mcap::Writer::new(Cursor::new(Vec::new()))?,
         seq: BTreeMap::new(),
@@ -305,7 +305,7 @@ pub fn write_mcap(path: &Path, replay: &Replayed, facts: &BTreeMap<String, Strin
     }
     out.w.write_metadata(&Metadata {
         name: "causal-probe".into(),
-        metadata: run_facts(replay, facts),
+        metadata: facts.clone(),
     })?;
     out.w.finish()?;
     let bytes = out.w.into_inner().into_inner();
@@ -313,20 +313,20 @@ pub fn write_mcap(path: &Path, replay: &Replayed, facts: &BTreeMap<String, Strin
     Ok(())
 }
 
-/// The run's facts for the metadata record: the seed, the action, the held-out score and each
+/// A replay's facts for the metadata record: the seed, the action, the held-out score and each
 /// replayed environment's class, factor value and cluster.
-fn run_facts(replay: &Replayed, facts: &BTreeMap<String, String>) -> BTreeMap<String, String> {
-    let mut m = facts.clone();
+pub fn run_facts(replay: &Replayed) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
     let r = &replay.result;
     m.insert("seed".into(), r.seed.to_string());
-    m.insert("action".into(), format!("{:?}", replay.action.steps));
+    m.insert("action".into(), format!("{:?}", replay.recording.action.steps));
     if let Some(s) = r.heldout.score {
         m.insert("heldout_reward".into(), s.reward.to_string());
         m.insert("heldout_f1".into(), s.f1.map_or("none".into(), |f| f.to_string()));
         m.insert("heldout_silhouette".into(), s.silhouette.to_string());
     }
     m.insert("heldout_environments".into(), r.heldout.count.to_string());
-    for t in &replay.trials {
+    for t in &replay.recording.trials {
         let label = t.label.map_or("none".into(), |l| l.to_string());
         m.insert(
             frame_of(t),

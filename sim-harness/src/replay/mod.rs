@@ -8,8 +8,9 @@
 //! trial's series is checked against the run's held-out series, bit for bit.
 
 mod mcap;
+pub mod storyboard;
 
-pub use mcap::{McapError, TOPICS, write_mcap};
+pub use mcap::{McapError, TOPICS, run_facts, write_mcap};
 
 use crate::bench::{Environment, SimBench};
 use crate::report;
@@ -144,14 +145,25 @@ pub struct Trial {
 pub struct Replayed {
     /// The seed's result (the same as the run's).
     pub result: SeedResult,
-    /// The action replayed (the seed's final best).
+    /// The trials of its final action.
+    pub recording: Recording,
+}
+
+/// Recorded trials of one action, with the timing of its trials.
+#[derive(Clone, Debug)]
+pub struct Recording {
+    /// The action.
     pub action: SimAction,
-    /// The replayed trials.
+    /// The trials.
     pub trials: Vec<Trial>,
     /// Control period (s).
     pub dt: f32,
     /// Ticks between two sensor samples.
     pub sample_every: u32,
+    /// Ticks of one segment of the action (one displacement vector).
+    pub segment_ticks: u32,
+    /// Segments of the action.
+    pub segments: usize,
 }
 
 /// A world that records a [`Frame`] at the trial's start and after every tick (a rig the
@@ -299,14 +311,25 @@ pub fn replay_heldout(config: &RunConfig, asset: &Arc<ArmAsset>, seed: u64, indi
             series,
         });
     }
-    let plan = bench.plan();
     Ok(Replayed {
         result,
-        action,
-        trials,
-        dt: plan.dt,
-        sample_every: plan.sample_every,
+        recording: Recording::new(&bench, action, trials),
     })
+}
+
+impl Recording {
+    /// Trials of `action` recorded on `bench`, with its plan's timing.
+    pub fn new(bench: &SimBench, action: SimAction, trials: Vec<Trial>) -> Self {
+        let plan = bench.plan();
+        Self {
+            action,
+            trials,
+            dt: plan.dt,
+            sample_every: plan.sample_every,
+            segment_ticks: plan.segment_ticks,
+            segments: action.steps.len(),
+        }
+    }
 }
 
 /// The run a replay starts from: the scenario of a `results.json` and one of its seeds.

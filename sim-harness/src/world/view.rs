@@ -73,7 +73,12 @@ impl World {
                 } else {
                     Shape::Other
                 };
-                let p = c.position();
+                // From the parent body's pose, which is current even before the first step
+                // (a collider's own pose is synchronised with its body during a step).
+                let p = match (c.parent().and_then(|b| live.physics.bodies.get(b)), c.position_wrt_parent()) {
+                    (Some(b), Some(rel)) => *b.position() * *rel,
+                    _ => *c.position(),
+                };
                 Part {
                     role,
                     shape,
