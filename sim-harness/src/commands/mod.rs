@@ -55,6 +55,7 @@ failure_from!(
     causal_probe_sim::link::firmware::BoardLimit,
     causal_probe_sim::replay::ReplayError,
     causal_probe_sim::replay::McapError,
+    causal_probe_sim::link::record::RecordError,
 );
 
 impl From<&str> for Failure {

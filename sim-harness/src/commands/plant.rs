@@ -5,6 +5,7 @@ use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario};
 use causal_probe_link::LinkStats;
 use causal_probe_sim::link::faults::{LinkFaults, LinkFaultsConfig};
 use causal_probe_sim::link::plant::{SimPlant, serve_connection};
+use causal_probe_sim::link::record::LinkRecorder;
 use causal_probe_sim::link::report::LinkReport;
 use causal_probe_sim::link::transport::{Address, Listener};
 use causal_probe_sim::runner;
@@ -33,6 +34,10 @@ pub struct PlantArgs {
     /// this file (a `link.json`) after each connection.
     #[arg(long, value_name = "PATH")]
     pub stats: Option<PathBuf>,
+    /// Record every frame in and out, with its time, and every logged event (faults injected
+    /// and detected) to this MCAP file, written as the plant serves (docs/hil.md).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
     /// Drop a flight side that sends nothing for this long (s), so that an idle or half-open
     /// connection cannot keep the next flight side out.
     #[arg(long, default_value_t = 30.0)]
@@ -55,6 +60,7 @@ pub fn execute(args: &PlantArgs) -> Result<(), Failure> {
     let mut plant = SimPlant::new(config.clone(), asset, args.realtime);
     let mut faults = LinkFaults::new(faults);
     let started = Instant::now();
+    let mut recorder = args.record.as_deref().map(|p| LinkRecorder::create(p, started)).transpose()?;
     let (mut connections, mut total) = (0u64, LinkStats::default());
     eprintln!(
         "plant: serving case {} ({}) on {}, setup {:08x}, protocol version {}",
@@ -76,9 +82,12 @@ pub fn execute(args: &PlantArgs) -> Result<(), Failure> {
         if let Err(e) = stream.set_read_timeout(Some(idle)) {
             eprintln!("plant: cannot set the idle timeout: {e}");
         }
-        let stats = serve_connection(stream, &mut plant, &mut faults, started);
+        let stats = serve_connection(stream, &mut plant, &mut faults, started, recorder.as_mut());
         connections += 1;
         total.add(&stats);
+        if let Some(r) = recorder.as_mut() {
+            r.flush();
+        }
         if let Some(path) = &args.stats {
             let secs = started.elapsed().as_secs_f64();
             LinkReport::plant(total, secs, connections, plant.trials, faults.injected).write(path)?;
@@ -101,7 +110,7 @@ pub fn execute(args: &PlantArgs) -> Result<(), Failure> {
             eprintln!("plant: real time: {}", p.summary());
         }
         if args.once {
-            return Ok(());
+            return recorder.map_or(Ok(()), |r| r.finish().map_err(Failure::from));
         }
     }
 }

@@ -199,7 +199,7 @@ fn spawn_plant(
             if stop.load(Ordering::Acquire) {
                 break;
             }
-            let st = serve_connection(Stream::Unix(s), &mut plant, &mut faults, started);
+            let st = serve_connection(Stream::Unix(s), &mut plant, &mut faults, started, None);
             eprintln!(
                 "plant: [{:.3} s] the firmware's connection closed: {} trials so far, {} frames in, {} out",
                 started.elapsed().as_secs_f64(),

@@ -11,12 +11,14 @@
 //! | [`flight`] | the learner's batch interface over the link |
 //! | [`firmware`] | the flight firmware on an emulated Cortex-M7 against this plant |
 //! | [`report`] | `link.json`: a side's link counts as a file |
+//! | [`record`] | the plant's flight recorder: every frame and logged event, as MCAP |
 
 pub mod faults;
 pub mod firmware;
 pub mod flight;
 pub mod pacer;
 pub mod plant;
+pub mod record;
 pub mod report;
 pub mod transport;
 

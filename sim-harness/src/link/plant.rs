@@ -4,6 +4,7 @@
 
 use super::faults::LinkFaults;
 use super::pacer::Pacer;
+use super::record::{Dir, LinkRecorder, reply_name, request_name};
 use super::transport::{Accepted, Stream};
 use crate::bench::{Environment, SimBench};
 use crate::scenario::RunConfig;
@@ -13,6 +14,7 @@ use causal_probe_core::hal::{self, ControlClock, ErrorKind, JointServos, ObjectS
 use causal_probe_link::plant::{Dispatcher, Event, Plant};
 use causal_probe_link::protocol::{Reply, Request, Snapshot, Truth, WireKind};
 use causal_probe_link::{Endpoint, LinkIoError, LinkStats, frame};
+use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -157,85 +159,117 @@ impl Plant for SimPlant {
 
 /// Serves one connection until the flight side closes it; returns the link's counts. I/O
 /// errors end the connection and are logged; a plant exit injected by `faults`
-/// (`exit_after`) ends the process.
-pub fn serve_connection(stream: Stream, plant: &mut SimPlant, faults: &mut LinkFaults, started: Instant) -> LinkStats {
+/// (`exit_after`) ends the process. With a `recorder`, every frame and every logged line is
+/// recorded too.
+pub fn serve_connection(
+    stream: Stream,
+    plant: &mut SimPlant,
+    faults: &mut LinkFaults,
+    started: Instant,
+    recorder: Option<&mut LinkRecorder>,
+) -> LinkStats {
     let mut ep = Endpoint::new(Accepted(stream));
     let mut dispatcher = Dispatcher::default();
-    let log = |what: &str| eprintln!("plant: [{:.3} s] {what}", started.elapsed().as_secs_f64());
+    let rec = RefCell::new(recorder);
+    let log = |warning: bool, what: &str| {
+        eprintln!("plant: [{:.3} s] {what}", started.elapsed().as_secs_f64());
+        if let Some(r) = rec.borrow_mut().as_mut() {
+            r.event(warning, what);
+        }
+    };
     loop {
+        let before = ep.stats.bytes_in;
         let (seq, req) = match ep.recv::<Request>() {
             Ok(m) => m,
             Err(LinkIoError::Frame(e)) => {
-                log(&format!("dropped a bad frame: {e:?}"));
+                log(true, &format!("dropped a bad frame: {e:?}"));
                 continue;
             }
             Err(LinkIoError::Closed) => return ep.stats,
             Err(LinkIoError::Io(e)) if matches!(e.0.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
-                log("the flight side sent nothing within the idle timeout: connection dropped");
+                log(true, "the flight side sent nothing within the idle timeout: connection dropped");
                 return ep.stats;
             }
             Err(LinkIoError::Io(e)) => {
-                log(&format!("connection failed: {e}"));
+                log(true, &format!("connection failed: {e}"));
                 return ep.stats;
             }
         };
+        if let Some(r) = rec.borrow_mut().as_mut() {
+            r.frame(Dir::In, seq, ep.stats.bytes_in - before, request_name(&req));
+        }
         if faults.drop_request() {
-            log(&format!("injected: dropped request {seq} ({req:?})"));
+            log(true, &format!("injected: dropped request {seq} ({req:?})"));
             continue;
         }
         let (reply, event) = dispatcher.handle(plant, seq, req);
         log_event(&log, seq, &event, &mut ep.stats, plant.setup);
         if let Some(reply) = reply {
-            send(&mut ep, seq, &reply, faults, &log);
+            send(&mut ep, seq, &reply, faults, &log, &rec);
         }
     }
 }
 
-fn log_event(log: &impl Fn(&str), seq: u16, event: &Event, stats: &mut LinkStats, plant_setup: u32) {
+fn log_event(log: &impl Fn(bool, &str), seq: u16, event: &Event, stats: &mut LinkStats, plant_setup: u32) {
     match event {
         Event::Served => {}
         Event::Hello => {
             stats.resyncs += 1;
-            log(&format!("handshake (seq {seq})"));
+            log(false, &format!("handshake (seq {seq})"));
         }
-        Event::Version(v) => log(&format!(
-            "refused a flight side of protocol version {v} (this plant speaks {})",
-            causal_probe_link::VERSION
-        )),
+        Event::Version(v) => log(
+            true,
+            &format!(
+                "refused a flight side of protocol version {v} (this plant speaks {})",
+                causal_probe_link::VERSION
+            ),
+        ),
         Event::Gap { expected, got } => {
             stats.gaps += 1;
-            log(&format!("sequence gap: expected {expected}, got {got}"));
+            log(true, &format!("sequence gap: expected {expected}, got {got}"));
         }
-        Event::Setup(theirs) => log(&format!(
-            "refused a flight side expecting setup {theirs:08x}: this plant simulates {:08x} (another scenario)",
-            plant_setup
-        )),
-        Event::Refused(k) => log(&format!("request {seq} refused: {k}")),
+        Event::Setup(theirs) => log(
+            true,
+            &format!("refused a flight side expecting setup {theirs:08x}: this plant simulates {plant_setup:08x} (another scenario)"),
+        ),
+        Event::Refused(k) => log(true, &format!("request {seq} refused: {k}")),
         Event::Duplicate => {
             stats.duplicates += 1;
-            log(&format!(
-                "request {seq} came twice: answered with its reply again, not served again"
-            ));
+            log(
+                true,
+                &format!("request {seq} came twice: answered with its reply again, not served again"),
+            );
         }
     }
 }
 
-/// Encodes and sends `reply`, through the injected faults.
-fn send(ep: &mut Endpoint<Accepted>, seq: u16, reply: &Reply, faults: &mut LinkFaults, log: &impl Fn(&str)) {
+/// Encodes and sends `reply`, through the injected faults, recording the frame sent.
+fn send(
+    ep: &mut Endpoint<Accepted>,
+    seq: u16,
+    reply: &Reply,
+    faults: &mut LinkFaults,
+    log: &impl Fn(bool, &str),
+    rec: &RefCell<Option<&mut LinkRecorder>>,
+) {
     let mut f = [0u8; frame::MAX_FRAME];
     let Ok(n) = frame::encode(seq, reply, &mut f) else {
-        log(&format!("reply {seq} does not fit a frame"));
+        log(true, &format!("reply {seq} does not fit a frame"));
         return;
     };
     let action = faults.on_reply(&mut f[..n]);
     if let Some(what) = action.logged() {
-        log(&format!("injected: {what} (reply {seq})"));
+        log(true, &format!("injected: {what} (reply {seq})"));
     }
     if action.dropped() {
         return;
     }
     if let Err(e) = ep.send_raw(&f[..n]) {
-        log(&format!("reply {seq} not sent: {e:?}"));
+        log(true, &format!("reply {seq} not sent: {e:?}"));
+        return;
+    }
+    if let Some(r) = rec.borrow_mut().as_mut() {
+        r.frame(Dir::Out, seq, n as u64, reply_name(reply));
     }
     faults.after_reply();
 }

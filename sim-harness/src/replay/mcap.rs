@@ -13,7 +13,7 @@ use foxglove::schemas::{
 };
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
-use std::io::Cursor;
+use std::io::{Cursor, Seek, Write};
 use std::path::Path;
 
 /// The topics every replay file has, with their schemas (and, per replayed environment `i`,
@@ -53,7 +53,7 @@ fn nanos(tick: u32, dt: f32) -> u64 {
     (f64::from(tick) * f64::from(dt) * 1e9).round() as u64
 }
 
-fn stamp(ns: u64) -> Timestamp {
+pub(crate) fn stamp(ns: u64) -> Timestamp {
     Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
 }
 
@@ -181,19 +181,28 @@ fn reading_entity(trial: &Trial, upto: usize, time: Timestamp) -> SceneEntity {
     }
 }
 
-/// A typed MCAP writer over a buffer, one sequence number per channel.
-struct Out {
-    w: mcap::Writer<Cursor<Vec<u8>>>,
+/// A typed MCAP writer, one sequence number per channel (the replay's and the plant's
+/// flight recorder's).
+pub(crate) struct Out<W: Write + Seek> {
+    pub(crate) w: mcap::Writer<W>,
     seq: BTreeMap<u16, u32>,
 }
 
-impl Out {
-    fn channel(&mut self, topic: &str, schema: (&str, &str, &[u8]), encoding: &str) -> Result<u16, McapError> {
+impl<W: Write + Seek> Out<W> {
+    /// A writer of `opts` over `inner`.
+    pub(crate) fn new(inner: W, opts: mcap::WriteOptions) -> Result<Self, mcap::McapError> {
+        Ok(Self {
+            w: opts.create(inner)?,
+            seq: BTreeMap::new(),
+        })
+    }
+
+    pub(crate) fn channel(&mut self, topic: &str, schema: (&str, &str, &[u8]), encoding: &str) -> Result<u16, McapError> {
         let id = self.w.add_schema(schema.0, schema.1, schema.2)?;
         Ok(self.w.add_channel(id, topic, encoding, &BTreeMap::new())?)
     }
 
-    fn typed<T: Encode>(&mut self, topic: &str) -> Result<u16, McapError> {
+    pub(crate) fn typed<T: Encode>(&mut self, topic: &str) -> Result<u16, McapError> {
         let s = T::get_schema().ok_or_else(|| McapError::Encode(format!("{topic}: no schema")))?;
         self.channel(topic, (&s.name, &s.encoding, &s.data), &T::get_message_encoding())
     }
@@ -210,13 +219,13 @@ impl Out {
         Ok(self.w.write_to_known_channel(&header, data)?)
     }
 
-    fn message<T: Encode>(&mut self, channel: u16, ns: u64, msg: &T) -> Result<(), McapError> {
+    pub(crate) fn message<T: Encode>(&mut self, channel: u16, ns: u64, msg: &T) -> Result<(), McapError> {
         let mut buf = Vec::new();
         msg.encode(&mut buf).map_err(|e| McapError::Encode(e.to_string()))?;
         self.write(channel, ns, &buf)
     }
 
-    fn json(&mut self, channel: u16, ns: u64, value: &serde_json::Value) -> Result<(), McapError> {
+    pub(crate) fn json(&mut self, channel: u16, ns: u64, value: &serde_json::Value) -> Result<(), McapError> {
         let bytes = serde_json::to_vec(value).map_err(|e| McapError::Encode(e.to_string()))?;
         self.write(channel, ns, &bytes)
     }
@@ -228,10 +237,7 @@ impl Out {
 /// # Errors
 /// [`McapError`]: a record the writer refuses, or the file cannot be written.
 pub fn write_mcap(path: &Path, replay: &Recording, facts: &BTreeMap<String, String>) -> Result<(), McapError> {
-    let mut out = Out {
-        w: mcap::Writer::new(Cursor::new(Vec::new()))?,
-        seq: BTreeMap::new(),
-    };
+    let mut out = Out::new(Cursor::new(Vec::new()), mcap::WriteOptions::default())?;
     let scene = out.typed::<SceneUpdate>("/scene")?;
     let tf = out.typed::<FrameTransforms>("/tf")?;
     let readings = out.typed::<SceneUpdate>("/readings")?;

@@ -7,7 +7,7 @@
 //! held-out environments and the sensor noise of each trial are the run's own; every recorded
 //! trial's series is checked against the run's held-out series, bit for bit.
 
-mod mcap;
+pub(crate) mod mcap;
 pub mod storyboard;
 
 pub use mcap::{McapError, TOPICS, run_facts, write_mcap};

@@ -303,6 +303,30 @@ mod tests {
         }
     }
 
+    /// The variants docs/results.md reports load, resolve, and differ from their shipped case
+    /// only where their first comment line says (a spot check of the fields they change).
+    #[test]
+    fn the_variant_scenarios_load_and_resolve() {
+        let dir = assets_dir().join("scenarios").join("variants");
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let s = Scenario::load(&path).unwrap();
+            assert!(s.urdf_path().is_file(), "{}", path.display());
+            let shipped = Scenario::reference(s.case.factor);
+            assert_eq!(
+                (&s.sensor, &s.learning, &s.trial),
+                (&shipped.sensor, &shipped.learning, &shipped.trial),
+                "{}",
+                path.display()
+            );
+            names.push(s.case.name.clone());
+            s.resolve().unwrap();
+        }
+        names.sort();
+        assert_eq!(names, ["friction-wide", "gravity-close", "mass-15-45", "mass-small-cube"]);
+    }
+
     #[test]
     fn errors_name_file_field_and_value() {
         let dir = std::env::temp_dir().join(format!("cp-scn-{}", std::process::id()));
