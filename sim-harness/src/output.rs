@@ -217,10 +217,11 @@ fn remove_stale_temporaries(dir: &Path) {
             .and_then(|n| n.split(".tmp-").nth(1))
             .and_then(|rest| rest.split('.').next())
             .and_then(|p| p.parse::<u32>().ok());
-        if let Some(pid) = pid {
-            if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
-                let _ = fs::remove_file(e.path());
-            }
+        if let Some(pid) = pid
+            && pid != std::process::id()
+            && !Path::new(&format!("/proc/{pid}")).exists()
+        {
+            let _ = fs::remove_file(e.path());
         }
     }
 }

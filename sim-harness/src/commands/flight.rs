@@ -9,6 +9,7 @@ use causal_probe_link::LinkStats;
 use causal_probe_sim::link::flight::{FlightBatch, FlightRig, LinkBench};
 use causal_probe_sim::link::report::LinkReport;
 use causal_probe_sim::link::transport::{Address, Connector, LinkTiming};
+use causal_probe_sim::replay::trials::{Recorded, TrialLog};
 use causal_probe_sim::runner::{self, RunError};
 use causal_probe_sim::study::outputs::{run_title, write_outputs};
 use causal_probe_sim::study::seeds::{Start, run_seeds};
@@ -41,6 +42,10 @@ pub struct FlightArgs {
     /// Longest wait for the plant to (re)appear (s).
     #[arg(long, default_value_t = 10.0)]
     pub reconnect_s: f64,
+    /// Record every trial (seed, batch, environment, class and factor, outcome, faults, the
+    /// series read) to this MCAP file (docs/replay.md, "Recording a run").
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
 }
 
 /// Runs `flight`.
@@ -76,11 +81,18 @@ pub fn execute(args: &FlightArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let label = format!("{} {} over the link", s.scenario().case.name, s.scenario().learning.actions);
     let all: Vec<u64> = (0..args.seeds).collect();
+    let log = args.record.as_deref().map(TrialLog::create).transpose()?;
     let (results, plot) = run_seeds(&s, &all, &label, &Bars::default(), start, &args.out, |seed, on_iteration| {
         let t = Instant::now();
         let mut bench = LinkBench::new(&mut batch, &s, seed).map_err(RunError::Sim)?;
-        runner::learn_seed(&mut bench, &s, seed, on_iteration, t)
+        match &log {
+            Some(log) => runner::learn_seed(&mut Recorded::new(&mut bench, log, seed), &s, seed, on_iteration, t),
+            None => runner::learn_seed(&mut bench, &s, seed, on_iteration, t),
+        }
     })?;
+    if let Some(log) = log {
+        log.finish()?;
+    }
     print!("{}", report::seeds_table(s.scenario(), &results));
     let sc = s.scenario();
     write_outputs(sc, &results, &args.out, &run_title(sc, args.seeds), plot.as_ref())?;

@@ -56,6 +56,7 @@ failure_from!(
     causal_probe_sim::replay::ReplayError,
     causal_probe_sim::replay::McapError,
     causal_probe_sim::link::record::RecordError,
+    causal_probe_sim::replay::trials::TrialLogError,
 );
 
 impl From<&str> for Failure {

@@ -3,6 +3,7 @@
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
 use super::progress::Bars;
 use super::{Failure, every_seed_a_result};
+use causal_probe_sim::replay::trials::TrialLog;
 use causal_probe_sim::study::outputs::{run_title, write_outputs};
 use causal_probe_sim::study::seeds::{Start, run_seeds_here};
 use causal_probe_sim::{output, report};
@@ -28,6 +29,10 @@ pub struct RunArgs {
     /// seed) and run only the missing ones.
     #[arg(long)]
     pub resume: bool,
+    /// Record every trial (seed, batch, environment, class and factor, outcome, faults, the
+    /// series read) to this MCAP file (docs/replay.md, "Recording a run").
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
 }
 
 /// Runs `run`.
@@ -42,6 +47,7 @@ pub fn execute(args: &RunArgs) -> Result<(), Failure> {
         seeds,
         ref out,
         resume,
+        ref record,
     } = *args;
     let out: &Path = out;
     if seeds == 0 {
@@ -67,7 +73,11 @@ pub fn execute(args: &RunArgs) -> Result<(), Failure> {
     }
     let all: Vec<u64> = (0..seeds).collect();
     let label = format!("{} {}", s.scenario().case.name, s.scenario().learning.actions);
-    let (results, plot) = run_seeds_here(&s, &all, &label, &Bars::default(), start, out)?;
+    let log = record.as_deref().map(TrialLog::create).transpose()?;
+    let (results, plot) = run_seeds_here(&s, &all, &label, &Bars::default(), start, out, log.as_ref())?;
+    if let Some(log) = log {
+        log.finish()?;
+    }
     print!("{}", report::seeds_table(s.scenario(), &results));
     let title = run_title(s.scenario(), seeds);
     let written = write_outputs(s.scenario(), &results, out, &title, plot.as_ref())?;

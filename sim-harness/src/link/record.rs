@@ -136,7 +136,7 @@ impl LinkRecorder {
         let r = self.out.json(ch, now, &v).map_err(|e| e.to_string());
         self.keep(r);
         self.written += 1;
-        if self.written % FLUSH_EVERY == 0 {
+        if self.written.is_multiple_of(FLUSH_EVERY) {
             self.flush();
         }
     }

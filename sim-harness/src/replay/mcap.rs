@@ -150,6 +150,33 @@ fn entities(trial: &Trial, frame: &Frame, time: Timestamp) -> Vec<SceneEntity> {
     vec![fixed, arm, cube, target, contacts]
 }
 
+/// A frame per moving collider (`env_i/cube`, `env_i/arm_k`) in its environment's frame, so
+/// that a viewer without scene primitives (Rerun) shows the bodies moving as frames.
+fn body_frames(trial: &Trial, frame: &Frame, time: Timestamp) -> Vec<FrameTransform> {
+    let env = frame_of(trial);
+    let mut arm = 0;
+    let mut out = Vec::new();
+    for part in &frame.parts {
+        let name = match part.role {
+            Role::Cube => "cube".to_string(),
+            Role::Arm => {
+                arm += 1;
+                format!("arm_{}", arm - 1)
+            }
+            Role::Ground | Role::Rover => continue,
+        };
+        let Pose { position, orientation } = pose(&part.pose);
+        out.push(FrameTransform {
+            timestamp: Some(time),
+            parent_frame_id: env.clone(),
+            child_frame_id: format!("{env}/{name}"),
+            translation: position,
+            rotation: orientation,
+        });
+    }
+    out
+}
+
 /// The readings of one environment up to sample `upto` (inclusive), as a path and a point,
 /// coloured by the cluster the run put it in.
 fn reading_entity(trial: &Trial, upto: usize, time: Timestamp) -> SceneEntity {
@@ -280,6 +307,7 @@ pub fn write_mcap(path: &Path, replay: &Recording, facts: &BTreeMap<String, Stri
                     ..Quaternion::default()
                 }),
             });
+            transforms.transforms.extend(body_frames(t, frame, time));
             let j = serde_json::json!({
                 "tick": frame.tick,
                 "angles": frame.joints.angles,

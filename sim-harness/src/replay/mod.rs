@@ -9,6 +9,7 @@
 
 pub(crate) mod mcap;
 pub mod storyboard;
+pub mod trials;
 
 pub use mcap::{McapError, TOPICS, run_facts, write_mcap};
 
@@ -387,14 +388,14 @@ pub fn replay_source(src: &Source, indices: &[usize]) -> Result<Replayed, Replay
     let asset = load_asset(src.config.scenario()).map_err(|source| ReplayError::Learn { seed: src.seed, source })?;
     let replayed = replay_heldout(&src.config, &asset, src.seed, indices)?;
     let now = replayed.result.heldout.score.map(|s| s.reward);
-    if let (Some(stored), Some(now)) = (src.stored, now) {
-        if stored.to_bits() != now.to_bits() {
-            return Err(ReplayError::NotTheRun {
-                seed: src.seed,
-                stored,
-                now,
-            });
-        }
+    if let (Some(stored), Some(now)) = (src.stored, now)
+        && stored.to_bits() != now.to_bits()
+    {
+        return Err(ReplayError::NotTheRun {
+            seed: src.seed,
+            stored,
+            now,
+        });
     }
     Ok(replayed)
 }

@@ -166,10 +166,10 @@ pub(super) fn locate(text: &str, offset: usize) -> Option<(String, String)> {
             } else {
                 format!("{prefix}.{}", key.get_ref())
             };
-            if let DeValue::Table(inner) = value.get_ref() {
-                if let Some(found) = find(text, inner, offset, &field) {
-                    return Some(found);
-                }
+            if let DeValue::Table(inner) = value.get_ref()
+                && let Some(found) = find(text, inner, offset, &field)
+            {
+                return Some(found);
             }
             if key.span().contains(&offset) || value.span().contains(&offset) {
                 return Some((field, text.get(value.span()).unwrap_or("").trim().to_string()));

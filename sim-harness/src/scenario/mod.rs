@@ -153,10 +153,10 @@ pub fn assets_dir() -> PathBuf {
     if let Some(dir) = std::env::var_os("CAUSAL_PROBE_ASSETS").map(PathBuf::from) {
         return dir;
     }
-    if let Some(exe_dir) = std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf)) {
-        if let Some(found) = exe_dir.ancestors().map(|d| d.join("assets")).find(|d| holds_assets(d)) {
-            return found;
-        }
+    if let Some(exe_dir) = std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf))
+        && let Some(found) = exe_dir.ancestors().map(|d| d.join("assets")).find(|d| holds_assets(d))
+    {
+        return found;
     }
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("assets")
 }

@@ -64,14 +64,14 @@ impl Scenario {
         self.samples_check()?;
         self.sensor_check()?;
         let l = &self.learning;
-        if l.environments < 2 || l.environments > crate::ENVIRONMENTS || l.environments % 2 != 0 {
+        if l.environments < 2 || l.environments > crate::ENVIRONMENTS || !l.environments.is_multiple_of(2) {
             return Err(self.err(
                 "learning.environments",
                 l.environments,
                 rule(format!("must be even, in 2..={}", crate::ENVIRONMENTS)),
             ));
         }
-        if l.heldout_environments < 2 || l.heldout_environments > crate::HELDOUT || l.heldout_environments % 2 != 0 {
+        if l.heldout_environments < 2 || l.heldout_environments > crate::HELDOUT || !l.heldout_environments.is_multiple_of(2) {
             return Err(self.err(
                 "learning.heldout_environments",
                 l.heldout_environments,

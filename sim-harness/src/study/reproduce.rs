@@ -31,7 +31,7 @@ pub fn run(plan: &Plan, out: &Path, resume: bool, progress: &dyn Progress) -> Re
             output::prepare_dir(&sub)?;
             let start = Start::in_dir(&sub, &row.scenario, seeds, resume)?;
             let all: Vec<u64> = (0..seeds).collect();
-            let (results, plot) = run_seeds_here(&row.scenario, &all, &row.label, progress, start, &sub)?;
+            let (results, plot) = run_seeds_here(&row.scenario, &all, &row.label, progress, start, &sub, None)?;
             if let Some(why) = not_results(&results) {
                 incomplete.push(format!("{}: {why}", row.label));
             }

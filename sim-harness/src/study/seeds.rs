@@ -1,11 +1,15 @@
 //! Running a scenario's seeds with progress and a checkpoint after each.
 
 use super::best_plot::BestPlot;
+use crate::bench::SimBench;
 use crate::checkpoint;
+use crate::replay::trials::{Recorded, TrialLog};
 use crate::runner::{self, RunError, SeedResult};
 use crate::scenario::RunConfig;
 use causal_probe_core::learner::IterationRecord;
 use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
 
 /// Where a run of seeds reports its progress, in rollouts: a bar, log lines, or nothing.
 pub trait Progress {
@@ -97,7 +101,8 @@ impl Start {
 /// What a run of seeds gives: every seed's result, ascending, and the best one's figure data.
 pub type Ran = (Vec<SeedResult>, Option<BestPlot>);
 
-/// Runs the seeds of `wanted` (ascending) in this process into folder `dir`, as [`run_seeds`].
+/// Runs the seeds of `wanted` (ascending) in this process into folder `dir`, as [`run_seeds`],
+/// every trial also going to `record` when given.
 ///
 /// # Errors
 /// [`SeedsError::Asset`] for an unusable asset, else as [`run_seeds`].
@@ -108,10 +113,16 @@ pub fn run_seeds_here(
     progress: &dyn Progress,
     start: Start,
     dir: &Path,
+    record: Option<&TrialLog>,
 ) -> Result<Ran, SeedsError> {
     let asset = runner::load_asset(s.scenario()).map_err(SeedsError::Asset)?;
     run_seeds(s, wanted, label, progress, start, dir, |seed, on_iteration| {
-        runner::run_seed(s, &asset, seed, on_iteration)
+        let Some(log) = record else {
+            return runner::run_seed(s, &asset, seed, on_iteration);
+        };
+        let started = Instant::now();
+        let mut bench = SimBench::with_asset(s, Arc::clone(&asset), seed).map_err(RunError::Sim)?;
+        runner::learn_seed(&mut Recorded::new(&mut bench, log, seed), s, seed, on_iteration, started)
     })
 }
 

@@ -134,7 +134,7 @@ fn run_row(row: &Row, seeds: &[u64], sub: &Path, resume: bool, spec: ShardSpec, 
         BestPlot::remove(sub)?;
         Start::default()
     };
-    let (results, _) = run_seeds_here(&row.scenario, seeds, &row.label, progress, start, sub)?;
+    let (results, _) = run_seeds_here(&row.scenario, seeds, &row.label, progress, start, sub, None)?;
     let list: Vec<String> = results.iter().map(|r| r.seed.to_string()).collect();
     progress.note(&format!("{}: seeds {} in {}", row.label, list.join(", "), sub.display()));
     Ok(())
