@@ -6,6 +6,9 @@
 //! The seed is learned again from its scenario (the same seed gives the same bits), so the
 //! held-out environments and the sensor noise of each trial are the run's own; every recorded
 //! trial's series is checked against the run's held-out series, bit for bit.
+//!
+//! Beside it: `storyboard` (the same trials as a PNG of side and top views) and `trials` (the
+//! learning run's flight recorder, `run --record`).
 
 pub(crate) mod mcap;
 pub mod storyboard;
