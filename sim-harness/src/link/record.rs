@@ -5,11 +5,9 @@
 //! [`FLUSH_EVERY`] frames, so a plant that dies leaves a file that readers open up to its last
 //! flush (docs/hil.md, "The flight recorder").
 
-use crate::replay::mcap::{Out, stamp};
+use crate::replay::mcap::{FileOut, stamp};
 use causal_probe_link::protocol::{Reply, Request};
 use foxglove::schemas::{Log, log::Level};
-use std::fs::File;
-use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -65,13 +63,11 @@ pub enum Dir {
 
 /// The plant's flight recorder: one MCAP file, written as the plant serves.
 pub struct LinkRecorder {
-    out: Out<BufWriter<File>>,
+    file: FileOut,
     path: PathBuf,
     frames: u16,
     log: u16,
-    started: Instant,
     written: u64,
-    failed: Option<String>,
 }
 
 impl LinkRecorder {
@@ -84,69 +80,39 @@ impl LinkRecorder {
             path: path.to_path_buf(),
             why,
         };
-        let file = File::create(path).map_err(|e| err(e.to_string()))?;
-        let opts = mcap::WriteOptions::new().use_chunks(false);
-        let mut out = Out::new(BufWriter::new(file), opts).map_err(|e| err(e.to_string()))?;
-        let frames = out
-            .channel(
-                "/link/frames",
-                ("causal_probe.LinkFrame", "jsonschema", FRAME_SCHEMA.as_bytes()),
-                "json",
-            )
-            .map_err(|e| err(e.to_string()))?;
-        let log = out.typed::<Log>("/link/log").map_err(|e| err(e.to_string()))?;
+        let mut file = FileOut::create(path, mcap::WriteOptions::new().use_chunks(false), started).map_err(err)?;
+        let frames = file
+            .json_channel("/link/frames", "causal_probe.LinkFrame", FRAME_SCHEMA)
+            .map_err(err)?;
+        let log = file.typed::<Log>("/link/log").map_err(err)?;
         Ok(Self {
-            out,
+            file,
             path: path.to_path_buf(),
             frames,
             log,
-            started,
             written: 0,
-            failed: None,
         })
-    }
-
-    fn now(&self) -> u64 {
-        u64::try_from(self.started.elapsed().as_nanos()).unwrap_or(u64::MAX)
-    }
-
-    /// Keeps the first failure and stops writing (the plant goes on serving).
-    fn keep(&mut self, r: Result<(), String>) {
-        if let Err(e) = r {
-            self.failed.get_or_insert(e);
-        }
     }
 
     /// Puts everything recorded so far on disk (the plant calls it after each connection).
     pub fn flush(&mut self) {
-        if self.failed.is_none() {
-            let r = self.out.w.flush().map_err(|e| e.to_string());
-            self.keep(r);
-        }
+        self.file.flush();
     }
 
     /// Records a frame: its direction, sequence number, bytes on the wire and message name.
     pub fn frame(&mut self, dir: Dir, seq: u16, bytes: u64, kind: &str) {
-        if self.failed.is_some() {
-            return;
-        }
         let dir = if dir == Dir::In { "in" } else { "out" };
         let v = serde_json::json!({ "dir": dir, "seq": seq, "bytes": bytes, "kind": kind });
-        let (ch, now) = (self.frames, self.now());
-        let r = self.out.json(ch, now, &v).map_err(|e| e.to_string());
-        self.keep(r);
+        self.file.json(self.frames, &v);
         self.written += 1;
         if self.written.is_multiple_of(FLUSH_EVERY) {
-            self.flush();
+            self.file.flush();
         }
     }
 
     /// Records a line of the plant's log (`warning`: a fault injected or detected), and flushes.
     pub fn event(&mut self, warning: bool, text: &str) {
-        if self.failed.is_some() {
-            return;
-        }
-        let now = self.now();
+        let now = self.file.now();
         let msg = Log {
             timestamp: Some(stamp(now)),
             level: if warning { Level::Warning } else { Level::Info } as i32,
@@ -154,23 +120,16 @@ impl LinkRecorder {
             name: "plant".into(),
             ..Log::default()
         };
-        let ch = self.log;
-        let r = self.out.message(ch, now, &msg).map_err(|e| e.to_string());
-        self.keep(r);
-        self.flush();
+        self.file.message(self.log, now, &msg);
+        self.file.flush();
     }
 
     /// Finishes the file (its summary and footer).
     ///
     /// # Errors
     /// [`RecordError`]: the first write that failed, or the finish.
-    pub fn finish(mut self) -> Result<(), RecordError> {
-        let r = self.out.w.finish().map(|_| ()).map_err(|e| e.to_string());
-        self.keep(r);
-        let flushed = self.out.w.into_inner().flush().map_err(|e| e.to_string());
-        match self.failed.map_or(flushed, Err) {
-            Ok(()) => Ok(()),
-            Err(why) => Err(RecordError { path: self.path, why }),
-        }
+    pub fn finish(self) -> Result<(), RecordError> {
+        let path = self.path;
+        self.file.finish().map_err(|why| RecordError { path, why })
     }
 }

@@ -13,8 +13,10 @@ use foxglove::schemas::{
 };
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
-use std::io::{Cursor, Seek, Write};
+use std::fs::File;
+use std::io::{BufWriter, Cursor, Seek, Write};
 use std::path::Path;
+use std::time::Instant;
 
 /// The topics every replay file has, with their schemas (and, per replayed environment `i`,
 /// `/env_i/joints` and `/env_i/reading`, schemas `causal_probe.Joints` and `causal_probe.Reading`).
@@ -255,6 +257,84 @@ impl<W: Write + Seek> Out<W> {
     pub(crate) fn json(&mut self, channel: u16, ns: u64, value: &serde_json::Value) -> Result<(), McapError> {
         let bytes = serde_json::to_vec(value).map_err(|e| McapError::Encode(e.to_string()))?;
         self.write(channel, ns, &bytes)
+    }
+}
+
+/// An MCAP file written as it goes (the flight recorders'): times in nanoseconds since
+/// `started`; the first write that fails is kept and writing stops, so the caller goes on.
+pub(crate) struct FileOut {
+    out: Out<BufWriter<File>>,
+    started: Instant,
+    failed: Option<String>,
+}
+
+impl FileOut {
+    /// A new file at `path` with `opts`.
+    pub(crate) fn create(path: &Path, opts: mcap::WriteOptions, started: Instant) -> Result<Self, String> {
+        let file = File::create(path).map_err(|e| e.to_string())?;
+        let out = Out::new(BufWriter::new(file), opts).map_err(|e| e.to_string())?;
+        Ok(Self {
+            out,
+            started,
+            failed: None,
+        })
+    }
+
+    /// A JSON channel of `schema` (a JSON schema named `name`) on `topic`.
+    pub(crate) fn json_channel(&mut self, topic: &str, name: &str, schema: &str) -> Result<u16, String> {
+        self.out
+            .channel(topic, (name, "jsonschema", schema.as_bytes()), "json")
+            .map_err(|e| e.to_string())
+    }
+
+    /// A channel of a Foxglove schema on `topic`.
+    pub(crate) fn typed<T: Encode>(&mut self, topic: &str) -> Result<u16, String> {
+        self.out.typed::<T>(topic).map_err(|e| e.to_string())
+    }
+
+    /// Nanoseconds since `started`.
+    pub(crate) fn now(&self) -> u64 {
+        u64::try_from(self.started.elapsed().as_nanos()).unwrap_or(u64::MAX)
+    }
+
+    fn keep(&mut self, r: Result<(), McapError>) {
+        if let Err(e) = r {
+            self.failed.get_or_insert(e.to_string());
+        }
+    }
+
+    /// Writes `value` on `channel` now, unless an earlier write failed.
+    pub(crate) fn json(&mut self, channel: u16, value: &serde_json::Value) {
+        if self.failed.is_none() {
+            let r = self.out.json(channel, self.now(), value);
+            self.keep(r);
+        }
+    }
+
+    /// Writes `msg` on `channel` at `ns`, unless an earlier write failed.
+    pub(crate) fn message<T: Encode>(&mut self, channel: u16, ns: u64, msg: &T) {
+        if self.failed.is_none() {
+            let r = self.out.message(channel, ns, msg);
+            self.keep(r);
+        }
+    }
+
+    /// Puts everything written so far on disk.
+    pub(crate) fn flush(&mut self) {
+        if self.failed.is_none() {
+            let r = self.out.w.flush().map_err(McapError::from);
+            self.keep(r);
+        }
+    }
+
+    /// Finishes the file (its summary and footer): the first failure, if any.
+    pub(crate) fn finish(mut self) -> Result<(), String> {
+        if self.failed.is_none() {
+            let r = self.out.w.finish().map(|_| ()).map_err(McapError::from);
+            self.keep(r);
+        }
+        let flushed = self.out.w.into_inner().flush().map_err(|e| e.to_string());
+        self.failed.map_or(flushed, Err)
     }
 }
 

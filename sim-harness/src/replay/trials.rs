@@ -3,7 +3,7 @@
 //! knows them), how it ended, its faults and the series the learner read, as MCAP. It wraps any
 //! [`Bench`] ([`Recorded`]), so a run without `--record` runs the bare bench: nothing to pay.
 
-use super::mcap::Out;
+use super::mcap::FileOut;
 use crate::bench::Environment;
 use crate::inject::Injected;
 use crate::runner::Bench;
@@ -11,8 +11,6 @@ use causal_probe_core::batch::{Environments, TrialOutcome, TrialStatus};
 use causal_probe_core::hal::ErrorType;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
-use std::fs::File;
-use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -29,17 +27,11 @@ pub struct TrialLogError {
     pub why: String,
 }
 
-struct Inner {
-    out: Out<BufWriter<File>>,
-    channel: u16,
-    failed: Option<String>,
-}
-
 /// An MCAP file of trials, shared by the seeds of a run (they run one after another).
 pub struct TrialLog {
-    inner: Mutex<Inner>,
+    file: Mutex<FileOut>,
+    channel: u16,
     path: PathBuf,
-    started: Instant,
 }
 
 impl TrialLog {
@@ -52,31 +44,18 @@ impl TrialLog {
             path: path.to_path_buf(),
             why,
         };
-        let file = File::create(path).map_err(|e| err(e.to_string()))?;
-        let mut out = Out::new(BufWriter::new(file), mcap::WriteOptions::default()).map_err(|e| err(e.to_string()))?;
-        let channel = out
-            .channel("/trials", ("causal_probe.Trial", "jsonschema", TRIAL_SCHEMA.as_bytes()), "json")
-            .map_err(|e| err(e.to_string()))?;
+        let mut file = FileOut::create(path, mcap::WriteOptions::default(), Instant::now()).map_err(err)?;
+        let channel = file.json_channel("/trials", "causal_probe.Trial", TRIAL_SCHEMA).map_err(err)?;
         Ok(Self {
-            inner: Mutex::new(Inner {
-                out,
-                channel,
-                failed: None,
-            }),
+            file: Mutex::new(file),
+            channel,
             path: path.to_path_buf(),
-            started: Instant::now(),
         })
     }
 
     fn write(&self, value: &serde_json::Value) {
-        let now = u64::try_from(self.started.elapsed().as_nanos()).unwrap_or(u64::MAX);
-        let Ok(mut inner) = self.inner.lock() else { return };
-        if inner.failed.is_some() {
-            return;
-        }
-        let ch = inner.channel;
-        if let Err(e) = inner.out.json(ch, now, value) {
-            inner.failed = Some(e.to_string());
+        if let Ok(mut file) = self.file.lock() {
+            file.json(self.channel, value);
         }
     }
 
@@ -86,13 +65,16 @@ impl TrialLog {
     /// [`TrialLogError`]: the first write that failed, or the finish.
     pub fn finish(self) -> Result<(), TrialLogError> {
         let path = self.path;
-        let err = |why: String| TrialLogError { path: path.clone(), why };
-        let mut inner = self.inner.into_inner().map_err(|_| err("a seed panicked while writing".into()))?;
-        if let Some(why) = inner.failed {
-            return Err(err(why));
-        }
-        inner.out.w.finish().map_err(|e| err(e.to_string()))?;
-        inner.out.w.into_inner().flush().map_err(|e| err(e.to_string()))
+        let file = match self.file.into_inner() {
+            Ok(f) => f,
+            Err(_) => {
+                return Err(TrialLogError {
+                    path,
+                    why: "a seed panicked while writing".into(),
+                });
+            }
+        };
+        file.finish().map_err(|why| TrialLogError { path, why })
     }
 }
 
