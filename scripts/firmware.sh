@@ -58,7 +58,8 @@ echo "-- link faults at the plant: the run completes with the same results; the 
 faults_started=$(date +%s%N)
 timeout 900 "$bin" target "${tiny[@]}" --out "$out/faults" --timeout-s 800 \
   --reply-timeout-ms 200 \
-  --link-fault drop_reply=0.0005 --link-fault corrupt_reply=0.0005 --link-fault seed=7 2>"$out/faults.log" | tail -n 1
+  --link-fault drop_reply=0.0005 --link-fault corrupt_reply=0.0005 --link-fault seed=7 \
+  --record "$out/faults-link.mcap" 2>"$out/faults.log" | tail -n 1
 python3 scripts/same_results.py --except-faults "$out/run-tiny" "$out/faults"
 python3 - "$out/faults/target.json" <<'PY'
 import json, sys
@@ -68,6 +69,31 @@ print(f"plant injected {inj['dropped_replies']} dropped and {inj['corrupted_repl
       f"the firmware counted {fw['timeouts']} timeouts and {fw['corrupt']} corrupt frames")
 ok = inj["dropped_replies"] + inj["corrupted_replies"] > 0 and fw["timeouts"] == inj["dropped_replies"] and fw["corrupt"] == inj["corrupted_replies"]
 sys.exit(0 if ok else "the firmware's fault counts do not match the plant's injections")
+PY
+echo "-- the plant's flight recorder (target --record) holds every frame and fault it counted"
+python3 - "$out/faults/target.json" "$out/faults-link.mcap" <<'PY'
+import json, sys
+sys.path.insert(0, "scripts")
+import mcap_read
+s = json.load(open(sys.argv[1]))["seeds"][0]
+pl, inj = s["plant_link"], s["plant_injected"]
+got = {"frames_in": 0, "frames_out": 0, "bytes_in": 0, "bytes_out": 0, "resyncs": 0}
+faults, last = 0, 0
+for topic, _, t, m in mcap_read.read(sys.argv[2]):
+    assert t >= last, "time order"
+    last = t
+    if topic == "/link/frames":
+        d = "in" if m["dir"] == "in" else "out"
+        got["frames_" + d] += 1
+        got["bytes_" + d] += m["bytes"]
+    elif topic == "/link/log":
+        got["resyncs"] += m[1].startswith("handshake")
+        faults += m[1].startswith("injected:") and "(reply " in m[1]
+want = {k: pl[k] for k in got}
+print(f"recorded {got['frames_in']} frames in, {got['frames_out']} out, {got['resyncs']} handshakes, {faults} reply faults")
+injected = inj["dropped_replies"] + inj["corrupted_replies"] + inj["delayed_replies"]
+ok = got == want and faults == injected
+sys.exit(0 if ok else f"the recording {got}, {faults} faults differs from the plant's counts {want}, {injected} faults")
 PY
 
 echo "-- a board reset mid-run: the firmware resumes from its checkpoint, the same results"

@@ -291,6 +291,26 @@ pub fn learn_seed<B: Bench>(
     mut on_iteration: impl FnMut(&IterationRecord),
     started: Instant,
 ) -> Result<SeedResult, RunError> {
+    let each = |learner: &SimLearner| {
+        if let Some(r) = learner.history().last() {
+            on_iteration(r);
+        }
+    };
+    learn_seed_watched(bench, scenario, seed, each, started)
+}
+
+/// [`learn_seed`], calling `watch` with the learner after each iteration (its actions and
+/// rewards, its best) instead of with the iteration's record alone.
+///
+/// # Errors
+/// As [`learn_seed`].
+pub fn learn_seed_watched<B: Bench>(
+    bench: &mut B,
+    scenario: &RunConfig,
+    seed: u64,
+    mut watch: impl FnMut(&SimLearner),
+    started: Instant,
+) -> Result<SeedResult, RunError> {
     let options = scenario.learner();
     let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options).map_err(LearnerError::widen)?);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
@@ -307,9 +327,7 @@ pub fn learn_seed<B: Bench>(
             }
             Err(e) => return Err(e.into()),
         };
-        if let Some(r) = learner.history().last() {
-            on_iteration(r);
-        }
+        watch(&learner);
         if let Progress::Done(reason) = progress {
             break SeedStop::Finished(reason);
         }

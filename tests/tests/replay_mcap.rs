@@ -142,7 +142,7 @@ fn the_storyboard_has_a_side_and_a_top_view_at_each_instant_with_the_cubes_drawn
             }
         })
         .collect();
-    let r = Recording::new(&bench, push, trials);
+    let r = Recording::new(&bench, push, trials, replay::Pick::Final);
     let ticks = storyboard::instants(&r);
     assert_eq!(ticks.len(), r.segments + 2, "the start, each segment's end, the trial's end");
     let (pixels, (w, h)) = storyboard::pixels(&r, "test").unwrap();

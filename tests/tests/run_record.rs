@@ -2,7 +2,7 @@
 //! held-out trials too, with the series it read, to an MCAP file; and recording changes no
 //! result (a run without it runs the bare bench).
 use causal_probe_sim::bench::SimBench;
-use causal_probe_sim::replay::trials::{Recorded, TrialLog};
+use causal_probe_sim::replay::trials::{self, TrialLog};
 use causal_probe_sim::runner;
 use causal_probe_sim::scenario::Factor;
 use causal_probe_tests::scenario;
@@ -25,7 +25,7 @@ fn a_recorded_run_has_every_trial_and_the_results_of_a_run_without() {
     let file = std::env::temp_dir().join(format!("cp-run-record-{}.mcap", std::process::id()));
     let log = TrialLog::create(&file).unwrap();
     let mut bench = SimBench::with_asset(&config, Arc::clone(&asset), 7).unwrap();
-    let recorded = runner::learn_seed(&mut Recorded::new(&mut bench, &log, 7), &config, 7, |_| {}, Instant::now()).unwrap();
+    let recorded = runner::learn_seed(&mut trials::recorded(&mut bench, &log, 7), &config, 7, |_| {}, Instant::now()).unwrap();
     log.finish().unwrap();
     assert_eq!(recorded.history, plain.history);
     assert_eq!(recorded.final_best, plain.final_best);

@@ -9,7 +9,7 @@ use causal_probe_link::LinkStats;
 use causal_probe_sim::link::flight::{FlightBatch, FlightRig, LinkBench};
 use causal_probe_sim::link::report::LinkReport;
 use causal_probe_sim::link::transport::{Address, Connector, LinkTiming};
-use causal_probe_sim::replay::trials::{Recorded, TrialLog};
+use causal_probe_sim::replay::trials::{self, TrialLog};
 use causal_probe_sim::runner::{self, RunError};
 use causal_probe_sim::study::outputs::{run_title, write_outputs};
 use causal_probe_sim::study::seeds::{Start, run_seeds};
@@ -86,7 +86,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), Failure> {
         let t = Instant::now();
         let mut bench = LinkBench::new(&mut batch, &s, seed).map_err(RunError::Sim)?;
         match &log {
-            Some(log) => runner::learn_seed(&mut Recorded::new(&mut bench, log, seed), &s, seed, on_iteration, t),
+            Some(log) => runner::learn_seed(&mut trials::recorded(&mut bench, log, seed), &s, seed, on_iteration, t),
             None => runner::learn_seed(&mut bench, &s, seed, on_iteration, t),
         }
     })?;

@@ -8,12 +8,14 @@ use super::{Failure, every_seed_a_result};
 use causal_probe_link::session::{Budget, Cost};
 use causal_probe_sim::link::faults::LinkFaultsConfig;
 use causal_probe_sim::link::firmware::{self, TargetOptions, TargetSeed};
+use causal_probe_sim::link::record::LinkRecorder;
 use causal_probe_sim::study::outputs::{run_title, write_outputs};
 use causal_probe_sim::study::seeds::{Start, run_seeds};
 use causal_probe_sim::{output, report, runner};
 use serde_json::json;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 /// QEMU's `-icount shift` the emulator runs with: an instruction takes 2^0 ns of virtual time.
 const ICOUNT_SHIFT: u32 = 0;
@@ -53,6 +55,10 @@ pub struct TargetArgs {
     /// `-icount` runs slower than the wall clock): the tick deadline.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u16).range(1..))]
     pub reply_timeout_ms: u16,
+    /// Record the plant's side of every seed's link to this MCAP file (every frame, the faults
+    /// injected and detected, the handshakes), as `plant --record`.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }
 
 /// Runs `target`.
@@ -84,6 +90,12 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
         reset_after,
         checkpoint_every: args.checkpoint_every,
         reply_timeout_ms: args.reply_timeout_ms,
+        record: args
+            .record
+            .as_deref()
+            .map(|p| LinkRecorder::create(p, Instant::now()))
+            .transpose()?
+            .map(|r| Arc::new(Mutex::new(r))),
     };
     let asset = runner::load_asset(s.scenario()).map_err(|e| e.to_string())?;
     println!(
@@ -104,6 +116,9 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
         sessions.push(t);
         Ok(result)
     })?;
+    if let Some(r) = opts.record.and_then(|r| Arc::into_inner(r)?.into_inner().ok()) {
+        r.finish()?;
+    }
     print!("{}", report::seeds_table(s.scenario(), &results));
     for t in &sessions {
         println!("{}", summary(t));

@@ -5,6 +5,7 @@
 
 use super::faults::{LinkFaults, LinkFaultsConfig};
 use super::plant::{SimPlant, serve_connection};
+use super::record::LinkRecorder;
 use super::transport::Stream;
 use crate::bench::Environment;
 use crate::runner::{HeldOut, RunError, SeedResult, SeedStop};
@@ -20,8 +21,8 @@ use causal_probe_link::session::{Budget, Record, SESSION_VERSION, SessionConfig}
 use std::os::unix::net::UnixListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// How to run the firmware.
@@ -44,6 +45,8 @@ pub struct TargetOptions {
     pub checkpoint_every: u32,
     /// The firmware's longest wait for a byte of the link (ms of the board's clock).
     pub reply_timeout_ms: u16,
+    /// The plant's flight recorder, shared by the seeds' sessions (`target --record`).
+    pub record: Option<Arc<Mutex<LinkRecorder>>>,
 }
 
 /// What one seed on the target gave beyond its result.
@@ -156,6 +159,7 @@ pub fn run_seed(
         scenario.clone(),
         Arc::clone(asset),
         opts.link_faults.clone(),
+        opts.record.clone(),
         Arc::clone(&stop),
     );
     let outcome = drive_qemu(opts, &dir, &socket, started);
@@ -188,6 +192,7 @@ fn spawn_plant(
     config: RunConfig,
     asset: Arc<ArmAsset>,
     faults: LinkFaultsConfig,
+    record: Option<Arc<Mutex<LinkRecorder>>>,
     stop: Arc<AtomicBool>,
 ) -> std::thread::JoinHandle<PlantLog> {
     std::thread::spawn(move || {
@@ -199,7 +204,12 @@ fn spawn_plant(
             if stop.load(Ordering::Acquire) {
                 break;
             }
-            let st = serve_connection(Stream::Unix(s), &mut plant, &mut faults, started, None);
+            let mut recorder = record.as_ref().and_then(|r| r.lock().ok());
+            let st = serve_connection(Stream::Unix(s), &mut plant, &mut faults, started, recorder.as_deref_mut());
+            if let Some(r) = recorder.as_mut() {
+                r.flush();
+            }
+            drop(recorder);
             eprintln!(
                 "plant: [{:.3} s] the firmware's connection closed: {} trials so far, {} frames in, {} out",
                 started.elapsed().as_secs_f64(),

@@ -70,6 +70,12 @@ pub struct LinkRecorder {
     written: u64,
 }
 
+impl std::fmt::Debug for LinkRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LinkRecorder").field("path", &self.path).finish_non_exhaustive()
+    }
+}
+
 impl LinkRecorder {
     /// A new recording at `path`, its times counted from `started`.
     ///

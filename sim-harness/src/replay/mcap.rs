@@ -3,7 +3,7 @@
 //! sensor readings as JSON, and the run's facts as an MCAP metadata record (docs/replay.md).
 //! Log times are the trial's simulated time, so the same replay gives the same bytes.
 
-use super::{Frame, Recording, Replayed, Trial};
+use super::{Frame, Pick, Recording, Replayed, Trial};
 use crate::output::{self, OutputError};
 use crate::world::{Part, Placement, Role, Shape};
 use foxglove::Encode;
@@ -427,13 +427,38 @@ pub fn write_mcap(path: &Path, replay: &Recording, facts: &BTreeMap<String, Stri
     Ok(())
 }
 
-/// A replay's facts for the metadata record: the seed, the action, the held-out score and each
-/// replayed environment's class, factor value and cluster.
+/// A replay's facts for the metadata record: the seed, the action (which one, and its score in
+/// its iteration when it is a learning action), the held-out score and each replayed
+/// environment's class, factor value and cluster.
 pub fn run_facts(replay: &Replayed) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     let r = &replay.result;
     m.insert("seed".into(), r.seed.to_string());
     m.insert("action".into(), format!("{:?}", replay.recording.action.steps));
+    match replay.recording.pick {
+        Pick::Final => {
+            m.insert("pick".into(), "final action, held-out environments".into());
+        }
+        Pick::Learning {
+            iteration,
+            action,
+            reward,
+            best,
+        } => {
+            m.insert(
+                "pick".into(),
+                format!("iteration {iteration} action {action}, its learning environments"),
+            );
+            m.insert("iteration".into(), iteration.to_string());
+            m.insert("action_index".into(), action.to_string());
+            m.insert("action_reward".into(), reward.to_string());
+            m.insert("iteration_best".into(), best.is_some().to_string());
+            if let Some(s) = best {
+                m.insert("action_f1".into(), s.f1.map_or("none".into(), |f| f.to_string()));
+                m.insert("action_silhouette".into(), s.silhouette.to_string());
+            }
+        }
+    }
     if let Some(s) = r.heldout.score {
         m.insert("heldout_reward".into(), s.reward.to_string());
         m.insert("heldout_f1".into(), s.f1.map_or("none".into(), |f| f.to_string()));

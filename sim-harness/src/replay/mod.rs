@@ -1,30 +1,35 @@
-//! Replay: a seed's final action re-simulated, deterministically, in chosen held-out
-//! environments with every control tick recorded (each collider's pose, the joints, the
-//! commands and torques, the end-effector target, the arm-cube contacts, the sensor's
-//! readings), and written as an MCAP file of Foxglove's well-known schemas (`mcap.rs`).
+//! Replay: a seed's action re-simulated, deterministically, with every control tick recorded
+//! (each collider's pose, the joints, the commands and torques, the end-effector target, the
+//! arm-cube contacts, the sensor's readings), and written as an MCAP file of Foxglove's
+//! well-known schemas (`mcap.rs`). The action is the final one in chosen held-out environments,
+//! or any iteration's action in the environments the learner scored it on (`learning.rs`).
 //!
 //! The seed is learned again from its scenario (the same seed gives the same bits), so the
-//! held-out environments and the sensor noise of each trial are the run's own; every recorded
-//! trial's series is checked against the run's held-out series, bit for bit.
+//! environments and the sensor noise of each trial are the run's own; every recorded trial's
+//! series is checked against the one the run got, bit for bit.
 //!
 //! Beside it: `storyboard` (the same trials as a PNG of side and top views) and `trials` (the
 //! learning run's flight recorder, `run --record`).
 
+mod learning;
 pub(crate) mod mcap;
+mod recorder;
 pub mod storyboard;
 pub mod trials;
 
+pub use learning::replay_learning;
 pub use mcap::{McapError, TOPICS, run_facts, write_mcap};
+pub use recorder::{Recorder, record};
 
 use crate::bench::{Environment, SimBench};
 use crate::report;
 use crate::runner::{RunError, SeedResult, learn_seed, load_asset};
 use crate::scenario::{RunConfig, case_file};
-use crate::world::{ArmAsset, Part, SimError, World};
+use crate::world::{ArmAsset, Part, SimError};
 use crate::{HELDOUT_BATCH, SimAction, SimSeries};
-use causal_probe_core::arm::{ArmModel, JointAngles};
-use causal_probe_core::fault::FaultCounts;
-use causal_probe_core::hal::{self, ControlClock, JointServos, JointState, ObjectSensor, TrialSetup};
+use causal_probe_core::arm::JointAngles;
+use causal_probe_core::hal::JointState;
+use causal_probe_core::score::Score;
 use causal_probe_core::trial::TrialError;
 use std::path::Path;
 use std::sync::Arc;
@@ -53,13 +58,51 @@ pub enum ReplayError {
     /// The scenario injects faults: the replay would not see the run's trials.
     #[error("the scenario injects faults ([faults] or --fault): a replay simulates without them, so it would not show the run's trials")]
     Faults,
-    /// An environment index outside the held-out set.
-    #[error("held-out environment {index} does not exist: the seed scored {count} (0..{count})")]
+    /// An environment index outside the action's environments.
+    #[error("environment {index} does not exist: the action ran in {count} (0..{count})")]
     NoSuchEnvironment {
         /// The index asked for.
         index: usize,
-        /// Held-out environments the seed scored.
+        /// Environments the action ran in.
         count: usize,
+    },
+    /// The seed's learning ended before the iteration asked for.
+    #[error("iteration {iteration} does not exist: the seed ran {ran} (1..={ran})")]
+    NoSuchIteration {
+        /// The iteration asked for.
+        iteration: u32,
+        /// Iterations the seed ran.
+        ran: usize,
+    },
+    /// An action index beyond the iteration's actions.
+    #[error("iteration {iteration} has no action {action}: it ran {count} (0..{count})")]
+    NoSuchAction {
+        /// The iteration.
+        iteration: u32,
+        /// The index asked for.
+        action: usize,
+        /// Actions of the iteration.
+        count: usize,
+    },
+    /// The iteration scored no action, so it has no best to replay.
+    #[error("iteration {iteration} scored no action (every one failed): name one with --action")]
+    NothingScored {
+        /// The iteration.
+        iteration: u32,
+    },
+    /// The learner holds an action no batch of its iteration ran (a fault of this program).
+    #[error("action {action} of iteration {iteration} was not run in any batch of it")]
+    NotScored {
+        /// The iteration.
+        iteration: u32,
+        /// The action.
+        action: usize,
+    },
+    /// The chosen environment's trial failed in the run: there is no series to match.
+    #[error("environment {index}: its trial failed in the run, so a replay cannot be checked against it")]
+    FailedTrial {
+        /// Which environment.
+        index: usize,
     },
     /// Some held-out trials failed, so the held-out environments cannot be matched to their
     /// trials one for one.
@@ -71,7 +114,7 @@ pub enum ReplayError {
         count: usize,
     },
     /// A replayed trial failed.
-    #[error("held-out environment {index}: the replayed trial failed: {error}")]
+    #[error("environment {index}: the replayed trial failed: {error}")]
     Trial {
         /// Which environment.
         index: usize,
@@ -99,7 +142,7 @@ pub enum ReplayError {
         now: f32,
     },
     /// A replayed trial's series differs from the run's: the replay is not the run.
-    #[error("held-out environment {index}: the replayed series differs from the run's at sample {sample}")]
+    #[error("environment {index}: the replayed series differs from the run's at sample {sample}")]
     Diverged {
         /// Which environment.
         index: usize,
@@ -132,11 +175,13 @@ pub struct Frame {
 /// One replayed trial.
 #[derive(Clone, Debug)]
 pub struct Trial {
-    /// The held-out environment's index in the seed's held-out set.
+    /// The environment's index among the action's (the seed's held-out set, or the batch the
+    /// learner scored the action on).
     pub index: usize,
     /// The environment.
     pub environment: Environment,
-    /// The cluster the run's held-out scoring put it in (read as a class: 1 is class 1).
+    /// The cluster the run's held-out scoring put it in (read as a class: 1 is class 1); none
+    /// for a learning trial (the learner keeps no labels of its batches).
     pub label: Option<u8>,
     /// Every tick, from the start pose on.
     pub frames: Vec<Frame>,
@@ -153,11 +198,31 @@ pub struct Replayed {
     pub recording: Recording,
 }
 
+/// Which of a seed's actions a recording is of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pick {
+    /// The final action (the last iteration's best), in held-out environments.
+    Final,
+    /// An action the learner scored, in the environments of its batch.
+    Learning {
+        /// The iteration, from 1.
+        iteration: u32,
+        /// The action's place in the iteration, from 0 (the order the CEM drew them).
+        action: usize,
+        /// Its reward at the end of the iteration (the mean of both scores if re-scored).
+        reward: f32,
+        /// Its score, when it is the iteration's best.
+        best: Option<Score>,
+    },
+}
+
 /// Recorded trials of one action, with the timing of its trials.
 #[derive(Clone, Debug)]
 pub struct Recording {
     /// The action.
     pub action: SimAction,
+    /// Which action of the seed it is.
+    pub pick: Pick,
     /// The trials.
     pub trials: Vec<Trial>,
     /// Control period (s).
@@ -168,99 +233,6 @@ pub struct Recording {
     pub segment_ticks: u32,
     /// Segments of the action.
     pub segments: usize,
-}
-
-/// A world that records a [`Frame`] at the trial's start and after every tick (a rig the
-/// core's executor drives like any other).
-pub struct Recorder {
-    world: World,
-    arm: ArmModel,
-    frames: Vec<Frame>,
-}
-
-impl Recorder {
-    /// Records the trials run on `world`.
-    pub fn new(world: World) -> Self {
-        Self {
-            arm: world.arm(),
-            world,
-            frames: Vec::new(),
-        }
-    }
-
-    /// The frames of the latest trial, from its start pose on.
-    pub fn frames(&self) -> &[Frame] {
-        &self.frames
-    }
-
-    fn snapshot(&mut self) -> Result<(), SimError> {
-        let command = self.world.commanded();
-        let frame = Frame {
-            tick: self.world.tick(),
-            parts: self.world.parts()?,
-            joints: self.world.joint_state()?,
-            command,
-            torque: self.world.last_torque,
-            target: self.arm.forward(&command).into(),
-            effector: self.world.effector_position()?,
-            contacts: self.world.arm_contacts()?,
-        };
-        self.frames.push(frame);
-        Ok(())
-    }
-}
-
-impl hal::ErrorType for Recorder {
-    type Error = SimError;
-}
-
-impl TrialSetup for Recorder {
-    fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), SimError> {
-        self.world.start_trial(arm_angles)?;
-        self.frames.clear();
-        self.snapshot()
-    }
-}
-
-impl JointServos for Recorder {
-    fn joint_state(&mut self) -> Result<JointState, SimError> {
-        self.world.joint_state()
-    }
-
-    fn command_angles(&mut self, angles: &JointAngles) -> Result<(), SimError> {
-        self.world.command_angles(angles)
-    }
-}
-
-impl ControlClock for Recorder {
-    fn wait_tick(&mut self) -> Result<(), SimError> {
-        self.world.wait_tick()?;
-        self.snapshot()
-    }
-
-    fn last_period(&mut self) -> Option<f32> {
-        self.world.last_period()
-    }
-}
-
-impl ObjectSensor for Recorder {
-    fn object_position(&mut self) -> Result<[f32; 3], SimError> {
-        self.world.object_position()
-    }
-}
-
-/// Runs `action` in `env` with the noise of rollout number `run`, recording every tick.
-///
-/// # Errors
-/// The core's [`TrialError`] around the world's [`SimError`].
-pub fn record(bench: &SimBench, env: &Environment, action: &SimAction, run: u64) -> Result<(Vec<Frame>, SimSeries), TrialError<SimError>> {
-    let mut rig = Recorder::new(World::new(bench.spec().clone(), env.params));
-    let mut series = SimSeries::default();
-    let mut faults = FaultCounts::ZERO;
-    bench
-        .executor()
-        .run_trial(&mut rig, action, &SimBench::noise(env, run), &mut series, &mut faults)?;
-    Ok((rig.frames, series))
 }
 
 /// Learns `seed` of `config` again and replays its final action in the held-out environments
@@ -304,7 +276,7 @@ pub fn replay_heldout(config: &RunConfig, asset: &Arc<ArmAsset>, seed: u64, indi
             .ok_or(ReplayError::NoSuchEnvironment { index, count: h.count })?;
         let run = first_run + (index / HELDOUT_BATCH) as u64;
         let (frames, series) = record(&bench, &environment, &action, run).map_err(|error| ReplayError::Trial { index, error })?;
-        if let Some(sample) = first_difference(&series, &h.series[index]) {
+        if let Some(sample) = first_difference(series.samples(), h.series[index].samples()) {
             return Err(ReplayError::Diverged { index, sample });
         }
         trials.push(Trial {
@@ -317,16 +289,17 @@ pub fn replay_heldout(config: &RunConfig, asset: &Arc<ArmAsset>, seed: u64, indi
     }
     Ok(Replayed {
         result,
-        recording: Recording::new(&bench, action, trials),
+        recording: Recording::new(&bench, action, trials, Pick::Final),
     })
 }
 
 impl Recording {
-    /// Trials of `action` recorded on `bench`, with its plan's timing.
-    pub fn new(bench: &SimBench, action: SimAction, trials: Vec<Trial>) -> Self {
+    /// Trials of `action` (which one: `pick`) recorded on `bench`, with its plan's timing.
+    pub fn new(bench: &SimBench, action: SimAction, trials: Vec<Trial>, pick: Pick) -> Self {
         let plan = bench.plan();
         Self {
             action,
+            pick,
             trials,
             dt: plan.dt,
             sample_every: plan.sample_every,
@@ -383,13 +356,35 @@ pub fn source(path: &Path, seed: Option<u64>) -> Result<Source, ReplayError> {
     })
 }
 
-/// [`replay_heldout`] of a [`Source`], checked against the held-out R its file holds.
+/// Which action to replay, and where.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Choice {
+    /// The final action in these held-out environments.
+    Final(Vec<usize>),
+    /// Action `action` of `iteration` (default: its best) in these environments of its batch
+    /// (default: all).
+    Learning {
+        /// The iteration, from 1.
+        iteration: u32,
+        /// The action's place in it, from 0.
+        action: Option<usize>,
+        /// Environments of its batch.
+        envs: Option<Vec<usize>>,
+    },
+}
+
+/// The replay of `choice` from a [`Source`], checked against the held-out R its file holds.
 ///
 /// # Errors
 /// [`ReplayError`], and [`ReplayError::NotTheRun`] when the seed learned again scores otherwise.
-pub fn replay_source(src: &Source, indices: &[usize]) -> Result<Replayed, ReplayError> {
+pub fn replay_source(src: &Source, choice: &Choice) -> Result<Replayed, ReplayError> {
     let asset = load_asset(src.config.scenario()).map_err(|source| ReplayError::Learn { seed: src.seed, source })?;
-    let replayed = replay_heldout(&src.config, &asset, src.seed, indices)?;
+    let replayed = match choice {
+        Choice::Final(indices) => replay_heldout(&src.config, &asset, src.seed, indices)?,
+        Choice::Learning { iteration, action, envs } => {
+            replay_learning(&src.config, &asset, src.seed, *iteration, *action, envs.as_deref())?
+        }
+    };
     let now = replayed.result.heldout.score.map(|s| s.reward);
     if let (Some(stored), Some(now)) = (src.stored, now)
         && stored.to_bits() != now.to_bits()
@@ -404,8 +399,7 @@ pub fn replay_source(src: &Source, indices: &[usize]) -> Result<Replayed, Replay
 }
 
 /// The first sample where two series differ in any bit (or in length).
-fn first_difference(a: &SimSeries, b: &SimSeries) -> Option<usize> {
-    let (a, b) = (a.samples(), b.samples());
+fn first_difference(a: &[[f32; 3]], b: &[[f32; 3]]) -> Option<usize> {
     let bits = |s: &[f32; 3]| s.map(f32::to_bits);
     a.iter()
         .zip(b)
@@ -413,8 +407,8 @@ fn first_difference(a: &SimSeries, b: &SimSeries) -> Option<usize> {
         .or((a.len() != b.len()).then_some(a.len().min(b.len())))
 }
 
-/// The default held-out environments to replay: the first `per_class` of each class in the
-/// first batch of `count` held-out environments (each batch's first half is class 0).
+/// The first `per_class` environments of each class in the first batch of `count`
+/// environments (each batch's first half is class 0, held-out or learning).
 pub fn first_of_each_class(count: usize, per_class: usize) -> Vec<usize> {
     let batch = count.min(HELDOUT_BATCH);
     let half = batch / 2;

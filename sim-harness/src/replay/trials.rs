@@ -1,7 +1,8 @@
 //! The learning run's flight recorder (`run --record FILE`, `flight --record FILE`): every trial
 //! the learner asked for, with its seed, batch, environment (class and factor, where the bench
 //! knows them), how it ended, its faults and the series the learner read, as MCAP. It wraps any
-//! [`Bench`] ([`Recorded`]), so a run without `--record` runs the bare bench: nothing to pay.
+//! [`Bench`] ([`recorded`], an [`Observed`] bench), so a run without `--record` runs the bare
+//! bench: nothing to pay.
 
 use super::mcap::FileOut;
 use crate::bench::Environment;
@@ -78,24 +79,57 @@ impl TrialLog {
     }
 }
 
-/// A bench whose every trial goes to a [`TrialLog`] as well.
-pub struct Recorded<'a, B> {
+/// One batch as the bench ran it: what an [`Observed`] bench's hook is shown.
+pub struct Seen<'s> {
+    /// The seed's batches so far, this one included (one per scored action).
+    pub batch: u64,
+    /// The action's displacement vectors.
+    pub steps: &'s [[f32; 3]],
+    /// The batch's environments, as the bench knows them.
+    pub environments: &'s [Environment],
+    /// Each trial's samples (meaningful where its outcome is `Ok`).
+    pub series: &'s [&'s [[f32; 3]]],
+    /// Each trial's true class, where known.
+    pub classes: &'s [Option<u8>],
+    /// Each trial's outcome.
+    pub outcomes: &'s [TrialOutcome],
+}
+
+/// A bench that shows every batch it runs to a hook, after running it (the flight recorder's
+/// and the replay's view of a learning run); without one the bare bench runs.
+pub struct Observed<'a, B, F> {
     inner: &'a mut B,
-    log: &'a TrialLog,
-    seed: u64,
+    hook: F,
     batch: u64,
 }
 
-impl<'a, B> Recorded<'a, B> {
-    /// Records the trials `inner` runs for `seed`.
-    pub fn new(inner: &'a mut B, log: &'a TrialLog, seed: u64) -> Self {
-        Self {
-            inner,
-            log,
-            seed,
-            batch: 0,
-        }
+impl<'a, B: Bench, F: FnMut(&B, &Seen<'_>)> Observed<'a, B, F> {
+    /// Shows `hook` the batches `inner` runs, with `inner` as it is after each.
+    pub fn new(inner: &'a mut B, hook: F) -> Self {
+        Self { inner, hook, batch: 0 }
     }
+}
+
+/// `inner`, every trial of which goes to `log` as well, for `seed`.
+pub fn recorded<'a, B: Bench>(inner: &'a mut B, log: &'a TrialLog, seed: u64) -> Observed<'a, B, impl FnMut(&B, &Seen<'_>) + 'a> {
+    Observed::new(inner, move |_: &B, seen: &Seen<'_>| {
+        let parts = seen.series.iter().zip(seen.classes).zip(seen.outcomes).enumerate();
+        for (i, ((s, c), o)) in parts {
+            let good = o.status == TrialStatus::Ok;
+            let v = serde_json::json!({
+                "seed": seed,
+                "batch": seen.batch,
+                "environment": i,
+                "class": c,
+                "factor": seen.environments.get(i).map(|e| e.factor),
+                "status": status(o.status),
+                "faults": o.faults,
+                "action": seen.steps,
+                "series": if good { s } else { &[][..] },
+            });
+            log.write(&v);
+        }
+    })
 }
 
 fn status(s: TrialStatus) -> String {
@@ -106,11 +140,11 @@ fn status(s: TrialStatus) -> String {
     }
 }
 
-impl<B: ErrorType> ErrorType for Recorded<'_, B> {
+impl<B: ErrorType, F> ErrorType for Observed<'_, B, F> {
     type Error = B::Error;
 }
 
-impl<B: Bench> Environments for Recorded<'_, B> {
+impl<B: Bench, F: FnMut(&B, &Seen<'_>)> Environments for Observed<'_, B, F> {
     fn draw(&mut self, count: usize) -> Result<(), Self::Error> {
         self.inner.draw(count)
     }
@@ -124,27 +158,21 @@ impl<B: Bench> Environments for Recorded<'_, B> {
     ) -> Result<(), Self::Error> {
         let r = self.inner.run(action, series, classes, outcomes);
         self.batch += 1;
-        let envs: &[Environment] = self.inner.environments();
-        for (i, ((s, c), o)) in series.iter().zip(classes.iter()).zip(outcomes.iter()).enumerate() {
-            let good = o.status == TrialStatus::Ok;
-            let v = serde_json::json!({
-                "seed": self.seed,
-                "batch": self.batch,
-                "environment": i,
-                "class": c,
-                "factor": envs.get(i).map(|e| e.factor),
-                "status": status(o.status),
-                "faults": o.faults,
-                "action": action.steps.as_slice(),
-                "series": if good { s.samples() } else { &[] },
-            });
-            self.log.write(&v);
-        }
+        let samples: Vec<&[[f32; 3]]> = series.iter().map(Series::samples).collect();
+        let seen = Seen {
+            batch: self.batch,
+            steps: action.steps.as_slice(),
+            environments: self.inner.environments(),
+            series: &samples,
+            classes,
+            outcomes,
+        };
+        (self.hook)(self.inner, &seen);
         r
     }
 }
 
-impl<B: Bench> Bench for Recorded<'_, B> {
+impl<B: Bench, F: FnMut(&B, &Seen<'_>)> Bench for Observed<'_, B, F> {
     fn environments(&self) -> &[Environment] {
         self.inner.environments()
     }

@@ -3,7 +3,7 @@
 use super::best_plot::BestPlot;
 use crate::bench::SimBench;
 use crate::checkpoint;
-use crate::replay::trials::{Recorded, TrialLog};
+use crate::replay::trials::{self, TrialLog};
 use crate::runner::{self, RunError, SeedResult};
 use crate::scenario::RunConfig;
 use causal_probe_core::learner::IterationRecord;
@@ -122,7 +122,7 @@ pub fn run_seeds_here(
         };
         let started = Instant::now();
         let mut bench = SimBench::with_asset(s, Arc::clone(&asset), seed).map_err(RunError::Sim)?;
-        runner::learn_seed(&mut Recorded::new(&mut bench, log, seed), s, seed, on_iteration, started)
+        runner::learn_seed(&mut trials::recorded(&mut bench, log, seed), s, seed, on_iteration, started)
     })
 }
 
