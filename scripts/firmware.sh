@@ -4,8 +4,9 @@
 # core/firmware/limits.txt, then runs the learner on the board under qemu-system-arm against the
 # simulated plant over the emulated UART and requires the results of `causal-probe run` with the
 # same flags, bit for bit: once clean, once with link faults injected at the plant (the counts
-# the firmware reports must match the plant's), once with the board reset mid-run (it resumes
-# from its checkpoint in storage). Needs qemu-system-arm, the Rust target and binutils' size.
+# the firmware reports must match the plant's, and the plant's recording holds them), once with
+# a learner stopped on faults, once with the board reset mid-run (it resumes from its checkpoint
+# in storage). Needs qemu-system-arm, the Rust target and binutils' size.
 # --build-only stops after the limits; --markdown prints docs/budget.md's target table too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -60,6 +61,7 @@ timeout 900 "$bin" target "${tiny[@]}" --out "$out/faults" --timeout-s 800 \
   --reply-timeout-ms 200 \
   --link-fault drop_reply=0.0005 --link-fault corrupt_reply=0.0005 --link-fault seed=7 \
   --record "$out/faults-link.mcap" 2>"$out/faults.log" | tail -n 1
+faults_ns=$(( $(date +%s%N) - faults_started ))
 python3 scripts/same_results.py --except-faults "$out/run-tiny" "$out/faults"
 python3 - "$out/faults/target.json" <<'PY'
 import json, sys
@@ -96,9 +98,25 @@ ok = got == want and faults == injected
 sys.exit(0 if ok else f"the recording {got}, {faults} faults differs from the plant's counts {want}, {injected} faults")
 PY
 
+echo "-- a learner stopped on faults (a weak arm cannot follow its commands): target reports the stop as run does"
+weak="$out/weak"
+mkdir -p "$weak"
+sed 's/effort="460"/effort="40"/; s/effort="240"/effort="20"/' assets/arm.urdf >"$weak/arm.urdf"
+sed 's#^urdf = .*#urdf = "arm.urdf"#' assets/scenarios/mass.toml >"$weak/weak.toml"
+printf '\n[response]\nmax_consecutive_failures = 3\ntrial_retries = 0\n' >>"$weak/weak.toml"
+stopped() { # the exit status of a run whose seed stopped early is 3
+  local rc=0
+  "$@" >"$weak/out.txt" 2>>"$weak/log.txt" || rc=$?
+  [ "$rc" -eq 3 ] || { cat "$weak/out.txt"; echo "exit status $rc, not 3 (a seed stopped on faults): $*"; exit 1; }
+}
+stopped "$bin" run --scenario "$weak/weak.toml" "${tiny[@]}" --seeds 1 --out "$weak/run"
+stopped timeout 300 "$bin" target --scenario "$weak/weak.toml" "${tiny[@]}" --out "$weak/target" --timeout-s 240
+grep "stopped on faults" "$weak/out.txt"
+python3 scripts/same_results.py --except-failure-text "$weak/run" "$weak/target"
+
 echo "-- a board reset mid-run: the firmware resumes from its checkpoint, the same results"
 # Halfway through, whatever this machine's speed: half the wall time of the same run above.
-reset_s=$(python3 -c "print(f'{max(2.0, ($(date +%s%N) - $faults_started) / 2e9):.1f}')")
+reset_s=$(python3 -c "print(f'{max(2.0, $faults_ns / 2e9):.1f}')")
 timeout 900 "$bin" target "${tiny[@]}" --out "$out/reset" --timeout-s 800 --reset-after-s "$reset_s" --checkpoint-every 16 2>"$out/reset.log" | tail -n 1
 same "$out/run-tiny" "$out/reset"
 python3 - "$out/reset/target.json" <<'PY'

@@ -5,9 +5,11 @@ them, and history.csv byte for byte. Floats are compared as JSON text, which the
 exactly (round-trip). Exit 0 when equal, 1 with the first differences listed.
 
 With --except-faults the fault counters are left out too (results.json's `faults` objects,
-history.csv's fault columns): for a run with faults injected against one without.
+history.csv's fault columns): for a run with faults injected against one without. With
+--except-failure-text a stopped seed's `last` (the latest failed trial's reason, in the
+harness's words) is left out: the firmware reports a failure's kind, not that text.
 
-    python3 scripts/same_results.py [--except-faults] OUT_A OUT_B
+    python3 scripts/same_results.py [--except-faults] [--except-failure-text] OUT_A OUT_B
 """
 import csv
 import io
@@ -58,19 +60,28 @@ def differences(a, b, path=""):
 def main():
     args = sys.argv[1:]
     except_faults = "--except-faults" in args
-    args = [x for x in args if x != "--except-faults"]
+    except_text = "--except-failure-text" in args
+    args = [x for x in args if x not in ("--except-faults", "--except-failure-text")]
     if len(args) != 2:
         sys.exit(__doc__)
     a, b = Path(args[0]), Path(args[1])
     ignored = IGNORED | ({"faults"} if except_faults else set())
-    load = lambda d: strip(json.loads((d / "results.json").read_text(), parse_float=str), ignored)
+
+    def load(d):
+        doc = json.loads((d / "results.json").read_text(), parse_float=str)
+        for run in doc.get("runs", []) if except_text else []:
+            for stop in run["stop"].values() if isinstance(run.get("stop"), dict) else []:
+                stop.pop("last", None)
+        return strip(doc, ignored)
+
     diffs = list(differences(load(a), load(b)))
     if history(a / "history.csv", except_faults) != history(b / "history.csv", except_faults):
         diffs.append("history.csv differs")
     if diffs:
         print(f"{a} and {b} differ:", *diffs[:20], sep="\n  ")
         sys.exit(1)
-    what = "but wall times, provenance and fault counts" if except_faults else "but wall times and provenance"
+    what = "but wall times, provenance" + (", fault counts" if except_faults else "") + (
+        ", a stopped seed's failure text" if except_text else "")
     print(f"{a} and {b}: the same results, bit for bit (results.json {what}; history.csv)")
 
 

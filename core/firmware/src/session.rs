@@ -8,9 +8,10 @@ use crate::host::File;
 use crate::nvm::Nvm;
 use crate::uart::Uart;
 use causal_probe_core::batch::TrialStatus;
+use causal_probe_core::fault::FaultStop;
 use causal_probe_core::hal::{self, ErrorKind};
 use causal_probe_core::learner::{Evaluator, Scored};
-use causal_probe_core::learner::{Learner, LearnerError, Request, Worked};
+use causal_probe_core::learner::{Learner, LearnerError, Request};
 use causal_probe_core::reference::{ACTIONS, ENVIRONMENTS, HELDOUT, ITERATIONS, SAMPLES, WAYPOINTS};
 use causal_probe_core::rng::Xoshiro;
 use causal_probe_core::series::Series;
@@ -41,6 +42,22 @@ pub struct Failure {
 
 pub(crate) fn fail(stage: &'static str, kind: ErrorKind) -> Failure {
     Failure { stage, kind }
+}
+
+/// What serving one request came to: on to the next, or the learner stopped on faults.
+enum Served {
+    Next,
+    Stopped(FaultStop),
+}
+
+/// `r` as [`Served`]: a stop on faults is an outcome of learning, any other error a failure of
+/// `stage`.
+fn served<T>(r: Result<T, LearnerError<ErrorKind>>, stage: &'static str) -> Result<Served, Failure> {
+    match r {
+        Ok(_) => Ok(Served::Next),
+        Err(LearnerError::Faults(stop)) => Ok(Served::Stopped(stop)),
+        Err(e) => Err(fail(stage, learner_kind(&e))),
+    }
 }
 
 fn learner_kind(e: &LearnerError<ErrorKind>) -> ErrorKind {
@@ -143,9 +160,14 @@ pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(),
     // A checkpoint once `checkpoint_every` requests have passed since the last, at the first
     // request boundary outside a scoring (none is taken between slices).
     let mut kept = requests;
+    let mut stop = None;
     while learner.stopped().is_none() {
-        serve(learner, &mut batch, &mut rng, &mut meter)?;
+        let s = serve(learner, &mut batch, &mut rng, &mut meter)?;
         requests = requests.saturating_add(1);
+        if let Served::Stopped(f) = s {
+            stop = Some(f);
+            break;
+        }
         if cfg.checkpoint_every > 0 && requests.saturating_sub(kept) >= u64::from(cfg.checkpoint_every) {
             let start = clock.now();
             let (draws, runs) = batch.rig_ref().draw_log();
@@ -164,7 +186,13 @@ pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(),
             }
         }
     }
-    heldout(cfg, learner, held, &mut batch, &mut rng, &mut meter, report)?;
+    match stop {
+        None => heldout(cfg, learner, held, &mut batch, &mut rng, &mut meter, report)?,
+        Some(f) => report.write(&Record::Stopped {
+            kind: WireKind::from(f.kind),
+            consecutive: f.consecutive,
+        })?,
+    }
     let (stack_size, stack_bytes) = crate::stack::high_water();
     meter.budget.stack_size = stack_size;
     meter.budget.stack_bytes = stack_bytes;
@@ -180,7 +208,7 @@ pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(),
 }
 
 /// Serves the learner's next request, timing its computation.
-fn serve(learner: &mut FwLearner, batch: &mut Batch, rng: &mut Xoshiro, meter: &mut Meter) -> Result<(), Failure> {
+fn serve(learner: &mut FwLearner, batch: &mut Batch, rng: &mut Xoshiro, meter: &mut Meter) -> Result<Served, Failure> {
     let request = learner
         .next_request::<ErrorKind>()
         .map_err(|e| fail("learning", learner_kind(&e)))?;
@@ -190,8 +218,8 @@ fn serve(learner: &mut FwLearner, batch: &mut Batch, rng: &mut Xoshiro, meter: &
                 let drawn = b.select(count).map_err(|e| hal::Error::kind(&e));
                 learner.submit_draw(drawn, rng)
             });
-            submitted.map_err(|e| fail("draw", learner_kind(&e)))?;
             meter.budget.draw.add(spent);
+            served(submitted, "draw")
         }
         Request::Trial { environment, action } => {
             let mut series = Series::<SAMPLES>::new();
@@ -203,18 +231,15 @@ fn serve(learner: &mut FwLearner, batch: &mut Batch, rng: &mut Xoshiro, meter: &
             let (received, spent) = meter.time(batch, |_| {
                 learner.receive_trial(environment, &series, Some(trial.class), trial.outcome)
             });
-            received.map_err(|e| fail("trial", learner_kind(&e)))?;
             meter.budget.receive.add(spent);
+            served(received, "trial")
         }
         Request::Work => {
             let (worked, spent) = meter.time(batch, |_| learner.work::<ErrorKind, _>(1, rng));
-            match worked.map_err(|e| fail("scoring", learner_kind(&e)))? {
-                Worked::More | Worked::Done(_) => {}
-            }
             meter.budget.slice.add(spent);
+            served(worked, "scoring")
         }
     }
-    Ok(())
 }
 
 /// Scores the final action on fresh held-out objects and reports each trial.

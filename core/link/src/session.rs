@@ -16,7 +16,7 @@ use causal_probe_core::trial::ExecOptions;
 use serde::{Deserialize, Serialize};
 
 /// The session format's version; a firmware refuses a configuration of another.
-pub const SESSION_VERSION: u16 = 2;
+pub const SESSION_VERSION: u16 = 3;
 
 /// Largest encoded [`Record`] (a held-out trial of 50 samples takes about 640 bytes).
 pub const MAX_RECORD: usize = 2048;
@@ -95,8 +95,9 @@ pub struct Budget {
     pub stack_size: u32,
 }
 
-/// One entry of the session's report, in this order: `Started`, `HeldOut`, a `HeldOutTrial`
-/// per held-out environment, `Finished` (or `Failed` at any point).
+/// One entry of the session's report, in this order: `Started`, then `HeldOut` and a
+/// `HeldOutTrial` per held-out environment (or `Stopped`, when the learner stopped on faults),
+/// then `Finished` (or `Failed` at any point).
 // One record at a time is built and written: the big variant's size costs nothing else.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -136,6 +137,14 @@ pub enum Record<'a, const T: usize> {
         faults: FaultCounts,
         /// The series.
         samples: heapless::Vec<Sample, T>,
+    },
+    /// The learner stopped on faults (too many failed trials in a row): what it learned before
+    /// is kept (its final checkpoint), no held-out evaluation follows.
+    Stopped {
+        /// The kind of the last failure.
+        kind: WireKind,
+        /// Failed trials in a row.
+        consecutive: u32,
     },
     /// The session ended.
     Finished {

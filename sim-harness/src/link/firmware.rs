@@ -302,6 +302,7 @@ fn read_session(
     let mut heldout = HeldOut::none();
     let mut held_faults = FaultCounts::ZERO;
     let mut finished = None;
+    let mut stopped = None;
     for r in records {
         match r {
             Record::Started { version, .. } if version != SESSION_VERSION => {
@@ -340,6 +341,13 @@ fn read_session(
                 heldout.series.push(s);
                 heldout.labels.push(label);
             }
+            Record::Stopped { kind, consecutive } => {
+                stopped = Some(SeedStop::Faults {
+                    kind: kind.into(),
+                    consecutive,
+                    last: None, // the firmware reports a failure's kind, not the plant's words
+                });
+            }
             Record::Finished {
                 rollouts, link, budget, ..
             } => finished = Some((rollouts, link, budget)),
@@ -360,13 +368,14 @@ fn read_session(
     }
     let mut faults = *learner.faults();
     faults.add(&held_faults);
-    let stop = match learner.stopped() {
+    let stop = match (stopped, learner.stopped()) {
+        (Some(faults), _) => faults,
         _ if learner.best_ever().is_none() => SeedStop::NothingScored {
             failed: learner.history().iter().map(|h| h.failed).sum(),
             last: None,
         },
-        Some(reason) => SeedStop::Finished(reason),
-        None => SeedStop::Finished(StopReason::Iterations),
+        (None, Some(reason)) => SeedStop::Finished(reason),
+        (None, None) => SeedStop::Finished(StopReason::Iterations),
     };
     let result = SeedResult {
         seed,
