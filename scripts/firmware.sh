@@ -4,9 +4,10 @@
 # core/firmware/limits.txt, then runs the learner on the board under qemu-system-arm against the
 # simulated plant over the emulated UART and requires the results of `causal-probe run` with the
 # same flags, bit for bit: once clean, once with link faults injected at the plant (the counts
-# the firmware reports must match the plant's, and the plant's recording holds them), once with
-# a learner stopped on faults, once with the board reset mid-run (it resumes from its checkpoint
-# in storage). Needs qemu-system-arm, the Rust target and binutils' size.
+# the firmware reports must match the plant's, and the plant's recording holds them), once in
+# real time (SysTick paces the ticks), once with a learner stopped on faults, once with the
+# host killed mid-run and resumed (target --resume), once with the board reset mid-run (it
+# resumes from its checkpoint in storage). Needs qemu-system-arm, the Rust target and binutils' size.
 # --build-only stops after the limits; --markdown prints docs/budget.md's target table too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -98,6 +99,20 @@ ok = got == want and faults == injected
 sys.exit(0 if ok else f"the recording {got}, {faults} faults differs from the plant's counts {want}, {injected} faults")
 PY
 
+echo "-- real time on the board: SysTick paces every tick; the same results, every period on time"
+timeout 900 "$bin" target "${tiny[@]}" --realtime --out "$out/realtime" --timeout-s 800 2>"$out/realtime.log" | tail -n 1
+same "$out/run-tiny" "$out/realtime"
+python3 - "$out/realtime" <<'PY'
+import json, sys
+doc = json.load(open(f"{sys.argv[1]}/target.json"))
+period_ms = 1000 / json.load(open(f"{sys.argv[1]}/results.json"))["scenario"]["trial"]["rate_hz"]
+s = doc["seeds"][0]
+p, late = s["control_period"], s["late_periods"]
+print(f"{p['count']} periods paced by SysTick: mean {p['mean_ms']:.5f} ms, longest {p['max_ms']:.5f} ms, {late} began late")
+ok = doc["realtime"] and p["count"] > 0 and late == 0 and abs(p["max_ms"] - period_ms) < 0.01
+sys.exit(0 if ok else f"a control period on the board was late or off the {period_ms:.3f} ms period")
+PY
+
 echo "-- a learner stopped on faults (a weak arm cannot follow its commands): target reports the stop as run does"
 weak="$out/weak"
 mkdir -p "$weak"
@@ -113,6 +128,23 @@ stopped "$bin" run --scenario "$weak/weak.toml" "${tiny[@]}" --seeds 1 --out "$w
 stopped timeout 300 "$bin" target --scenario "$weak/weak.toml" "${tiny[@]}" --out "$weak/target" --timeout-s 240
 grep "stopped on faults" "$weak/out.txt"
 python3 scripts/same_results.py --except-failure-text "$weak/run" "$weak/target"
+
+echo "-- the host killed mid-run: target --resume continues the seed from its board's checkpoint"
+setsid "$bin" target "${tiny[@]}" --out "$out/killed" --timeout-s 800 --checkpoint-every 16 >/dev/null 2>"$out/killed-1.log" &
+victim=$!
+# Killed (the emulator and the plant with it) once the board kept its first checkpoint.
+for _ in $(seq 3000); do [ -e "$out/killed/sessions/seed-0/nvm.bin" ] && break; sleep 0.1; done
+kill -KILL -- "-$victim" 2>/dev/null || true
+wait "$victim" 2>/dev/null || true
+[ ! -e "$out/killed/results.json" ] || { echo "the run finished before it was killed"; exit 1; }
+timeout 900 "$bin" target "${tiny[@]}" --out "$out/killed" --resume --timeout-s 800 --checkpoint-every 16 2>"$out/killed.log" | tail -n 1
+same "$out/run-tiny" "$out/killed"
+python3 - "$out/killed/target.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))["seeds"][0]
+print(f"killed after some requests; target --resume resumed after request {s['resumed_after_requests']}")
+sys.exit(0 if s["resumed_after_requests"] > 0 else "target --resume did not resume from the board's checkpoint")
+PY
 
 echo "-- a board reset mid-run: the firmware resumes from its checkpoint, the same results"
 # Halfway through, whatever this machine's speed: half the wall time of the same run above.

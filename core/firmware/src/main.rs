@@ -48,7 +48,6 @@ fn start() -> Result<(), (session::Failure, Option<session::Report>)> {
     let Some(peripherals) = cortex_m::Peripherals::take() else {
         return Err((session::fail("peripherals", ErrorKind::InvalidConfig), Some(report)));
     };
-    let clock = clock::Clock::start(peripherals.SYST);
     let mut buf = [0u8; CONFIG_MAX];
     let cfg = host::File::read_only(c"config.bin")
         .and_then(|mut f| f.read_all(&mut buf))
@@ -57,6 +56,11 @@ fn start() -> Result<(), (session::Failure, Option<session::Report>)> {
     let Some(cfg) = cfg else {
         return Err((session::fail("configuration", ErrorKind::InvalidConfig), Some(report)));
     };
+    // Real time: SysTick wraps once per control period.
+    let period = cfg
+        .realtime
+        .then(|| u32::try_from(clock::Clock::counts(cfg.plan.dt)).unwrap_or(u32::MAX));
+    let clock = clock::Clock::start(peripherals.SYST, period);
     match session::run(&cfg, clock, &mut report) {
         Ok(()) => Ok(()),
         Err(f) => Err((f, Some(report))),

@@ -96,18 +96,21 @@ impl Report {
     }
 }
 
-/// The timer and what was spent waiting on the link, to time computation alone.
+/// The timer and what was spent waiting on the link or for a control period, to time
+/// computation alone.
 struct Meter {
     clock: Clock,
     budget: Budget,
 }
 
 impl Meter {
-    /// Runs `f` on `batch`; its result and the counts it took, less the link's waits.
+    /// Runs `f` on `batch`; its result and the counts it took, less the waits for the link
+    /// and for the control periods.
     fn time<T>(&self, batch: &mut Batch, f: impl FnOnce(&mut Batch) -> T) -> (T, u64) {
-        let (start, waited_before) = (self.clock.now(), batch.rig().io().waited);
+        let waits = |b: &mut Batch| b.rig().io().waited.saturating_add(self.clock.idle());
+        let (start, waited_before) = (self.clock.now(), waits(batch));
         let out = f(batch);
-        let waited = batch.rig().io().waited.saturating_sub(waited_before);
+        let waited = waits(batch).saturating_sub(waited_before);
         (out, self.clock.now().saturating_sub(start).saturating_sub(waited))
     }
 }
@@ -127,7 +130,11 @@ pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(),
     };
     let mut uart = Uart::new(clock, Clock::counts(f32::from(cfg.reply_timeout_ms) * 1e-3));
     uart.drain();
-    let mut batch = Batch::new(LinkRig::new(uart, cfg.setup), exec);
+    let mut rig = LinkRig::new(uart, cfg.setup);
+    if cfg.realtime {
+        rig.set_pacer(crate::clock::pace);
+    }
+    let mut batch = Batch::new(rig, exec);
     let mut meter = Meter {
         clock,
         budget: Budget {
@@ -198,6 +205,7 @@ pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(),
     meter.budget.stack_bytes = stack_bytes;
     meter.budget.io = batch.rig().io().waited;
     meter.budget.overruns = batch.rig().io().overruns;
+    (meter.budget.period, meter.budget.late) = clock.paced();
     nvm.save_final(learner)?;
     report.write(&Record::Finished {
         rollouts: batch.rollouts(),

@@ -45,7 +45,7 @@ pub use batch::{LinkBatch, LinkTrial, trial_noise};
 pub use endpoint::{Endpoint, LinkIoError, LinkStats};
 pub use plant::{Dispatcher, Event, Plant};
 pub use protocol::{Reply, Request, Snapshot, Truth, VERSION};
-pub use rig::{LinkError, LinkRig, PlantInfo};
+pub use rig::{LinkError, LinkRig, Pacer, PlantInfo};
 
 #[cfg(test)]
 mod tests;

@@ -107,7 +107,16 @@ pub struct LinkRig<L> {
     presented: Option<u16>,
     truth: Option<Truth>,
     state: Option<Snapshot>,
+    pacer: Option<Pacer>,
+    paced: Option<f32>,
+    first_tick: bool,
 }
+
+/// A flight computer's own control clock: waits for the next control period's start (a
+/// hardware timer's deadline) and returns the period just measured (s); `true` for a trial's
+/// first tick, whose period is measured from the trial's start. A rig with one paces its ticks
+/// in real time and reports the period it measured, not the plant's.
+pub type Pacer = fn(bool) -> Option<f32>;
 
 impl<L: Read + Write> LinkRig<L> {
     /// The flight side over `io`, expecting a plant of `setup` (0: any); the handshake
@@ -125,7 +134,16 @@ impl<L: Read + Write> LinkRig<L> {
             presented: None,
             truth: None,
             state: None,
+            pacer: None,
+            paced: None,
+            first_tick: false,
         }
+    }
+
+    /// Paces every tick by `pacer` before it is requested (real-time mode on a flight
+    /// computer); without one the rig is lock-stepped to the plant.
+    pub fn set_pacer(&mut self, pacer: Pacer) {
+        self.pacer = Some(pacer);
     }
 
     /// Counts of the link's traffic and faults.
@@ -362,6 +380,7 @@ impl<L: Read + Write> ObjectSelect for LinkRig<L> {
 
 impl<L: Read + Write> TrialSetup for LinkRig<L> {
     fn start_trial(&mut self, arm_angles: &JointAngles) -> Result<(), Self::Error> {
+        self.first_tick = true;
         self.stepped(Request::StartTrial { angles: *arm_angles })
     }
 }
@@ -387,12 +406,19 @@ impl<L: Read + Write> JointServos for LinkRig<L> {
 
 impl<L: Read + Write> ControlClock for LinkRig<L> {
     fn wait_tick(&mut self) -> Result<(), Self::Error> {
+        if let Some(pace) = self.pacer {
+            self.paced = pace(self.first_tick);
+        }
+        self.first_tick = false;
         self.stepped(Request::Tick)
     }
 
     // Exact to the microsecond below 16.7 s: far beyond any period the monitor accepts.
     #[allow(clippy::cast_precision_loss)]
     fn last_period(&mut self) -> Option<f32> {
+        if self.pacer.is_some() {
+            return self.paced;
+        }
         self.state.and_then(|s| s.period_us).map(|us| us as f32 * 1e-6)
     }
 }

@@ -44,6 +44,9 @@ pub struct SessionConfig {
     pub checkpoint_every: u32,
     /// Longest wait for a byte of the link (ms of the board's clock): the tick deadline.
     pub reply_timeout_ms: u16,
+    /// Pace the control ticks by the board's timer (real time) instead of lock-stepping them
+    /// to the plant; the monitor then checks the periods the board measured.
+    pub realtime: bool,
 }
 
 /// Cost of one kind of work on the target, in timer counts.
@@ -89,6 +92,10 @@ pub struct Budget {
     pub io: u64,
     /// Bytes the link's receiver lost (overruns: a byte came before the last was read).
     pub overruns: u32,
+    /// The control periods the board's timer measured (real time; none when lock-stepped).
+    pub period: Cost,
+    /// Periods that began late: the tick before them overran its deadline.
+    pub late: u64,
     /// Stack used at most over the session (bytes), from the painted stack.
     pub stack_bytes: u32,
     /// The stack's size (bytes).

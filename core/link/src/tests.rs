@@ -363,3 +363,38 @@ fn regression_a_duplicated_draw_request_is_answered_again_not_served_again() {
     assert_eq!(d.handle(&mut p, 4, Request::Command { angles: [0.1; 3] }), (None, Event::Duplicate));
     assert_eq!(d.handle(&mut p, 5, Request::Present { index: 0 }).1, Event::Served);
 }
+
+static PACED: core::sync::atomic::AtomicU32 = core::sync::atomic::AtomicU32::new(0);
+
+/// A board clock that is never late: one period of the default plan (240 Hz) each tick.
+fn on_time(first: bool) -> Option<f32> {
+    PACED.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
+    FIRSTS.fetch_add(u32::from(first), core::sync::atomic::Ordering::Relaxed);
+    Some(1.0 / 240.0)
+}
+
+static FIRSTS: core::sync::atomic::AtomicU32 = core::sync::atomic::AtomicU32::new(0);
+
+/// A board clock whose every period overran threefold.
+fn late(_: bool) -> Option<f32> {
+    Some(3.0 / 240.0)
+}
+
+#[test]
+fn a_paced_rig_waits_on_its_own_clock_each_tick_and_reports_its_period() {
+    let (_, clean, _) = batch(Loopback::new());
+    let mut seq = Sequential::new(LinkRig::new(Loopback::new(), 0), exec(), Xoshiro256PlusPlus::seed_from_u64(1));
+    seq.rig().set_pacer(on_time);
+    seq.rig().begin(9).unwrap();
+    seq.draw(4).unwrap();
+    let (mut s, mut c, mut o) = ([Series::<50>::new(); 4], [None; 4], [TrialOutcome::default(); 4]);
+    seq.run(&PUSH, &mut s, &mut c, &mut o).unwrap();
+    assert_eq!(s, clean, "paced on time: the series of the lock-stepped rig");
+    let ticks = 4 * exec().ticks();
+    assert_eq!(PACED.load(core::sync::atomic::Ordering::Relaxed), ticks, "one wait per tick");
+    assert_eq!(FIRSTS.load(core::sync::atomic::Ordering::Relaxed), 4, "one first tick per trial");
+    // The monitor reads the board's period, not the plant's: an overrun fails the trial.
+    seq.rig().set_pacer(late);
+    seq.run(&PUSH, &mut s, &mut c, &mut o).unwrap();
+    assert!(o.iter().all(|o| o.status != TrialStatus::Ok), "{o:?}");
+}

@@ -55,6 +55,15 @@ pub struct TargetArgs {
     /// `-icount` runs slower than the wall clock): the tick deadline.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u16).range(1..))]
     pub reply_timeout_ms: u16,
+    /// Keep the seeds an earlier (or killed) `target` run in `--out` finished, and resume a
+    /// seed it left unfinished from the checkpoint its board kept in storage.
+    #[arg(long)]
+    pub resume: bool,
+    /// Real time on the board: each control tick waits for the board's timer (SysTick wraps
+    /// once per period) and the monitor checks the periods it measured; the plant stays
+    /// lock-stepped, so the results are those of `run` unless a period overran.
+    #[arg(long)]
+    pub realtime: bool,
     /// Record the plant's side of every seed's link to this MCAP file (every frame, the faults
     /// injected and detected, the handshakes), as `plant --record`.
     #[arg(long)]
@@ -90,6 +99,8 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
         reset_after,
         checkpoint_every: args.checkpoint_every,
         reply_timeout_ms: args.reply_timeout_ms,
+        realtime: args.realtime,
+        resume: args.resume,
         record: args
             .record
             .as_deref()
@@ -108,7 +119,7 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
     );
     let mut sessions: Vec<TargetSeed> = Vec::new();
     let label = format!("{} {} on the target", s.scenario().case.name, s.scenario().learning.actions);
-    let start = Start::in_dir(&args.out, &s, args.seeds, false)?;
+    let start = Start::in_dir(&args.out, &s, args.seeds, args.resume)?;
     let all: Vec<u64> = (0..args.seeds).collect();
     let (results, plot) = run_seeds(&s, &all, &label, &Bars::default(), start, &args.out, |seed, on_iteration| {
         let t = firmware::run_seed(&s, &asset, seed, &opts, on_iteration)?;
@@ -126,10 +137,11 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
     let sc = s.scenario();
     write_outputs(sc, &results, &args.out, &run_title(sc, args.seeds), plot.as_ref())?;
     let doc = json!({
-        "schema": "causal-probe target/1",
+        "schema": "causal-probe target/2",
         "command": std::env::args().collect::<Vec<_>>().join(" "),
         "board": "mps2-an500 (Cortex-M7) under qemu-system-arm",
         "icount_shift": ICOUNT_SHIFT,
+        "realtime": args.realtime,
         "instructions_per_count": instructions_per_count(&Budget::default()),
         "seeds": sessions.iter().map(session_json).collect::<Vec<_>>(),
     });
@@ -168,10 +180,21 @@ fn session_json(t: &TargetSeed) -> serde_json::Value {
         "heldout": cost_json(&b.heldout, k),
         "link_wait_instructions": b.io as f64 * k,
         "uart_overruns": b.overruns,
+        "control_period": period_json(&b.period, b.timer_hz),
+        "late_periods": b.late,
         "firmware_link": t.link,
         "plant_link": t.plant,
         "plant_injected": t.injected,
     })
+}
+
+/// The control periods the board measured, in ms of its clock (none when lock-stepped).
+fn period_json(c: &Cost, timer_hz: u32) -> serde_json::Value {
+    if c.count == 0 {
+        return serde_json::Value::Null;
+    }
+    let ms = |counts: f64| counts * 1e3 / f64::from(timer_hz.max(1));
+    json!({"count": c.count, "mean_ms": ms(c.total as f64 / c.count as f64), "max_ms": ms(c.max as f64)})
 }
 
 /// One line per seed: the budget in instructions and at 300 MHz (one instruction a cycle).

@@ -45,6 +45,11 @@ pub struct TargetOptions {
     pub checkpoint_every: u32,
     /// The firmware's longest wait for a byte of the link (ms of the board's clock).
     pub reply_timeout_ms: u16,
+    /// Pace the control ticks by the board's timer (SysTick) instead of lock-stepping them.
+    pub realtime: bool,
+    /// Keep a seed's non-volatile storage from an earlier session, so that its board resumes
+    /// from the checkpoint there (`target --resume`).
+    pub resume: bool,
     /// The plant's flight recorder, shared by the seeds' sessions (`target --record`).
     pub record: Option<Arc<Mutex<LinkRecorder>>>,
 }
@@ -126,6 +131,7 @@ pub fn session_config(scenario: &RunConfig, asset: &ArmAsset, seed: u64, opts: &
         heldout,
         checkpoint_every: opts.checkpoint_every,
         reply_timeout_ms: opts.reply_timeout_ms,
+        realtime: opts.realtime,
     })
 }
 
@@ -144,12 +150,21 @@ pub fn run_seed(
     let started = Instant::now();
     let dir = opts.work.join(format!("seed-{seed}"));
     std::fs::create_dir_all(&dir).map_err(|e| failed(format!("{}: {e}", dir.display())))?;
-    for stale in ["nvm.bin", "nvm.tmp", "report.bin", "learner.ckpt"] {
+    // A resumed session keeps its storage (the board's checkpoint), never its report.
+    let storage: &[&str] = if opts.resume { &[] } else { &["nvm.bin", "nvm.tmp"] };
+    for stale in storage.iter().chain(&["report.bin", "learner.ckpt"]) {
         let _ = std::fs::remove_file(dir.join(stale));
     }
     let cfg = session_config(scenario, asset, seed, opts)?;
     let bytes = postcard::to_allocvec(&cfg).map_err(|e| failed(format!("configuration: {e}")))?;
-    crate::output::write_atomic(&dir.join("config.bin"), &bytes).map_err(|e| failed(e.to_string()))?;
+    let config = dir.join("config.bin");
+    if opts.resume && std::fs::read(&config).is_ok_and(|earlier| earlier != bytes) {
+        return Err(failed(format!(
+            "{}: the earlier session of seed {seed} ran another configuration, so its board's checkpoint is not this run's: drop --resume or use another --out",
+            config.display()
+        )));
+    }
+    crate::output::write_atomic(&config, &bytes).map_err(|e| failed(e.to_string()))?;
     let socket = std::env::temp_dir().join(format!("causal-probe-fw-{}-{seed}.sock", std::process::id()));
     let _ = std::fs::remove_file(&socket);
     let listener = UnixListener::bind(&socket).map_err(|e| failed(format!("{}: {e}", socket.display())))?;
