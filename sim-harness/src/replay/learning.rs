@@ -44,8 +44,7 @@ struct Capture {
 }
 
 fn same_bits(a: &[[f32; 3]], b: &[[f32; 3]]) -> bool {
-    let bits = |v: &[[f32; 3]]| v.iter().flat_map(|s| s.map(f32::to_bits)).collect::<Vec<_>>();
-    bits(a) == bits(b)
+    first_difference(a, b).is_none()
 }
 
 /// Learns `seed` of `config` again and replays action `action` of iteration `iteration`
@@ -87,7 +86,7 @@ pub fn replay_learning(
         }
         c.iteration = done.saturating_add(1);
     };
-    let keep = |b: &SimBench, seen: &Seen<'_>| {
+    let keep = |seen: &Seen<'_>| {
         let mut c = capture.borrow_mut();
         if c.iteration != c.wanted {
             return;
@@ -99,7 +98,7 @@ pub fn replay_learning(
             .map(|(s, o)| if o.status == TrialStatus::Ok { s.to_vec() } else { Vec::new() })
             .collect();
         c.batches.push(Batch {
-            run: b.batches(),
+            run: seen.batch,
             steps: seen.steps.to_vec(),
             environments: seen.environments.to_vec(),
             samples,

@@ -81,7 +81,8 @@ impl TrialLog {
 
 /// One batch as the bench ran it: what an [`Observed`] bench's hook is shown.
 pub struct Seen<'s> {
-    /// The seed's batches so far, this one included (one per scored action).
+    /// The seed's batches so far, this one included (one per scored action): on a fresh
+    /// bench, the batch's rollout number (its trials' noise).
     pub batch: u64,
     /// The action's displacement vectors.
     pub steps: &'s [[f32; 3]],
@@ -103,16 +104,16 @@ pub struct Observed<'a, B, F> {
     batch: u64,
 }
 
-impl<'a, B: Bench, F: FnMut(&B, &Seen<'_>)> Observed<'a, B, F> {
-    /// Shows `hook` the batches `inner` runs, with `inner` as it is after each.
+impl<'a, B: Bench, F: FnMut(&Seen<'_>)> Observed<'a, B, F> {
+    /// Shows `hook` the batches `inner` runs.
     pub fn new(inner: &'a mut B, hook: F) -> Self {
         Self { inner, hook, batch: 0 }
     }
 }
 
 /// `inner`, every trial of which goes to `log` as well, for `seed`.
-pub fn recorded<'a, B: Bench>(inner: &'a mut B, log: &'a TrialLog, seed: u64) -> Observed<'a, B, impl FnMut(&B, &Seen<'_>) + 'a> {
-    Observed::new(inner, move |_: &B, seen: &Seen<'_>| {
+pub fn recorded<'a, B: Bench>(inner: &'a mut B, log: &'a TrialLog, seed: u64) -> Observed<'a, B, impl FnMut(&Seen<'_>) + 'a> {
+    Observed::new(inner, move |seen: &Seen<'_>| {
         let parts = seen.series.iter().zip(seen.classes).zip(seen.outcomes).enumerate();
         for (i, ((s, c), o)) in parts {
             let good = o.status == TrialStatus::Ok;
@@ -144,7 +145,7 @@ impl<B: ErrorType, F> ErrorType for Observed<'_, B, F> {
     type Error = B::Error;
 }
 
-impl<B: Bench, F: FnMut(&B, &Seen<'_>)> Environments for Observed<'_, B, F> {
+impl<B: Bench, F: FnMut(&Seen<'_>)> Environments for Observed<'_, B, F> {
     fn draw(&mut self, count: usize) -> Result<(), Self::Error> {
         self.inner.draw(count)
     }
@@ -167,12 +168,12 @@ impl<B: Bench, F: FnMut(&B, &Seen<'_>)> Environments for Observed<'_, B, F> {
             classes,
             outcomes,
         };
-        (self.hook)(self.inner, &seen);
+        (self.hook)(&seen);
         r
     }
 }
 
-impl<B: Bench, F: FnMut(&B, &Seen<'_>)> Bench for Observed<'_, B, F> {
+impl<B: Bench, F: FnMut(&Seen<'_>)> Bench for Observed<'_, B, F> {
     fn environments(&self) -> &[Environment] {
         self.inner.environments()
     }
