@@ -148,6 +148,13 @@ firmware=$(python3 scripts/target_table.py target/firmware/thumbv7em-none-eabihf
   echo
   echo "$firmware"
   echo
+  echo "At the reference size (\`causal-probe target --case mass --actions 20 --seeds 1 --heldout 64\`, 6,784"
+  echo "trials, its results equal to \`run\`'s; docs/target.md, \"The reference-size run\"), measured over"
+  echo "the second of its two lives (4,032 learning trials and the held-out evaluation): a control tick"
+  echo "11,376 instructions mean, 21,520 in the worst trial (37.9 us / 71.7 us); one scoring slice 38,493"
+  echo "mean, 185,920 worst (128 us / 620 us); a checkpoint 310,531 mean; the stack's high-water mark"
+  echo "15,628 bytes."
+  echo
   echo "Zero heap: \`tests/tests/no_heap.rs\` counts allocations during a whole learner run (0). The"
   echo "no_std build: the C API library \`core/ffi\` (\`.ci/run\`)."
 } > docs/budget.md
