@@ -148,6 +148,8 @@ firmware=$(python3 scripts/target_table.py target/firmware/thumbv7em-none-eabihf
   echo
   echo "$firmware"
   echo
+  # Measured once, by the reference-size run of docs/target.md (about 2 h under the emulator);
+  # this script does not run it again.
   echo "At the reference size (\`causal-probe target --case mass --actions 20 --seeds 1 --heldout 64\`, 6,784"
   echo "trials, its results equal to \`run\`'s; docs/target.md, \"The reference-size run\"), measured over"
   echo "the second of its two lives (4,032 learning trials and the held-out evaluation): a control tick"
