@@ -36,9 +36,7 @@ fn bench_ik(c: &mut Criterion) {
 fn bench_trial(c: &mut Criterion) {
     let arm = ArmModel::default();
     let plan = TrialPlan::default();
-    let action = Action {
-        steps: [[0.3, 0.1, -0.2], [0.2, -0.1, 0.1], [-0.2, 0.2, -0.3]],
-    };
+    let action = Action::stiff([[0.3, 0.1, -0.2], [0.2, -0.1, 0.1], [-0.2, 0.2, -0.3]]);
     let mut rig = KinematicRig {
         object: [1.4, 0.0, 0.125],
         ..Default::default()
@@ -55,9 +53,7 @@ fn bench_trial(c: &mut Criterion) {
 fn bench_score(c: &mut Criterion) {
     let mut batch = SyntheticBatch::<16>::new(1);
     batch.draw(16).unwrap();
-    let action = Action {
-        steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
-    };
+    let action = Action::stiff([[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]]);
     let mut series = [Series::<50>::new(); 16];
     let mut classes = [None; 16];
     batch
@@ -78,9 +74,7 @@ fn bench_score(c: &mut Criterion) {
 fn bench_kmeans_cap(c: &mut Criterion) {
     let mut batch = SyntheticBatch::<64>::new(1);
     batch.draw(64).unwrap();
-    let action = Action {
-        steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
-    };
+    let action = Action::stiff([[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]]);
     let mut series = [Series::<50>::new(); 64];
     batch
         .run(&action, &mut series, &mut [None; 64], &mut [TrialOutcome::default(); 64])

@@ -4,6 +4,9 @@
 //! clipped to the box. After each iteration the best `max(min_elites, elite_fraction * M)`
 //! actions give `mu_e` and `sigma_e` (population standard deviation), and
 //! `mu <- (1 - beta) mu + beta mu_e`, `sigma <- max((1 - beta) sigma + beta sigma_e, floor)`.
+//! With `search_lead` the action's contact lead is one more entry, in its own box
+//! `[lead_low, lead_high]` (rad) with the floor scaled to that box; without, every action is
+//! stiff (the paper's).
 
 use crate::rng;
 use crate::trajectory::Action;
@@ -30,10 +33,17 @@ pub struct CemOptions {
     /// (every action tied: nothing was learned, so do not shrink sigma around arbitrary
     /// actions). Off in the paper's method.
     pub hold_when_uninformative: bool,
+    /// Search the contact lead as well (else every action is stiff). Off in the paper's method.
+    pub search_lead: bool,
+    /// Lower bound of the contact lead (rad), when searched.
+    pub lead_low: f32,
+    /// Upper bound of the contact lead (rad), when searched.
+    pub lead_high: f32,
 }
 
 impl CemOptions {
-    /// docs/scenario.md: box [-0.5, 0.5] m, 20% elites (at least 2), beta 0.7, floor 1e-3.
+    /// docs/scenario.md: box [-0.5, 0.5] m, 20% elites (at least 2), beta 0.7, floor 1e-3,
+    /// stiff actions (a lead box of [0.003, 0.008] rad when searched).
     pub const DEFAULT: Self = Self {
         low: -0.5,
         high: 0.5,
@@ -42,7 +52,13 @@ impl CemOptions {
         smoothing: 0.7,
         sigma_floor: 1e-3,
         hold_when_uninformative: false,
+        search_lead: false,
+        lead_low: 0.003,
+        lead_high: 0.008,
     };
+
+    /// Most contact lead (rad) the search may use: beyond it no servo's command is held back.
+    pub const MAX_LEAD: f32 = 1.0;
 }
 
 impl Default for CemOptions {
@@ -95,7 +111,7 @@ impl core::fmt::Display for CemError {
 impl CemOptions {
     /// Checks every option: `low` and `high` within [-10, 10] m, `low < high` (else `high`),
     /// `elite_fraction` and `smoothing` in (0, 1], `min_elites` at least 1, `sigma_floor` in
-    /// [0, high - low].
+    /// [0, high - low], `0 < lead_low < lead_high <= 1` rad (checked even when not searched).
     ///
     /// # Errors
     /// [`CemError::Option`] naming the bad option.
@@ -121,7 +137,18 @@ impl CemOptions {
         if !(self.sigma_floor >= 0.0 && self.sigma_floor <= self.high - self.low) {
             return bad("sigma_floor", self.sigma_floor);
         }
+        if !(self.lead_low > 0.0 && self.lead_low <= Self::MAX_LEAD) {
+            return bad("lead_low", self.lead_low);
+        }
+        if !(self.lead_high <= Self::MAX_LEAD && self.lead_low < self.lead_high) {
+            return bad("lead_high", self.lead_high);
+        }
         Ok(())
+    }
+
+    /// The lead's sigma floor: `sigma_floor` scaled from the displacement box to the lead's.
+    fn lead_floor(&self) -> f32 {
+        self.sigma_floor * (self.lead_high - self.lead_low) / (self.high - self.low)
     }
 
     /// Elites among `m` actions.
@@ -161,12 +188,22 @@ impl<const W: usize> Cem<W> {
     /// [`CemError::Option`] for bad options.
     pub fn new(options: CemOptions) -> Result<Self, CemError> {
         options.validate()?;
-        let centre = 0.5 * (options.low + options.high);
-        let sigma = (options.high - options.low) / sqrtf(12.0);
+        let (centre, sigma) = uniform_moments(options.low, options.high);
+        let (lead, lead_sigma) = if options.search_lead {
+            uniform_moments(options.lead_low, options.lead_high)
+        } else {
+            (crate::trajectory::NO_LEAD, 0.0)
+        };
         Ok(Self {
             options,
-            mean: Action { steps: [[centre; 3]; W] },
-            sigma: Action { steps: [[sigma; 3]; W] },
+            mean: Action {
+                steps: [[centre; 3]; W],
+                lead,
+            },
+            sigma: Action {
+                steps: [[sigma; 3]; W],
+                lead: lead_sigma,
+            },
             updates: 0,
         })
     }
@@ -176,8 +213,8 @@ impl<const W: usize> Cem<W> {
     pub(crate) const fn placeholder(options: CemOptions) -> Self {
         Self {
             options,
-            mean: Action { steps: [[0.0; 3]; W] },
-            sigma: Action { steps: [[0.0; 3]; W] },
+            mean: Action::stiff([[0.0; 3]; W]),
+            sigma: Action::stiff([[0.0; 3]; W]),
             updates: 0,
         }
     }
@@ -187,7 +224,7 @@ impl<const W: usize> Cem<W> {
         &self.options
     }
 
-    /// Mean standard deviation over all entries (a convergence indicator).
+    /// Mean standard deviation over the displacement entries (a convergence indicator).
     pub fn mean_sigma(&self) -> f32 {
         let s = self.sigma.flat();
         s.iter().sum::<f32>() / crate::num::count_f32(s.len().max(1))
@@ -198,12 +235,22 @@ impl<const W: usize> Cem<W> {
         let o = &self.options;
         for a in out.iter_mut() {
             for ((v, &m), &s) in a.flat_mut().iter_mut().zip(self.mean.flat()).zip(self.sigma.flat()) {
-                *v = if self.updates == 0 {
-                    rng::uniform(rng, o.low, o.high)
-                } else {
-                    crate::num::clip(rng::normal(rng, m, s), o.low, o.high)
-                };
+                *v = self.draw(rng, m, s, o.low, o.high);
             }
+            a.lead = if o.search_lead {
+                self.draw(rng, self.mean.lead, self.sigma.lead, o.lead_low, o.lead_high)
+            } else {
+                crate::trajectory::NO_LEAD
+            };
+        }
+    }
+
+    /// One entry: uniform in `[low, high)` before the first update, else a normal clipped to it.
+    fn draw<R: Rng + ?Sized>(&self, rng: &mut R, mean: f32, sigma: f32, low: f32, high: f32) -> f32 {
+        if self.updates == 0 {
+            rng::uniform(rng, low, high)
+        } else {
+            crate::num::clip(rng::normal(rng, mean, sigma), low, high)
         }
     }
 
@@ -233,15 +280,17 @@ impl<const W: usize> Cem<W> {
                 return Ok(()); // uninformative: keep mean, sigma and the uniform first draw
             }
         }
-        let beta = self.options.smoothing;
+        let elites = || (0..n).filter(|&i| is_elite(i));
         let inv = 1.0 / crate::num::count_f32(e);
+        let (beta, floor) = (self.options.smoothing, self.options.sigma_floor);
         for (d, (m, s)) in self.mean.flat_mut().iter_mut().zip(self.sigma.flat_mut().iter_mut()).enumerate() {
-            let value = |i: &usize| actions.get(*i).and_then(|a| a.flat().get(d)).copied().unwrap_or(0.0);
-            let elites = || (0..n).filter(|&i| is_elite(i));
-            let mu_e = elites().map(|i| value(&i)).sum::<f32>() * inv;
-            let var_e = elites().map(|i| (value(&i) - mu_e) * (value(&i) - mu_e)).sum::<f32>() * inv;
-            *m = (1.0 - beta) * *m + beta * mu_e;
-            *s = ((1.0 - beta) * *s + beta * sqrtf(var_e)).max(self.options.sigma_floor);
+            let value = |i: usize| actions.get(i).and_then(|a| a.flat().get(d)).copied().unwrap_or(0.0);
+            refit(m, s, elites().map(value), inv, beta, floor);
+        }
+        if self.options.search_lead {
+            let value = |i: usize| actions.get(i).map_or(self.options.lead_low, |a| a.lead);
+            let floor = self.options.lead_floor();
+            refit(&mut self.mean.lead, &mut self.sigma.lead, elites().map(value), inv, beta, floor);
         }
         self.updates = self.updates.saturating_add(1);
         Ok(())
@@ -257,6 +306,20 @@ impl<const W: usize> Cem<W> {
         }
         best.map(|(i, _)| i)
     }
+}
+
+/// Mean and standard deviation of the uniform distribution on `[low, high]`.
+fn uniform_moments(low: f32, high: f32) -> (f32, f32) {
+    (0.5 * (low + high), (high - low) / sqrtf(12.0))
+}
+
+/// Smooths one entry's mean `m` and deviation `s` towards the elites' (`values`, `inv` = one
+/// over their count): `m <- (1 - beta) m + beta mu_e`, `s <- max((1 - beta) s + beta sigma_e, floor)`.
+fn refit<I: Iterator<Item = f32> + Clone>(m: &mut f32, s: &mut f32, values: I, inv: f32, beta: f32, floor: f32) {
+    let mu_e = values.clone().sum::<f32>() * inv;
+    let var_e = values.map(|v| (v - mu_e) * (v - mu_e)).sum::<f32>() * inv;
+    *m = (1.0 - beta) * *m + beta * mu_e;
+    *s = ((1.0 - beta) * *s + beta * sqrtf(var_e)).max(floor);
 }
 
 #[cfg(test)]
@@ -308,6 +371,39 @@ mod tests {
             assert!(err < 0.05, "seed {seed}: mean {:?} err {err}", cem.mean);
             assert!(cem.mean_sigma() < 0.05, "sigma {}", cem.mean_sigma());
         }
+    }
+
+    #[test]
+    fn searches_the_lead_in_its_box_and_converges_on_it() {
+        let searched = CemOptions {
+            search_lead: true,
+            ..CemOptions::default()
+        };
+        let goal = 0.007;
+        for seed in 0..5 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut cem = Cem::<3>::new(searched).unwrap();
+            let mut actions = [Action::<3>::default(); 40];
+            let mut rewards = [0.0f32; 40];
+            for _ in 0..20 {
+                cem.sample(&mut rng, &mut actions);
+                for (r, a) in rewards.iter_mut().zip(actions.iter()) {
+                    assert!((0.003..=0.008).contains(&a.lead), "lead {} outside its box", a.lead);
+                    let d = (a.lead - goal) / 0.005;
+                    *r = -a.flat().iter().map(|x| x * x).sum::<f32>() - d * d;
+                }
+                cem.update(&actions, &rewards).unwrap();
+            }
+            assert!((cem.mean.lead - goal).abs() < 0.001, "seed {seed}: lead {}", cem.mean.lead);
+        }
+        // Not searched: every action is stiff and the lead's deviation stays 0.
+        let mut cem = Cem::<3>::new(CemOptions::default()).unwrap();
+        let mut actions = [Action::<3>::default(); 8];
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        cem.sample(&mut rng, &mut actions);
+        cem.update(&actions, &[1.0, 0.0, 0.5, 0.2, 0.1, 0.9, 0.3, 0.4]).unwrap();
+        cem.sample(&mut rng, &mut actions);
+        assert!(actions.iter().all(|a| !a.is_compliant()) && cem.sigma.lead == 0.0);
     }
 
     #[test]

@@ -230,17 +230,22 @@ impl Monitor {
         Ok(())
     }
 
-    /// True when the last good object reading is farther than `contact_clearance` from both
-    /// arm links and the end effector (measured angles); false before the first reading.
-    fn arm_clear(&self, arm: &ArmModel, angles: &[f32; 3]) -> bool {
-        let Some((object, _)) = self.last_good else { return false };
+    /// The distance (m) between the last good object reading and the nearer of the arm's links
+    /// and end effector (measured angles); `None` before the first reading.
+    pub(crate) fn clearance(&self, arm: &ArmModel, angles: &[f32; 3]) -> Option<f32> {
+        let (object, _) = self.last_good?;
         let o = Vec3::from(object);
         let (sr, sz) = arm.shoulder();
         let (c, s) = (libm::cosf(angles[crate::arm::AZIMUTH]), libm::sinf(angles[crate::arm::AZIMUTH]));
         let shoulder = Vec3::new(sr * c, sr * s, sz);
         let (elbow, hand) = (arm.elbow(angles), arm.forward(angles));
-        let near = segment_distance(&o, &shoulder, &elbow).min(segment_distance(&o, &elbow, &hand));
-        near > self.limits.contact_clearance
+        Some(segment_distance(&o, &shoulder, &elbow).min(segment_distance(&o, &elbow, &hand)))
+    }
+
+    /// True when the arm is farther than `contact_clearance` from the object (false before the
+    /// first reading): outside the zone where it may touch it.
+    pub(crate) fn arm_clear(&self, arm: &ArmModel, angles: &[f32; 3]) -> bool {
+        self.clearance(arm, angles).is_some_and(|d| d > self.limits.contact_clearance)
     }
 
     /// Judges one object reading (`Err(kind)` when the sensor answered with an error), counts

@@ -202,9 +202,7 @@ mod tests {
         let mut seq = Sequential::new(shelf(), exec, Xoshiro256PlusPlus::seed_from_u64(1));
         seq.draw(4).unwrap();
         let (mut s, mut c, mut o) = ([Series::<50>::new(); 4], [None; 4], [TrialOutcome::default(); 4]);
-        let a = Action {
-            steps: [[0.0, 0.1, 0.0]; 3],
-        };
+        let a = Action::stiff([[0.0, 0.1, 0.0]; 3]);
         seq.run(&a, &mut s, &mut c, &mut o).unwrap();
         assert_eq!(c, [Some(0), Some(1), Some(0), Some(1)]);
         assert!(o.iter().all(|o| o.status == TrialStatus::Ok));

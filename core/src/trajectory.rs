@@ -9,43 +9,77 @@ pub const MAX_TICKS: u32 = 1 << 20;
 /// no target can overflow.
 pub const MAX_DISPLACEMENT: f32 = 10.0;
 
-/// An action: `W` end-effector displacement vectors (m), executed one after the other.
+/// An action: `W` end-effector displacement vectors (m), executed one after the other, and the
+/// contact lead: how far (rad) each joint's command may lead its measured angle while the arm
+/// is within the monitor's contact clearance of the object, which bounds the force it pushes
+/// with to about the servo stiffness times the lead (docs/scenario.md, "Compliant contact").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Action<const W: usize> {
     /// Displacements `[dx, dy, dz]`, one per segment.
     pub steps: [[f32; 3]; W],
+    /// The contact lead (rad); [`NO_LEAD`] (infinite) for a stiff arm, the paper's action.
+    pub lead: f32,
 }
+
+/// The contact lead of a stiff arm: commands are never held back.
+pub const NO_LEAD: f32 = f32::INFINITY;
 
 impl<const W: usize> Default for Action<W> {
     fn default() -> Self {
-        Self { steps: [[0.0; 3]; W] }
+        Self::stiff([[0.0; 3]; W])
     }
 }
 
-/// A non-finite entry of an action.
+/// A bad entry of an action.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ActionError {
-    /// Which displacement vector.
-    pub step: usize,
-    /// Which coordinate (0 = x, 1 = y, 2 = z).
-    pub axis: usize,
-    /// The value.
-    pub value: f32,
+pub enum ActionError {
+    /// A displacement entry is not finite or larger than [`MAX_DISPLACEMENT`].
+    Entry {
+        /// Which displacement vector.
+        step: usize,
+        /// Which coordinate (0 = x, 1 = y, 2 = z).
+        axis: usize,
+        /// The value.
+        value: f32,
+    },
+    /// The contact lead is NaN or not positive.
+    Lead {
+        /// The value.
+        value: f32,
+    },
 }
 
+impl core::fmt::Display for ActionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Entry { step, axis, value } => {
+                write!(f, "action step {step} axis {axis} = {value} is not finite or larger than 10 m")
+            }
+            Self::Lead { value } => write!(f, "action contact lead {value} rad is not positive"),
+        }
+    }
+}
+
+impl core::error::Error for ActionError {}
+
 impl<const W: usize> Action<W> {
-    /// The action's parameters as one flat slice (`3 W` values).
+    /// The paper's action: these displacements, a stiff arm ([`NO_LEAD`]).
+    pub const fn stiff(steps: [[f32; 3]; W]) -> Self {
+        Self { steps, lead: NO_LEAD }
+    }
+
+    /// The displacements as one flat slice (`3 W` values; the lead is not among them).
     pub fn flat(&self) -> &[f32] {
         self.steps.as_flattened()
     }
 
-    /// The action's parameters, mutable.
+    /// The displacements, mutable.
     pub fn flat_mut(&mut self) -> &mut [f32] {
         self.steps.as_flattened_mut()
     }
 
-    /// An action with every entry drawn uniformly from `[low, high)`, in the order of
-    /// [`Action::flat`].
+    /// A stiff action with every displacement entry drawn uniformly from `[low, high)`, in the
+    /// order of [`Action::flat`].
     pub fn uniform<R: rand_core::Rng + ?Sized>(rng: &mut R, low: f32, high: f32) -> Self {
         let mut a = Self::default();
         for v in a.flat_mut() {
@@ -54,7 +88,13 @@ impl<const W: usize> Action<W> {
         a
     }
 
-    /// Checks every entry is finite and at most [`MAX_DISPLACEMENT`] in size.
+    /// Whether the lead ever holds a command back (finite).
+    pub fn is_compliant(&self) -> bool {
+        self.lead.is_finite()
+    }
+
+    /// Checks every displacement is finite and at most [`MAX_DISPLACEMENT`] in size, and the
+    /// lead is positive (infinite allowed).
     ///
     /// # Errors
     /// [`ActionError`] naming the first bad entry.
@@ -62,9 +102,12 @@ impl<const W: usize> Action<W> {
         for (step, v) in self.steps.iter().enumerate() {
             for (axis, &value) in v.iter().enumerate() {
                 if value.is_nan() || value.abs() > MAX_DISPLACEMENT {
-                    return Err(ActionError { step, axis, value });
+                    return Err(ActionError::Entry { step, axis, value });
                 }
             }
+        }
+        if self.lead.is_nan() || self.lead <= 0.0 {
+            return Err(ActionError::Lead { value: self.lead });
         }
         Ok(())
     }

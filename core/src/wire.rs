@@ -267,16 +267,24 @@ wire_struct!(CemOptions {
     min_elites,
     smoothing,
     sigma_floor,
-    hold_when_uninformative
+    hold_when_uninformative,
+    search_lead,
+    lead_low,
+    lead_high
 });
 
 impl<const W: usize> Wire for Action<W> {
-    const SIZE: usize = <[[f32; 3]; W]>::SIZE;
+    #[allow(clippy::arithmetic_side_effects)]
+    const SIZE: usize = <[[f32; 3]; W]>::SIZE + f32::SIZE;
     fn put(&self, w: &mut Writer<'_>) {
         self.steps.put(w);
+        self.lead.put(w);
     }
     fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        Ok(Self { steps: Wire::take(r)? })
+        Ok(Self {
+            steps: Wire::take(r)?,
+            lead: Wire::take(r)?,
+        })
     }
 }
 

@@ -172,9 +172,7 @@ fn regression_ik_distance_overflows_for_huge_finite_targets() {
     let sol = ik::solve(&arm, &Vec3::new(1e30, 0.0, 0.0), &IkOptions::default()).expect("finite target");
     assert!(arm.within_limits(&sol.angles, 1e-4));
     assert!(sol.distance.is_finite() && sol.distance > 9e29, "{sol:?}");
-    let huge = Action {
-        steps: [[1e30, 0.0, 0.0], [0.0; 3], [0.0; 3]],
-    };
+    let huge = Action::stiff([[1e30, 0.0, 0.0], [0.0; 3], [0.0; 3]]);
     assert!(huge.validate().is_err());
 }
 

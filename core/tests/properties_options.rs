@@ -329,9 +329,7 @@ fn longest_accepted_trial_is_bounded() {
     };
     assert_eq!(plan.validate::<3, 50>(), Ok(MAX_TICKS));
     let exec = new_exec(ArmModel::default(), plan, ExecOptions::default()).expect("valid");
-    let action = Action {
-        steps: [[0.2, 0.1, 0.1], [-0.1, -0.2, 0.2], [0.3, 0.0, -0.1]],
-    };
+    let action = Action::stiff([[0.2, 0.1, 0.1], [-0.1, -0.2, 0.2], [0.3, 0.0, -0.1]]);
     let (r, series, took) = kinematic_run(exec, action, [1.4, 0.0, 0.125], 1).expect("bounded");
     eprintln!("longest accepted trial ({MAX_TICKS} ticks): {took:?}");
     assert!(r.is_ok(), "{r:?}");
@@ -392,7 +390,7 @@ fn regression_cem_box_near_f32_min_is_refused() {
         min_elites: 1,
         smoothing: 0.703_788_7,
         sigma_floor: 0.0,
-        hold_when_uninformative: false,
+        ..CemOptions::default()
     };
     assert!(matches!(Cem::<3>::new(o), Err(CemError::Option { .. })));
     // The widest box accepted keeps every sample and update finite.

@@ -7,7 +7,7 @@ use causal_probe_core::arm::{ArmModel, JointAngles};
 use causal_probe_core::fault::{FaultCounts, FaultPolicy, MAX_BRIDGE, MAX_RETRIES};
 use causal_probe_core::hal::{self, ControlClock, ErrorKind, ErrorType, JointServos, JointState, ObjectSensor, TrialSetup};
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::{Action, MAX_DISPLACEMENT, TrialPlan};
+use causal_probe_core::trajectory::{Action, ActionError, MAX_DISPLACEMENT, TrialPlan};
 use causal_probe_core::trial::{ExecOptions, TrialError, TrialReport};
 use common::strategies::{action, kind, wild, wild3};
 use common::{Exec, TAME, bounded, finite3, kind_known, new_exec};
@@ -297,10 +297,11 @@ fn check_trial(
             match e {
                 TrialError::Hal(h) => prop_assert!(rig.errors.contains(h), "Hal({h:?}) was never returned by the rig"),
                 TrialError::Action(a) => {
-                    prop_assert!(
-                        (!a.value.is_finite() || a.value.abs() > MAX_DISPLACEMENT) && action.validate().is_err(),
-                        "{a:?}"
-                    );
+                    let refused = match *a {
+                        ActionError::Entry { value, .. } => !value.is_finite() || value.abs() > MAX_DISPLACEMENT,
+                        ActionError::Lead { value } => value.is_nan() || value <= 0.0,
+                    };
+                    prop_assert!(refused && action.validate().is_err(), "{a:?}");
                     prop_assert_eq!(k, ErrorKind::InvalidConfig);
                 }
                 TrialError::Ik(_) => {

@@ -1,8 +1,9 @@
 //! Scores hand-written actions on fresh held-out objects, as the learner's final action is
 //! scored (256 objects in batches of 64): for exploring which motions reveal a factor.
 //!
-//! `cargo run --release -p causal-probe-sim --example probe_action -- CASE|SCENARIO.toml dx1 dy1 dz1 dx2 dy2 dz2 dx3 dy3 dz3 ...`
-//! (any number of 9-number actions after the case).
+//! `cargo run --release -p causal-probe-sim --example probe_action -- CASE|SCENARIO.toml dx1 dy1 dz1 dx2 dy2 dz2 dx3 dy3 dz3 lead ...`
+//! (any number of 10-number actions after the case: 9 displacements, m, and the contact lead,
+//! rad, `inf` for a stiff arm).
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::runner::evaluate_heldout;
@@ -22,9 +23,10 @@ fn main() {
     };
     let numbers: Vec<f32> = args.iter().skip(1).map(|a| a.parse().expect("a number")).collect();
     let s = Scenario::load(&file).and_then(Scenario::resolve).expect("scenario");
-    for (k, a) in numbers.chunks_exact(9).enumerate() {
+    for (k, a) in numbers.chunks_exact(10).enumerate() {
         let action = SimAction {
             steps: [[a[0], a[1], a[2]], [a[3], a[4], a[5]], [a[6], a[7], a[8]]],
+            lead: a[9],
         };
         let learned = SimLearned {
             action,
@@ -46,8 +48,9 @@ fn main() {
         ends.sort_by(|a, b| a.0.total_cmp(&b.0));
         let sc = h.score.unwrap_or_default();
         println!(
-            "action {k} {:?}: held-out R {:.3} F {:.3} S {:.3} acc {:.3} failed {}",
+            "action {k} {:?} lead {}: held-out R {:.3} F {:.3} S {:.3} acc {:.3} failed {}",
             action.steps,
+            action.lead,
             sc.reward,
             sc.f1.unwrap_or(0.0),
             sc.silhouette,

@@ -195,6 +195,17 @@ impl SimBench {
         s.scenario().world.share_untouched && s.scenario().case.factor.only_the_cube() && !self.faults.enabled()
     }
 
+    /// True when the arm moved alike in every environment, given the first one's report: always
+    /// for a stiff action; for a compliant one only if the arm stayed outside the lead's zone
+    /// there by a margin (1 cm plus the sensor's resolution and 20 sigma of its noise) that no
+    /// other environment's reading of its resting cube comes near, so no command was held back.
+    fn arm_alike<const W: usize>(&self, action: &Action<W>, first: &TrialReport) -> bool {
+        let s = self.spec.scenario.scenario();
+        let margin = 0.01 + s.sensor.resolution + 20.0 * s.sensor.noise_sigma;
+        let zone = f64::from(self.spec.scenario.exec().monitor.contact_clearance);
+        !action.is_compliant() || f64::from(first.min_clearance) > zone + margin
+    }
+
     /// Rollouts run so far (shared counter, for progress and throughput).
     pub fn rollout_counter(&self) -> Arc<AtomicU64> {
         Arc::clone(&self.rollouts)
@@ -329,7 +340,7 @@ impl SimBench {
                 .map(|(s, env)| this.rollout_tracked(env, action, run, s))
                 .collect();
             self.rollouts.fetch_add(1, Ordering::Relaxed);
-            if led[0].0.is_ok() && !led[0].1 {
+            if led[0].0.as_ref().is_ok_and(|r| this.arm_alike(action, r)) && !led[0].1 {
                 done.push(
                     led.into_iter()
                         .next()

@@ -209,9 +209,7 @@ pub mod workload {
     pub fn kmeans_cap(reps: u32) -> f32 {
         let mut batch = SyntheticBatch::<64>::new(1);
         let _ = batch.draw(64);
-        let action = Action {
-            steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
-        };
+        let action = Action::stiff([[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]]);
         let mut series = [Series::<SAMPLES>::new(); 64];
         let mut outcomes = [causal_probe_core::batch::TrialOutcome::default(); 64];
         let _ = batch.run(&action, &mut series, &mut [None; 64], &mut outcomes);
@@ -241,8 +239,10 @@ pub mod workload {
     pub fn trials(reps: u32) -> usize {
         let arm = ArmModel::default();
         let plan = TrialPlan::default();
+        // Compliant (the default profile's actions): its ticks near the object hold commands back.
         let action = Action {
             steps: [[0.3, 0.1, -0.4], [0.2, -0.4, 0.1], [-0.5, 0.2, 0.4]],
+            lead: 0.005,
         };
         let mut rig = KinematicRig::default();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
@@ -274,9 +274,7 @@ pub mod workload {
     fn reference_series() -> ([Series<SAMPLES>; ENVIRONMENTS], [Option<u8>; ENVIRONMENTS]) {
         let mut batch = SyntheticBatch::<ENVIRONMENTS>::new(1);
         let _ = batch.draw(ENVIRONMENTS);
-        let action = Action {
-            steps: [[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]],
-        };
+        let action = Action::stiff([[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]]);
         let mut series = [Series::<SAMPLES>::new(); ENVIRONMENTS];
         let mut classes = [None; ENVIRONMENTS];
         let mut outcomes = [causal_probe_core::batch::TrialOutcome::default(); ENVIRONMENTS];

@@ -141,6 +141,9 @@ fn core_defaults() -> Vec<(&'static str, Value)> {
             "CemOptions::default().hold_when_uninformative",
             Value::Boolean(c.hold_when_uninformative),
         ),
+        ("CemOptions::default().search_lead", Value::Boolean(c.search_lead)),
+        ("CemOptions::default().lead_low", f(c.lead_low)),
+        ("CemOptions::default().lead_high", f(c.lead_high)),
         ("FaultPolicy::default().bridge", i(usize::from(p.bridge))),
         ("FaultPolicy::default().retries", i(usize::from(p.retries))),
     ]

@@ -21,9 +21,7 @@ fn a_trial_does_not_depend_on_the_trials_before_it() {
     bench.draw(2).unwrap();
     let env = bench.environments()[1];
     // A striking action that moves the cube, so contact state matters.
-    let probe = Action {
-        steps: [[0.0, 0.0, -0.18], [0.5, 0.05, 0.0], [-0.5, 0.0, 0.0]],
-    };
+    let probe = Action::stiff([[0.0, 0.0, -0.18], [0.5, 0.05, 0.0], [-0.5, 0.0, 0.0]]);
     let mut first = Series::<50>::new();
     bench.rollout(&env, &probe, 1, &mut first).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);

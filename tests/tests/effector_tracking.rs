@@ -32,18 +32,10 @@ fn starts_at_the_start_and_follows_straight_segments_on(s: Scenario) {
     let plan = TrialPlan::default();
     // One reachable straight segment each, clear of the cube (it sits at x >= 1.275), then the hold.
     let actions = [
-        Action {
-            steps: [[0.0, 0.3, 0.2], [0.0; 3], [0.0; 3]],
-        },
-        Action {
-            steps: [[-0.3, 0.0, 0.4], [0.0; 3], [0.0; 3]],
-        },
-        Action {
-            steps: [[0.1, -0.45, 0.0], [0.0; 3], [0.0; 3]],
-        },
-        Action {
-            steps: [[0.0; 3], [-0.4, 0.2, 0.3], [0.0; 3]],
-        },
+        Action::stiff([[0.0, 0.3, 0.2], [0.0; 3], [0.0; 3]]),
+        Action::stiff([[-0.3, 0.0, 0.4], [0.0; 3], [0.0; 3]]),
+        Action::stiff([[0.1, -0.45, 0.0], [0.0; 3], [0.0; 3]]),
+        Action::stiff([[0.0; 3], [-0.4, 0.2, 0.3], [0.0; 3]]),
     ];
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     for action in actions {

@@ -17,9 +17,7 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
     s.world.escape_distance = 0.05; // any push "escapes"
     let mut bench = SimBench::new(&causal_probe_tests::config(&s), 1).unwrap();
     bench.draw(4).unwrap();
-    let strike = Action {
-        steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
-    };
+    let strike = Action::stiff([[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]]);
     let mut series = [Series::<50>::new(); 4];
     let mut classes = [None; 4];
     let mut outcomes = [TrialOutcome::default(); 4];
@@ -60,9 +58,7 @@ fn escaping_object_is_a_failed_trial_not_a_crash() {
             c: &mut [Option<u8>],
             o: &mut [TrialOutcome],
         ) -> Result<(), Self::Error> {
-            let strike = Action {
-                steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
-            };
+            let strike = Action::stiff([[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]]);
             self.0.run(&strike, s, c, o)
         }
     }

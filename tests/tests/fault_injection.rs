@@ -38,9 +38,7 @@ fn outcomes(s: &Scenario, threads: usize) -> (Vec<TrialOutcome>, Vec<Series<50>>
     pool.install(|| {
         let mut bench = SimBench::new(&causal_probe_tests::config(s), 4).unwrap();
         bench.draw(8).unwrap();
-        let push = Action::<WAYPOINTS> {
-            steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
-        };
+        let push = Action::<WAYPOINTS>::stiff([[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]]);
         let (mut series, mut classes, mut out) = ([Series::<50>::new(); 8], [None; 8], [TrialOutcome::default(); 8]);
         bench.run(&push, &mut series, &mut classes, &mut out).unwrap();
         (out.to_vec(), series.to_vec())
@@ -81,9 +79,7 @@ fn a_stuck_joint_or_an_encoder_offset_never_reaches_the_clustering() {
         );
         let mut bench = SimBench::new(&causal_probe_tests::config(&s), 4).unwrap();
         bench.draw(8).unwrap();
-        let push = Action::<WAYPOINTS> {
-            steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
-        };
+        let push = Action::<WAYPOINTS>::stiff([[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]]);
         let mut o = [TrialOutcome::default(); 8];
         bench.run(&push, &mut [Series::<50>::new(); 8], &mut [None; 8], &mut o).unwrap();
         let reason = bench.last_failure().unwrap().to_string();

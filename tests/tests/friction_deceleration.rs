@@ -87,9 +87,7 @@ fn arm_cube_friction_is_half_whatever_mu_on(s: Scenario) {
             },
         );
         let plan = TrialPlan::default();
-        let action = Action {
-            steps: [[0.4, 0.0, 0.0], [0.0, 0.0, -0.2], [0.0, 0.0, 0.0]],
-        };
+        let action = Action::stiff([[0.4, 0.0, 0.0], [0.0, 0.0, -0.2], [0.0, 0.0, 0.0]]);
         let mut series = causal_probe_core::series::Series::<50>::new();
         let mut rng = <rand_xoshiro::Xoshiro256PlusPlus as rand_core::SeedableRng>::seed_from_u64(0);
         causal_probe_tests::execute(&mut w, &arm, &plan, &exec, &action, &mut rng, &mut series).unwrap();

@@ -19,9 +19,7 @@ fn lighter_cube_travels_farther_on(s: Scenario) {
     let config = causal_probe_tests::config(&s);
     let spec = spec(&config);
     // Drop to the cube's mid-height, strike forward, pull back.
-    let action = Action {
-        steps: [[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]],
-    };
+    let action = Action::stiff([[0.0, 0.0, -0.18], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]]);
     let mut end = Vec::new();
     for mass in [25.0f32, 50.0] {
         let env = EnvParams {

@@ -123,9 +123,7 @@ fn the_storyboard_has_a_side_and_a_top_view_at_each_instant_with_the_cubes_drawn
     let (config, _) = small(1, 2, 2);
     let mut bench = SimBench::new(&config, 3).unwrap();
     bench.draw(2).unwrap();
-    let push = Action {
-        steps: [[0.0, 0.0, -0.18], [0.5, 0.05, 0.0], [-0.5, 0.0, 0.0]],
-    };
+    let push = Action::stiff([[0.0, 0.0, -0.18], [0.5, 0.05, 0.0], [-0.5, 0.0, 0.0]]);
     let trials = bench
         .environments()
         .to_vec()

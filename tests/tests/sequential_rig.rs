@@ -97,9 +97,7 @@ fn one_rig_in_turn_gives_the_parallel_benchs_series() {
     let shelf = SimShelf::of(&bench);
     let mut seq = Sequential::new(shelf, *bench.executor(), Xoshiro256PlusPlus::seed_from_u64(0));
     seq.draw(16).unwrap();
-    let push = Action::<3> {
-        steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
-    };
+    let push = Action::<3>::stiff([[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]]);
     let (mut a, mut b) = ([Series::<50>::new(); 16], [Series::<50>::new(); 16]);
     let (mut ca, mut cb) = ([None; 16], [None; 16]);
     let (mut oa, mut ob) = ([TrialOutcome::default(); 16], [TrialOutcome::default(); 16]);

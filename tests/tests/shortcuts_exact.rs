@@ -1,6 +1,7 @@
 //! Checks that the speed shortcut (answering the environments of an action that never touches
 //! the cube from a cube-only world) gives exactly the series of the full simulation, over many
-//! random actions, with the 1 mm sensor and with exact positions, in the mass and friction cases.
+//! random actions, stiff and compliant (a contact lead), with the 1 mm sensor and with exact
+//! positions, in the mass and friction cases.
 use causal_probe_core::batch::{Environments, TrialOutcome};
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
@@ -25,11 +26,14 @@ fn shortcuts_give_the_full_simulations_series() {
             a.draw(16).unwrap();
             b.draw(16).unwrap();
             assert_eq!(a.environments(), b.environments());
-            let mut touched = 0;
+            let (mut touched, mut compliant_shared) = (0, 0);
             for k in 0..14 {
                 let mut action = Action::<3>::uniform(&mut rng, -0.5, 0.5);
                 if k % 4 == 0 {
                     action.steps[0] = [0.1, 0.0, -0.18]; // make sure some actions hit the cube
+                }
+                if k % 2 == 1 {
+                    action.lead = 0.002 * k as f32; // compliant near the cube
                 }
                 let (mut sa, mut sb) = ([Series::<50>::new(); 16], [Series::<50>::new(); 16]);
                 let (mut ca, mut cb) = ([None; 16], [None; 16]);
@@ -38,6 +42,8 @@ fn shortcuts_give_the_full_simulations_series() {
                 b.run(&action, &mut sb, &mut cb, &mut [TrialOutcome::default(); 16]).unwrap();
                 if a.shared_counter().load(Ordering::Relaxed) == shared_before {
                     touched += 1;
+                } else if action.is_compliant() {
+                    compliant_shared += 1;
                 }
                 assert_eq!(ca, cb);
                 for i in 0..16 {
@@ -51,6 +57,7 @@ fn shortcuts_give_the_full_simulations_series() {
             }
             // Both paths were exercised.
             assert!(touched > 0 && touched < 14, "{} of 14 actions touched the cube", touched);
+            assert!(compliant_shared > 0, "no compliant action took the shortcut");
         }
     }
 }

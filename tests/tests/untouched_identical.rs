@@ -11,9 +11,7 @@ use causal_probe_tests::noiseless;
 #[test]
 fn untouched_cubes_read_the_same_in_all_environments() {
     // Moves up, sideways and back: never near the cube (x >= 1.275, z <= 0.25).
-    let action = Action {
-        steps: [[-0.2, 0.0, 0.3], [0.0, 0.4, 0.0], [0.0, -0.4, -0.2]],
-    };
+    let action = Action::stiff([[-0.2, 0.0, 0.3], [0.0, 0.4, 0.0], [0.0, -0.4, -0.2]]);
     for factor in [Factor::Mass, Factor::Friction, Factor::Gravity] {
         let s = noiseless(factor);
         let mut bench = SimBench::new(&causal_probe_tests::config(&s), 3).unwrap();

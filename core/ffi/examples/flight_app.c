@@ -38,7 +38,7 @@
 ALIGNED(CP_LEARNER_ALIGN) static unsigned char learner_mem[CP_LEARNER_SIZE];
 ALIGNED(CP_TRIAL_ALIGN) static unsigned char trial_mem[CP_TRIAL_SIZE];
 static uint8_t checkpoint[CP_CHECKPOINT_SIZE];
-STATIC_ASSERT(CP_VERSION_MAJOR == 1, "written against version 1 of the C API");
+STATIC_ASSERT(CP_VERSION_MAJOR == 2, "written against version 2 of the C API");
 
 #define ENVIRONMENTS 8
 #define STACK (512 * 1024)
@@ -116,10 +116,10 @@ static CpStatus attempt(CpTrial *t, World *w, const float start[3]) {
 
 /* One monitored trial of `action` on an object of class `cls`, retried after a fault as the
    API allows; its series, outcome and fault counts are what cp_learner_submit_trial takes. */
-static CpStatus run_trial(const float action[9], int cls, uint64_t noise, float series[CP_SAMPLES][3], uint32_t *samples,
+static CpStatus run_trial(const float action[9], float lead, int cls, uint64_t noise, float series[CP_SAMPLES][3], uint32_t *samples,
                           uint32_t *outcome, CpFaultCounts *faults) {
   float start[3];
-  CpStatus s = cp_trial_start(trial_mem, sizeof trial_mem, action, noise, start);
+  CpStatus s = cp_trial_start(trial_mem, sizeof trial_mem, action, lead, noise, start);
   if (s != CP_OK) return s;
   CpTrial *t = (CpTrial *)(void *)trial_mem;
   for (;;) {
@@ -136,7 +136,8 @@ static CpStatus run_trial(const float action[9], int cls, uint64_t noise, float 
 
 /* The learned result, field by field (a struct's padding bytes are not part of its value). */
 static int same_learned(const CpLearned *x, const CpLearned *y) {
-  return memcmp(x->action, y->action, sizeof x->action) == 0 && memcmp(x->centroids, y->centroids, sizeof x->centroids) == 0 &&
+  return memcmp(x->action, y->action, sizeof x->action) == 0 && memcmp(&x->lead, &y->lead, sizeof x->lead) == 0 &&
+         memcmp(x->centroids, y->centroids, sizeof x->centroids) == 0 &&
          memcmp(&x->reward, &y->reward, sizeof x->reward) == 0 && memcmp(&x->f1, &y->f1, sizeof x->f1) == 0 &&
          memcmp(&x->silhouette, &y->silhouette, sizeof x->silhouette) == 0 && x->swapped == y->swapped &&
          x->iteration == y->iteration && x->samples == y->samples;
@@ -159,6 +160,7 @@ static CpLearnerOptions options(void) {
   o.environments = ENVIRONMENTS;
   o.keep_best = 1;
   o.hold_when_uninformative = 1;
+  o.search_lead = 1; /* compliant actions: each trial holds its commands near the object */
   return o;
 }
 
@@ -181,7 +183,7 @@ static CpStatus learn(CpLearner *l, HostState *h, uint32_t reboot_at, HostState 
       uint32_t n = 0, outcome = CP_OK;
       CpFaultCounts f;
       int cls = (int)(q.environment % 2);
-      s = run_trial(q.action, cls, 1000u + h->requests, series, &n, &outcome, &f);
+      s = run_trial(q.action, q.lead, cls, 1000u + h->requests, series, &n, &outcome, &f);
       if (s == CP_OK) s = cp_learner_submit_trial(l, q.environment, &series[0][0], n, cls, outcome, &f);
     } else {
       bool done = false;
@@ -270,10 +272,11 @@ static float unbits(uint32_t u) {
 }
 
 /* Every float of a learned result as its bits, then its integers. */
-#define LEARNED_FLOATS (9 + 3 + 2 * CP_SAMPLES * 3)
+#define LEARNED_FLOATS (9 + 4 + 2 * CP_SAMPLES * 3)
 static void learned_floats(CpLearned *x, float **out) {
   int k = 0;
   for (int i = 0; i < 9; i++) out[k++] = &x->action[i];
+  out[k++] = &x->lead;
   out[k++] = &x->reward;
   out[k++] = &x->f1;
   out[k++] = &x->silhouette;
@@ -377,7 +380,7 @@ int main(int argc, char **argv) {
     uint32_t n = 0, outcome = CP_OK;
     CpFaultCounts f;
     int cls = k % 2, got = -1;
-    if (run_trial(plain.action, cls, 5000u + (uint64_t)k, series, &n, &outcome, &f) == CP_OK && outcome == CP_OK &&
+    if (run_trial(plain.action, plain.lead, cls, 5000u + (uint64_t)k, series, &n, &outcome, &f) == CP_OK && outcome == CP_OK &&
         cp_classify(&plain, &series[0][0], n, &got) == CP_OK && got == cls) {
       correct++;
     }

@@ -146,8 +146,8 @@ class CausalProbeComponent {
   CpLearner *learner() { return reinterpret_cast<CpLearner *>(learner_mem_); }
 
   // Runs the learned action on an object of class `cls` to the end: its series.
-  CpStatus trial(const float action[9], int cls, uint64_t noise, float series[CP_SAMPLES][3], uint32_t *n) {
-    CpStatus s = begin(action, cls, noise);
+  CpStatus trial(const float action[9], float lead, int cls, uint64_t noise, float series[CP_SAMPLES][3], uint32_t *n) {
+    CpStatus s = begin(action, lead, cls, noise);
     while (s == CP_OK && phase_ == kTrial) s = tick();
     uint32_t outcome = 0;
     if (s == CP_OK) s = cp_trial_series(trial_handle(), &series[0][0], CP_SAMPLES, n, &outcome, nullptr);
@@ -195,14 +195,14 @@ class CausalProbeComponent {
       return kWorkCall;
     }
     environment_ = q.environment;
-    status_ = begin(q.action, int(q.environment % 2), 1000u + trials_);
+    status_ = begin(q.action, q.lead, int(q.environment % 2), 1000u + trials_);
     trials_++;
     return kStartCall;
   }
 
-  CpStatus begin(const float action[9], int cls, uint64_t noise) {
+  CpStatus begin(const float action[9], float lead, int cls, uint64_t noise) {
     float start[3], cmd[3];
-    CpStatus s = cp_trial_start(trial_mem_, sizeof trial_mem_, action, noise, start);
+    CpStatus s = cp_trial_start(trial_mem_, sizeof trial_mem_, action, lead, noise, start);
     if (s != CP_OK) return s;
     plant_.present(cls, start);
     s = cp_trial_begin(trial_handle(), plant_.cube, CP_OK, cmd);
@@ -309,14 +309,14 @@ CpStatus fly(uint64_t reboot_at, CpLearned *best, double worst[kKinds], uint64_t
 }
 
 bool same(const CpLearned &a, const CpLearned &b) {
-  return std::memcmp(a.action, b.action, sizeof a.action) == 0 && std::memcmp(a.centroids, b.centroids, sizeof a.centroids) == 0 &&
+  return std::memcmp(a.action, b.action, sizeof a.action) == 0 && std::memcmp(&a.lead, &b.lead, sizeof a.lead) == 0 && std::memcmp(a.centroids, b.centroids, sizeof a.centroids) == 0 &&
          std::memcmp(&a.reward, &b.reward, sizeof a.reward) == 0 && a.iteration == b.iteration && a.swapped == b.swapped;
 }
 
 }  // namespace
 
 int main() {
-  static_assert(CP_VERSION_MAJOR == 1, "written against version 1 of the C API");
+  static_assert(CP_VERSION_MAJOR == 2, "written against version 2 of the C API");
   if (cp_learner_size() > CP_LEARNER_SIZE || cp_trial_size() > CP_TRIAL_SIZE || cp_version() >> 16 != CP_VERSION_MAJOR) {
     std::printf("this library does not match the header\n");
     return 1;
@@ -337,7 +337,7 @@ int main() {
     float series[CP_SAMPLES][3];
     uint32_t n = 0;
     int cls = k % 2, got = -1;
-    if (component.trial(plain.action, cls, 9000u + uint64_t(k), series, &n) == CP_OK &&
+    if (component.trial(plain.action, plain.lead, cls, 9000u + uint64_t(k), series, &n) == CP_OK &&
         cp_classify(&plain, &series[0][0], n, &got) == CP_OK && got == cls) {
       correct++;
     }

@@ -31,7 +31,7 @@ typedef struct CpTrial CpTrial;
 #define CP_TRIAL_RETRIES 2
 
 // Major version of the C API: a change that breaks source or binary compatibility.
-#define CP_VERSION_MAJOR 1
+#define CP_VERSION_MAJOR 2
 
 // Minor version: additions that keep compatibility.
 #define CP_VERSION_MINOR 0
@@ -40,7 +40,7 @@ typedef struct CpTrial CpTrial;
 #define CP_VERSION_PATCH 0
 
 // `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-#define CP_VERSION 65536
+#define CP_VERSION 131072
 
 // Displacement vectors per action (W).
 #define CP_WAYPOINTS 3
@@ -59,20 +59,20 @@ typedef struct CpTrial CpTrial;
 
 // Bytes of static storage that hold a learner on every supported target (`cp_learner_size()`
 // is at most this; equal on 64-bit targets).
-#define CP_LEARNER_SIZE 23848
+#define CP_LEARNER_SIZE 24112
 
 // Alignment of a learner's storage (`cp_learner_align()` is at most this).
 #define CP_LEARNER_ALIGN 8
 
 // Bytes of static storage that hold a trial on every supported target (`cp_trial_size()`
 // is at most this; equal on 64-bit targets).
-#define CP_TRIAL_SIZE 1200
+#define CP_TRIAL_SIZE 1224
 
 // Alignment of a trial's storage (`cp_trial_align()` is at most this).
 #define CP_TRIAL_ALIGN 8
 
 // Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-#define CP_CHECKPOINT_SIZE 21995
+#define CP_CHECKPOINT_SIZE 22277
 
 // What a call did. Codes 1-6 are the fault kinds of the hardware; they are also what a host
 // passes in to say why a reading, a draw or a trial failed.
@@ -147,6 +147,13 @@ typedef struct CpLearnerOptions {
   uint8_t keep_best;
   // 1: no CEM update when every action of an iteration tied; 0: update anyway.
   uint8_t hold_when_uninformative;
+  // 1: search each action's contact lead in `[lead_low, lead_high]`; 0: stiff actions
+  // (every lead `INFINITY`, the paper's arm).
+  uint8_t search_lead;
+  // Lower bound of the searched contact lead, rad, in (0, 1].
+  float lead_low;
+  // Upper bound of the searched contact lead, rad, in (`lead_low`, 1].
+  float lead_high;
 } CpLearnerOptions;
 
 // What the learner needs next.
@@ -159,6 +166,8 @@ typedef struct CpRequest {
   uint32_t environment;
   // The action: 3 displacement vectors (x, y, z), m.
   float action[9];
+  // The action's contact lead, rad (`INFINITY`: stiff); pass both to `cp_trial_start`.
+  float lead;
 } CpRequest;
 
 // Faults counted during one trial, or in total.
@@ -197,6 +206,8 @@ typedef struct CpProgress {
 typedef struct CpLearned {
   // The action (3 displacement vectors, m).
   float action[9];
+  // Its contact lead, rad, positive (`INFINITY`: stiff).
+  float lead;
   // Its reward.
   float reward;
   // Its F1, in 0 to 1; NaN when the classes were unknown while learning.
@@ -359,7 +370,8 @@ size_t cp_trial_size(void);
 // Alignment a trial's memory needs (at most `CP_TRIAL_ALIGN`).
 size_t cp_trial_align(void);
 
-// Starts a trial of `action` (9 floats, required: 3 displacement vectors, m, finite) on the
+// Starts a trial of `action` (9 floats, required: 3 displacement vectors, m, finite) with
+// contact `lead` (rad, positive; `INFINITY`: stiff, the paper's arm) on the
 // reference arm and plan in `mem` (required; `size` bytes, at least `cp_trial_size()`,
 // aligned to `cp_trial_align()`). The arm must be put at rest at the angles written to
 // `start_angles_out` (3 floats, required, rad) and the object presented before
@@ -367,6 +379,7 @@ size_t cp_trial_align(void);
 enum CpStatus cp_trial_start(void *mem,
                              size_t size,
                              const float *action,
+                             float lead,
                              uint64_t noise_seed,
                              float *start_angles_out);
 

@@ -8,7 +8,7 @@ use causal_probe_core::classify::classify;
 use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{Learned, LearnerOptions, Request, Worked};
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::Action;
+use causal_probe_core::trajectory::{Action, NO_LEAD};
 use core::mem::{align_of, size_of};
 
 /// The learner and its random generator, in memory the caller provides.
@@ -33,11 +33,13 @@ pub(crate) fn flat<const W: usize>(a: &Action<W>) -> [f32; 9] {
     out
 }
 
-pub(crate) fn action_of(v: &[f32; 9]) -> Action<CP_WAYPOINTS> {
+/// The core's action of 9 displacement floats and a contact lead, unchecked.
+pub(crate) fn action_of(v: &[f32; 9], lead: f32) -> Action<CP_WAYPOINTS> {
     let mut a = Action::<CP_WAYPOINTS>::default();
     for (d, s) in a.steps.iter_mut().flatten().zip(v) {
         *d = *s;
     }
+    a.lead = lead;
     a
 }
 
@@ -180,6 +182,7 @@ pub unsafe extern "C" fn cp_learner_next_request(l: *const CpLearner, out: *mut 
             count: 0,
             environment: 0,
             action: [0.0; 9],
+            lead: NO_LEAD,
         };
         *self::out(out)? = match request {
             Request::Draw { count } => CpRequest {
@@ -191,6 +194,7 @@ pub unsafe extern "C" fn cp_learner_next_request(l: *const CpLearner, out: *mut 
                 kind: CpRequestKind::CpRequestTrial,
                 environment: n(environment),
                 action: flat(&action),
+                lead: action.lead,
                 ..none
             },
             Request::Work => none,
@@ -333,6 +337,7 @@ fn learned_c(b: &Learned<CP_WAYPOINTS, CP_SAMPLES>) -> CpLearned {
     }
     CpLearned {
         action: flat(&b.action),
+        lead: b.action.lead,
         reward: b.score.reward,
         f1: b.score.f1.unwrap_or(f32::NAN),
         silhouette: b.score.silhouette,
@@ -361,7 +366,7 @@ fn learned_of(c: &CpLearned) -> Result<Learned<CP_WAYPOINTS, CP_SAMPLES>, CpStat
         }
     }
     Ok(Learned {
-        action: action_of(&c.action),
+        action: action_of(&c.action, c.lead), // not read by classification
         score: causal_probe_core::score::Score {
             reward: c.reward,
             f1: (!c.f1.is_nan()).then_some(c.f1),

@@ -114,7 +114,8 @@ fn machine(action: &Action<CP_WAYPOINTS>) -> Result<TrialMachine<CP_WAYPOINTS, C
         .map_err(|_| CpStatus::CpInvalidArgument)
 }
 
-/// Starts a trial of `action` (9 floats, required: 3 displacement vectors, m, finite) on the
+/// Starts a trial of `action` (9 floats, required: 3 displacement vectors, m, finite) with
+/// contact `lead` (rad, positive; `INFINITY`: stiff, the paper's arm) on the
 /// reference arm and plan in `mem` (required; `size` bytes, at least `cp_trial_size()`,
 /// aligned to `cp_trial_align()`). The arm must be put at rest at the angles written to
 /// `start_angles_out` (3 floats, required, rad) and the object presented before
@@ -124,11 +125,12 @@ pub unsafe extern "C" fn cp_trial_start(
     mem: *mut core::ffi::c_void,
     size: usize,
     action: *const f32,
+    lead: f32,
     noise_seed: u64,
     start_angles_out: *mut f32,
 ) -> CpStatus {
     status((|| {
-        let action = action_of(input(action.cast::<[f32; 9]>())?);
+        let action = action_of(input(action.cast::<[f32; 9]>())?, lead);
         let start = out3(start_angles_out)?;
         let machine = machine(&action)?;
         let place = handle::place::<CpTrial>(mem, size)?;

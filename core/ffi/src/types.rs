@@ -8,13 +8,13 @@ use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{Learner, LearnerError, LearnerOptions};
 
 /// Major version of the C API: a change that breaks source or binary compatibility.
-pub const CP_VERSION_MAJOR: u32 = 1;
+pub const CP_VERSION_MAJOR: u32 = 2;
 /// Minor version: additions that keep compatibility.
 pub const CP_VERSION_MINOR: u32 = 0;
 /// Patch version: fixes only.
 pub const CP_VERSION_PATCH: u32 = 0;
 /// `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-pub const CP_VERSION: u32 = 0x0001_0000;
+pub const CP_VERSION: u32 = 0x0002_0000;
 const _: () = assert!(CP_VERSION == (CP_VERSION_MAJOR << 16) | (CP_VERSION_MINOR << 8) | CP_VERSION_PATCH);
 
 /// Displacement vectors per action (W).
@@ -30,16 +30,16 @@ pub const CP_ITERATIONS: usize = 20;
 
 /// Bytes of static storage that hold a learner on every supported target (`cp_learner_size()`
 /// is at most this; equal on 64-bit targets).
-pub const CP_LEARNER_SIZE: usize = 23848;
+pub const CP_LEARNER_SIZE: usize = 24112;
 /// Alignment of a learner's storage (`cp_learner_align()` is at most this).
 pub const CP_LEARNER_ALIGN: usize = 8;
 /// Bytes of static storage that hold a trial on every supported target (`cp_trial_size()`
 /// is at most this; equal on 64-bit targets).
-pub const CP_TRIAL_SIZE: usize = 1200;
+pub const CP_TRIAL_SIZE: usize = 1224;
 /// Alignment of a trial's storage (`cp_trial_align()` is at most this).
 pub const CP_TRIAL_ALIGN: usize = 8;
 /// Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-pub const CP_CHECKPOINT_SIZE: usize = 21995;
+pub const CP_CHECKPOINT_SIZE: usize = 22277;
 
 pub(crate) type CoreLearner = Learner<CP_WAYPOINTS, CP_SAMPLES, CP_ENVIRONMENTS, CP_ACTIONS, CP_ITERATIONS>;
 
@@ -196,6 +196,13 @@ pub struct CpLearnerOptions {
     pub keep_best: u8,
     /// 1: no CEM update when every action of an iteration tied; 0: update anyway.
     pub hold_when_uninformative: u8,
+    /// 1: search each action's contact lead in `[lead_low, lead_high]`; 0: stiff actions
+    /// (every lead `INFINITY`, the paper's arm).
+    pub search_lead: u8,
+    /// Lower bound of the searched contact lead, rad, in (0, 1].
+    pub lead_low: f32,
+    /// Upper bound of the searched contact lead, rad, in (`lead_low`, 1].
+    pub lead_high: f32,
 }
 
 impl CpLearnerOptions {
@@ -215,6 +222,9 @@ impl CpLearnerOptions {
             ..LearnerOptions::default()
         };
         o.cem.hold_when_uninformative = flag(self.hold_when_uninformative).map_err(bad)?;
+        o.cem.search_lead = flag(self.search_lead).map_err(bad)?;
+        o.cem.lead_low = self.lead_low;
+        o.cem.lead_high = self.lead_high;
         Ok(o)
     }
 
@@ -230,6 +240,9 @@ impl CpLearnerOptions {
             alpha: o.alpha,
             keep_best: u8::from(o.keep_best),
             hold_when_uninformative: u8::from(o.cem.hold_when_uninformative),
+            search_lead: u8::from(o.cem.search_lead),
+            lead_low: o.cem.lead_low,
+            lead_high: o.cem.lead_high,
         }
     }
 }
@@ -259,6 +272,8 @@ pub struct CpRequest {
     pub environment: u32,
     /// The action: 3 displacement vectors (x, y, z), m.
     pub action: [f32; 9],
+    /// The action's contact lead, rad (`INFINITY`: stiff); pass both to `cp_trial_start`.
+    pub lead: f32,
 }
 
 /// How far learning is.
@@ -335,6 +350,8 @@ impl From<CpFaultCounts> for FaultCounts {
 pub struct CpLearned {
     /// The action (3 displacement vectors, m).
     pub action: [f32; 9],
+    /// Its contact lead, rad, positive (`INFINITY`: stiff).
+    pub lead: f32,
     /// Its reward.
     pub reward: f32,
     /// Its F1, in 0 to 1; NaN when the classes were unknown while learning.

@@ -57,7 +57,7 @@ static CpLearner *init_learner(void) {
 
 static CpTrial *start_trial(void) {
   float start[3];
-  CHECK(cp_trial_start(trial_mem, CP_TRIAL_SIZE, ACTION, 1, start) == CP_OK);
+  CHECK(cp_trial_start(trial_mem, CP_TRIAL_SIZE, ACTION, INFINITY, 1, start) == CP_OK);
   return (CpTrial *)(void *)trial_mem;
 }
 
@@ -117,7 +117,7 @@ static CpStatus learn(CpLearner *l, int max_requests) {
       s = cp_learner_work(l, 1, &done);
     } else {
       float start[3];
-      s = cp_trial_start(trial_mem, CP_TRIAL_SIZE, q.action, q.environment, start);
+      s = cp_trial_start(trial_mem, CP_TRIAL_SIZE, q.action, q.lead, q.environment, start);
       CpTrial *t = (CpTrial *)(void *)trial_mem;
       if (s == CP_OK) s = drive(t, 1.4f + 0.01f * (float)(q.environment % 2));
       uint32_t n = 0, outcome = 0;

@@ -187,9 +187,7 @@ fn exec() -> Executor {
     Executor::new::<3, 50>(ArmModel::default(), TrialPlan::default(), ExecOptions::default()).unwrap()
 }
 
-const PUSH: Action<3> = Action {
-    steps: [[0.0, 0.1, 0.0]; 3],
-};
+const PUSH: Action<3> = Action::stiff([[0.0, 0.1, 0.0]; 3]);
 
 /// Runs PUSH in 4 objects over `link` (and on a kinematic shelf directly, for comparison).
 fn batch(

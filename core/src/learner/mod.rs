@@ -260,7 +260,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     pub const BLANK: Self = Self {
         options: LearnerOptions::PAPER,
         cem: Cem::placeholder(LearnerOptions::PAPER.cem),
-        actions: [Action { steps: [[0.0; 3]; W] }; M],
+        actions: [Action::stiff([[0.0; 3]; W]); M],
         rewards: [0.0; M],
         scores: [None; M],
         eval: Evaluator::NEW,

@@ -330,9 +330,7 @@ fn same_seed_same_bits() {
 
 #[test]
 fn regression_a_failed_heldout_trial_is_left_out_not_scored_as_zero() {
-    let action = Action {
-        steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
-    };
+    let action = Action::stiff([[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]]);
     let opts = LearnerOptions::default();
     // Every trial good: the held-out evaluation is a draw and `score`, bit for bit.
     let (mut clean, mut held) = (Evaluator::<50, 16>::NEW, Evaluator::<50, 16>::NEW);

@@ -73,6 +73,7 @@ pub struct TrialMachine<const W: usize, const T: usize> {
     held: JointAngles,
     tick: u32,
     phase: Phase,
+    measured: JointAngles,
 }
 
 impl Executor {
@@ -97,6 +98,7 @@ impl Executor {
             held: self.start.angles,
             tick: 0,
             phase: Phase::Start,
+            measured: self.start.angles,
         })
     }
 }
@@ -297,12 +299,39 @@ impl<const W: usize, const T: usize> TrialMachine<W, T> {
             self.cmd = sol.angles;
             self.cmd_p = sol.reached;
         }
+        self.hold_back();
         self.phase = Phase::Period;
         Ok(self.cmd)
     }
 
+    /// Within the contact clearance of the object (or without a reading of it), holds each
+    /// joint's command to at most the action's lead from its measured angle: the arm then pushes
+    /// with a bounded force, and a held-back command is where the next tick's motion starts.
+    fn hold_back(&mut self) {
+        let clearance = self.monitor.clearance(&self.exec.arm, &self.measured);
+        if let Some(d) = clearance {
+            self.report.min_clearance = self.report.min_clearance.min(d);
+        }
+        let near = clearance.is_none_or(|d| d <= self.exec.options.monitor.contact_clearance);
+        if !near || !self.action.is_compliant() {
+            return;
+        }
+        let lead = self.action.lead;
+        let mut held = false;
+        for (c, &m) in self.cmd.iter_mut().zip(self.measured.iter()) {
+            let limited = c.min(m + lead).max(m - lead);
+            held |= limited != *c;
+            *c = limited;
+        }
+        if held {
+            self.cmd_p = self.exec.arm.forward(&self.cmd);
+            self.report.held_back_ticks = self.report.held_back_ticks.saturating_add(1);
+        }
+    }
+
     fn judge_joints(&mut self, state: &JointState) -> Result<(), TrialError<Infallible>> {
         check_finite(state, self.tick)?;
+        self.measured = state.angles;
         let arm = &self.exec.arm;
         if arm.within_limits(&state.angles, self.exec.options.monitor.joint_margin) {
             self.held = state.angles;

@@ -19,9 +19,7 @@ fn exec() -> Executor {
     Executor::new::<3, 50>(ArmModel::default(), TrialPlan::default(), options).unwrap()
 }
 
-const PUSH: Action<3> = Action {
-    steps: [[0.3, 0.1, -0.2], [0.2, -0.3, 0.1], [-0.1, 0.0, 0.2]],
-};
+const PUSH: Action<3> = Action::stiff([[0.3, 0.1, -0.2], [0.2, -0.3, 0.1], [-0.1, 0.0, 0.2]]);
 
 /// The host's own loop: a kinematic arm (it is where it was commanded), one call a period.
 fn host_loop(m: &mut TrialMachine<3, 50>, noise: &mut Xoshiro256PlusPlus, faults: &mut FaultCounts) -> TrialReport {
@@ -154,9 +152,9 @@ fn calls_out_of_order_end_the_trial() {
     m.begin(Ok([1.4, 0.0, 0.125]), &mut FaultCounts::default()).unwrap();
     let state = KinematicRig::default().joint_state().unwrap();
     assert_eq!(m.joints(&state), Err(TrialError::OutOfOrder), "joints before period");
-    assert!(e.trial::<3, 50>(&Action { steps: [[f32::NAN; 3]; 3] }).is_err());
+    assert!(e.trial::<3, 50>(&Action::stiff([[f32::NAN; 3]; 3])).is_err());
     assert!(matches!(
-        e.trial::<2, 50>(&Action { steps: [[0.0; 3]; 2] }),
+        e.trial::<2, 50>(&Action::stiff([[0.0; 3]; 2])),
         Err(TrialError::Sizes { .. })
     ));
 }
@@ -195,4 +193,77 @@ fn a_fault_ends_the_trial_with_the_last_good_angles_as_the_hold() {
     assert_eq!(m.hold_angles(), good);
     assert!(good.iter().all(|a| a.is_finite()));
     assert!(m.is_over());
+}
+
+/// A slow servo: each tick the joints move at most `step` rad towards the last command, so a
+/// stiff arm's command runs far ahead of where it is; the object rests at the shipped start.
+/// Returns the report and, per tick, the measured angles, the command and the clearance.
+fn slow_servo_trial(action: &Action<3>, step: f32) -> (TrialReport, [[f32; 7]; 600]) {
+    let e = exec();
+    let mut m = e.trial::<3, 50>(action).unwrap();
+    let (mut noise, mut faults) = (Xoshiro256PlusPlus::seed_from_u64(3), FaultCounts::ZERO);
+    let mut at = m.start_angles();
+    let mut cmd = m.begin(Ok([1.4, 0.0, 0.125]), &mut faults).unwrap();
+    let mut log = [[0.0f32; 7]; 600];
+    for row in &mut log {
+        for (a, c) in at.iter_mut().zip(&cmd) {
+            *a += (c - *a).clamp(-step, step);
+        }
+        let input = TickInput {
+            period: Some(1.0 / 240.0),
+            joints: JointState {
+                angles: at,
+                rates: [0.0; 3],
+            },
+            object: Ok([1.4, 0.0, 0.125]),
+        };
+        let step = m.tick(&input, &mut noise, &mut faults).unwrap();
+        let clearance = m.monitor.clearance(&e.arm, &at).unwrap_or(0.0);
+        match step {
+            Step::Command(next) => cmd = next,
+            Step::Done(report) => return (report, log),
+        }
+        *row = [at[0], at[1], at[2], cmd[0], cmd[1], cmd[2], clearance];
+    }
+    panic!("the trial did not end in 600 ticks");
+}
+
+/// The largest |command - measured| over the ticks within `zone` of the object.
+fn lead_used(log: &[[f32; 7]], zone: f32) -> f32 {
+    let near = log.iter().filter(|r| r[6] <= zone);
+    near.flat_map(|r| (0..3).map(move |j| (r[j + 3] - r[j]).abs())).fold(0.0, f32::max)
+}
+
+#[test]
+fn compliant_commands_stay_within_the_lead_of_the_measured_angles_near_the_object() {
+    let zone = ExecOptions::default().monitor.contact_clearance;
+    let push = [[0.3, 0.0, -0.17], [0.3, 0.0, 0.0], [0.0; 3]];
+    let (stiff, stiff_log) = slow_servo_trial(&Action::stiff(push), 0.002);
+    let lead = 0.004;
+    let (soft, soft_log) = slow_servo_trial(&Action { steps: push, lead }, 0.002);
+    assert!(
+        stiff_log.iter().filter(|r| r[6] <= zone).count() > 50,
+        "the push comes near the cube"
+    );
+    assert!(lead_used(&stiff_log, zone) > 10.0 * lead, "a stiff command runs ahead of the arm");
+    assert_eq!(stiff.held_back_ticks, 0);
+    assert!(lead_used(&soft_log, zone) <= lead * (1.0 + 1e-5), "{}", lead_used(&soft_log, zone));
+    assert!(soft.held_back_ticks > 50 && soft.min_clearance <= zone, "{soft:?}");
+}
+
+#[test]
+fn a_compliant_action_that_stays_clear_of_the_object_is_the_stiff_one_bit_for_bit() {
+    let lift = [[-0.2, 0.0, 0.3], [0.0, 0.2, 0.1], [0.0; 3]];
+    let (stiff, stiff_log) = slow_servo_trial(&Action::stiff(lift), 0.002);
+    let (soft, soft_log) = slow_servo_trial(&Action { steps: lift, lead: 1e-4 }, 0.002);
+    let zone = ExecOptions::default().monitor.contact_clearance;
+    assert!(soft.min_clearance > zone, "the lift stays clear: {soft:?}");
+    assert_eq!(soft.held_back_ticks, 0);
+    assert_eq!(stiff, soft);
+    assert!(
+        stiff_log
+            .iter()
+            .zip(&soft_log)
+            .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits))
+    );
 }

@@ -154,11 +154,7 @@ impl<E: core::fmt::Debug> core::fmt::Display for TrialError<E> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             Self::Hal(e) => write!(f, "rig error: {e:?}"),
-            Self::Action(a) => write!(
-                f,
-                "action step {} axis {} = {} is not finite or larger than 10 m",
-                a.step, a.axis, a.value
-            ),
+            Self::Action(a) => write!(f, "{a}"),
             Self::Ik(e) => write!(f, "{e}"),
             Self::NonFiniteTelemetry { what, tick, value } => {
                 let (Telemetry::JointAngle(j) | Telemetry::JointRate(j)) = what;
@@ -178,7 +174,7 @@ impl<E: core::fmt::Debug> core::fmt::Display for TrialError<E> {
 }
 
 /// What happened during a successful trial.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrialReport {
     /// Ticks whose target was outside the reachable set.
     pub projected_ticks: u32,
@@ -192,6 +188,27 @@ pub struct TrialReport {
     pub max_joint_rate: f32,
     /// Ticks run.
     pub ticks: u32,
+    /// Ticks whose command the action's contact lead held back.
+    pub held_back_ticks: u32,
+    /// Smallest distance (m) between the arm and the object's last good reading over the
+    /// trial's ticks (infinite without a reading): how near the lead's zone it came.
+    pub min_clearance: f32,
+}
+
+impl Default for TrialReport {
+    /// Nothing happened yet: zero counts, no clearance measured (infinite).
+    fn default() -> Self {
+        Self {
+            projected_ticks: 0,
+            max_projection: 0.0,
+            limited_ticks: 0,
+            max_tracking_error: 0.0,
+            max_joint_rate: 0.0,
+            ticks: 0,
+            held_back_ticks: 0,
+            min_clearance: f32::INFINITY,
+        }
+    }
 }
 
 /// A validated trial configuration: the only way to run a trial.

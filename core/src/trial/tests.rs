@@ -111,9 +111,7 @@ fn scripted() -> Scripted {
 }
 
 fn action() -> Action<3> {
-    Action {
-        steps: [[0.2, 0.1, 0.1], [-0.1, -0.2, 0.2], [0.3, 0.0, -0.1]],
-    }
+    Action::stiff([[0.2, 0.1, 0.1], [-0.1, -0.2, 0.2], [0.3, 0.0, -0.1]])
 }
 
 fn run(rig: &mut Scripted, a: &Action<3>, f: &mut FaultCounts) -> Result<TrialReport, TrialError<ErrorKind>> {
@@ -205,7 +203,7 @@ fn configuration_errors_are_refused_at_the_entry_point() {
     bad.steps[1][2] = f32::INFINITY;
     let mut f = FaultCounts::ZERO;
     let e = run(&mut scripted(), &bad, &mut f).unwrap_err();
-    assert!(matches!(e, TrialError::Action(ActionError { step: 1, axis: 2, .. })));
+    assert!(matches!(e, TrialError::Action(ActionError::Entry { step: 1, axis: 2, .. })));
     assert_eq!(hal::Error::kind(&e), ErrorKind::InvalidConfig);
     assert_eq!((f.retries, f.failed_trials), (0, 0), "a configuration error is not a failed trial");
 }

@@ -77,7 +77,7 @@ pub fn action() -> impl Strategy<Value = Action<3>> {
         [entry.clone(), entry.clone(), entry.clone()],
         [entry.clone(), entry.clone(), entry],
     ]
-    .prop_map(|steps| Action { steps })
+    .prop_map(Action::stiff)
 }
 
 /// A moderate, finite action (|entry| <= 0.5).
@@ -88,7 +88,7 @@ pub fn tame_action() -> impl Strategy<Value = Action<3>> {
         [e.clone(), e.clone(), e.clone()],
         [e.clone(), e.clone(), e],
     ]
-    .prop_map(|steps| Action { steps })
+    .prop_map(Action::stiff)
 }
 
 /// Joint angles uniformly inside the reference arm's ranges.
@@ -290,9 +290,14 @@ pub fn cem_options() -> impl Strategy<Value = CemOptions> {
         prop_oneof![12 => 0.0f32..=1.0, 1 => wild()],
         prop_oneof![12 => 0.0f32..0.1, 1 => wild()],
         any::<bool>(),
+        (
+            any::<bool>(),
+            prop_oneof![12 => 1e-4f32..0.01, 1 => wild()],
+            prop_oneof![12 => 0.01f32..=1.0, 1 => wild()],
+        ),
     )
         .prop_map(
-            |(low, high, elite_fraction, min_elites, smoothing, sigma_floor, hold_when_uninformative)| CemOptions {
+            |(
                 low,
                 high,
                 elite_fraction,
@@ -300,6 +305,20 @@ pub fn cem_options() -> impl Strategy<Value = CemOptions> {
                 smoothing,
                 sigma_floor,
                 hold_when_uninformative,
+                (search_lead, lead_low, lead_high),
+            )| {
+                CemOptions {
+                    low,
+                    high,
+                    elite_fraction,
+                    min_elites,
+                    smoothing,
+                    sigma_floor,
+                    hold_when_uninformative,
+                    search_lead,
+                    lead_low,
+                    lead_high,
+                }
             },
         )
 }

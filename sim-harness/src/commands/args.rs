@@ -57,6 +57,12 @@ pub struct LearningArgs {
     /// Update the CEM after every iteration, even when every action tied.
     #[arg(long)]
     pub no_hold_uninformative: bool,
+    /// Search each action's contact lead: a compliant arm near the object (default profile: on).
+    #[arg(long, overrides_with = "stiff")]
+    pub search_lead: bool,
+    /// Stiff actions only (the paper's arm).
+    #[arg(long)]
+    pub stiff: bool,
     /// Actions in the first iteration (the larger of this and --actions; 0 = --actions).
     #[arg(long)]
     pub first_actions: Option<usize>,
@@ -94,6 +100,7 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs, faults: &FaultArgs) -> 
         environments: l.envs,
         keep_best: switch(l.keep_best, l.no_keep_best),
         hold_when_uninformative: switch(l.hold_uninformative, l.no_hold_uninformative),
+        search_lead: switch(l.search_lead, l.stiff),
         first_actions: l.first_actions,
         rescore: l.rescore,
         heldout_environments: l.heldout,

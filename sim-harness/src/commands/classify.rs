@@ -90,10 +90,11 @@ pub fn execute(args: &ClassifyArgs) -> Result<(), Failure> {
         .collect();
     let mut correct = 0;
     println!(
-        "classifying {objects} new {} objects with seed {}'s learned action {:?}",
+        "classifying {objects} new {} objects with seed {}'s learned action {:?} ({})",
         s.scenario().case.name,
         run.seed,
-        learned.action.steps
+        learned.action.steps,
+        causal_probe_sim::replay::lead_text(learned.action.lead)
     );
     for (i, env) in envs.iter().enumerate() {
         let mut series = SimSeries::new();

@@ -83,15 +83,16 @@ pub fn execute(args: &ReplayArgs) -> Result<(), Failure> {
     facts.insert("case".into(), name.clone());
     let rec = &replayed.recording;
     replay::write_mcap(&args.out, rec, &facts)?;
-    let steps = rec.action.steps.map(|s| s.map(|v| (v * 1000.0).round() / 1000.0));
+    let rounded = rec.action.steps.map(|s| s.map(|v| (v * 1000.0).round() / 1000.0));
+    let steps = format!("{rounded:?} ({})", replay::lead_text(rec.action.lead));
     let what = match rec.pick {
         Pick::Final => format!(
-            "final action {steps:?}, held-out R {}",
+            "final action {steps}, held-out R {}",
             replayed.result.heldout.score.map_or("-".into(), |s| format!("{:.3}", s.reward))
         ),
         Pick::Learning {
             iteration, action, reward, ..
-        } => format!("iteration {iteration} action {action} {steps:?}, R {reward:.3}"),
+        } => format!("iteration {iteration} action {action} {steps}, R {reward:.3}"),
     };
     if let Some(png) = &args.png {
         replay::storyboard::write_png(png, rec, &format!("{name} seed {}: {what}", src.seed))?;

@@ -22,6 +22,8 @@ struct Batch {
     run: u64,
     /// The action's displacement vectors.
     steps: Vec<[f32; 3]>,
+    /// The action's contact lead.
+    lead: f32,
     environments: Vec<Environment>,
     /// Each trial's samples, empty for a trial that failed.
     samples: Vec<Vec<[f32; 3]>>,
@@ -43,8 +45,9 @@ struct Capture {
     chosen: Option<Chosen>,
 }
 
-fn same_bits(a: &[[f32; 3]], b: &[[f32; 3]]) -> bool {
-    first_difference(a, b).is_none()
+/// Whether displacements `steps` with contact `lead` are action `b`, bit for bit.
+fn same_action(steps: &[[f32; 3]], lead: f32, b: &SimAction) -> bool {
+    first_difference(steps, b.steps.as_slice()).is_none() && lead.to_bits() == b.lead.to_bits()
 }
 
 /// Learns `seed` of `config` again and replays action `action` of iteration `iteration`
@@ -100,6 +103,7 @@ pub fn replay_learning(
         c.batches.push(Batch {
             run: seen.batch,
             steps: seen.steps.to_vec(),
+            lead: seen.lead,
             environments: seen.environments.to_vec(),
             samples,
         });
@@ -124,14 +128,14 @@ pub fn replay_learning(
     let batch = c
         .batches
         .iter()
-        .find(|b| same_bits(&b.steps, act.steps.as_slice()))
+        .find(|b| same_action(&b.steps, b.lead, &act))
         .ok_or(ReplayError::NotScored { iteration, action: index })?;
     let all: Vec<usize> = (0..batch.environments.len()).collect();
     let trials = replay_batch(&bench, batch, &act, indices.unwrap_or(&all))?;
     let best = chosen
         .best
         .as_ref()
-        .filter(|b| same_bits(b.action.steps.as_slice(), act.steps.as_slice()));
+        .filter(|b| same_action(b.action.steps.as_slice(), b.action.lead, &act));
     let pick = Pick::Learning {
         iteration,
         action: index,
@@ -150,7 +154,7 @@ fn best_index(chosen: &Chosen) -> Option<usize> {
     chosen
         .actions
         .iter()
-        .position(|a| same_bits(a.steps.as_slice(), best.action.steps.as_slice()))
+        .position(|a| same_action(a.steps.as_slice(), a.lead, &best.action))
 }
 
 /// Replays environments `indices` of `batch`, checking each series against the batch's.

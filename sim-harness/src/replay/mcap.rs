@@ -427,6 +427,11 @@ pub fn write_mcap(path: &Path, replay: &Recording, facts: &BTreeMap<String, Stri
     Ok(())
 }
 
+/// A contact lead as text: its radians, or `stiff` (infinite).
+pub fn lead_text(lead: f32) -> String {
+    if lead.is_finite() { format!("{lead} rad") } else { "stiff".into() }
+}
+
 /// A replay's facts for the metadata record: the seed, the action (which one, and its score in
 /// its iteration when it is a learning action), the held-out score and each replayed
 /// environment's class, factor value and cluster.
@@ -435,6 +440,7 @@ pub fn run_facts(replay: &Replayed) -> BTreeMap<String, String> {
     let r = &replay.result;
     m.insert("seed".into(), r.seed.to_string());
     m.insert("action".into(), format!("{:?}", replay.recording.action.steps));
+    m.insert("lead".into(), lead_text(replay.recording.action.lead));
     match replay.recording.pick {
         Pick::Final => {
             m.insert("pick".into(), "final action, held-out environments".into());

@@ -18,7 +18,7 @@ pub mod storyboard;
 pub mod trials;
 
 pub use learning::replay_learning;
-pub use mcap::{McapError, TOPICS, run_facts, write_mcap};
+pub use mcap::{McapError, TOPICS, lead_text, run_facts, write_mcap};
 pub use recorder::{Recorder, record};
 
 use crate::bench::{Environment, SimBench};

@@ -86,6 +86,8 @@ pub struct Seen<'s> {
     pub batch: u64,
     /// The action's displacement vectors.
     pub steps: &'s [[f32; 3]],
+    /// The action's contact lead (rad; infinite: stiff).
+    pub lead: f32,
     /// The batch's environments, as the bench knows them.
     pub environments: &'s [Environment],
     /// Each trial's samples (meaningful where its outcome is `Ok`).
@@ -126,6 +128,7 @@ pub fn recorded<'a, B: Bench>(inner: &'a mut B, log: &'a TrialLog, seed: u64) ->
                 "status": status(o.status),
                 "faults": o.faults,
                 "action": seen.steps,
+                "lead": seen.lead.is_finite().then_some(seen.lead),
                 "series": if good { s } else { &[][..] },
             });
             log.write(&v);
@@ -163,6 +166,7 @@ impl<B: Bench, F: FnMut(&Seen<'_>)> Environments for Observed<'_, B, F> {
         let seen = Seen {
             batch: self.batch,
             steps: action.steps.as_slice(),
+            lead: action.lead,
             environments: self.inner.environments(),
             series: &samples,
             classes,

@@ -10,7 +10,7 @@ use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{IterationRecord, Learned, StopReason};
 use causal_probe_core::score::Score;
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::Action;
+use causal_probe_core::trajectory::{Action, ActionError, NO_LEAD};
 use serde::{Deserialize, Serialize};
 
 /// What is wrong with a learned action stored in a results file.
@@ -24,16 +24,9 @@ pub enum LearnedError {
         /// Vectors this build holds.
         needed: usize,
     },
-    /// A displacement is NaN or infinite.
-    #[error("action step {step} axis {axis} is not finite ({value})")]
-    NonFiniteStep {
-        /// The step.
-        step: usize,
-        /// The axis (0 = x).
-        axis: usize,
-        /// The value.
-        value: f32,
-    },
+    /// A displacement or the contact lead is out of range.
+    #[error(transparent)]
+    Action(#[from] ActionError),
     /// A centroid is longer than this build's series.
     #[error("centroid {centroid} has {found} samples, this build holds {capacity}")]
     CentroidLength {
@@ -152,6 +145,9 @@ impl From<&IterationRecord> for IterationJson {
 pub struct LearnedJson {
     /// Displacements (m).
     pub action: Vec<[f32; 3]>,
+    /// Contact lead (rad); null for a stiff action (absent in files written before it: stiff).
+    #[serde(default)]
+    pub lead: Option<f32>,
     /// Score when found.
     pub score: ScoreJson,
     /// Centroid series of cluster 0 and 1.
@@ -164,6 +160,7 @@ impl From<&SimLearned> for LearnedJson {
     fn from(l: &SimLearned) -> Self {
         Self {
             action: l.action.steps.to_vec(),
+            lead: l.action.is_compliant().then_some(l.action.lead),
             score: l.score.into(),
             centroids: [l.centroids[0].samples().to_vec(), l.centroids[1].samples().to_vec()],
             iteration: l.iteration,
@@ -180,12 +177,11 @@ pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, LearnedError> {
         found: v.len(),
         needed: crate::WAYPOINTS,
     })?;
-    let action: SimAction = Action { steps };
-    action.validate().map_err(|e| LearnedError::NonFiniteStep {
-        step: e.step,
-        axis: e.axis,
-        value: e.value,
-    })?;
+    let action: SimAction = Action {
+        steps,
+        lead: j.lead.unwrap_or(NO_LEAD),
+    };
+    action.validate()?;
     let mut centroids = [Series::new(); 2];
     for (k, c) in j.centroids.iter().enumerate() {
         let too_long = LearnedError::CentroidLength {

@@ -284,6 +284,7 @@ impl Scenario {
                 self.learning.keep_best = false;
                 self.learning.hold_when_uninformative = false;
                 self.learning.rescore = 0;
+                self.learning.search_lead = false;
             }
         }
     }

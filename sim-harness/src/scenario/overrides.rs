@@ -28,6 +28,8 @@ pub struct Overrides {
     pub keep_best: Option<bool>,
     /// `learning.hold_when_uninformative`.
     pub hold_when_uninformative: Option<bool>,
+    /// `learning.search_lead`.
+    pub search_lead: Option<bool>,
     /// `learning.first_actions`.
     pub first_actions: Option<usize>,
     /// `learning.rescore`.
@@ -98,6 +100,9 @@ impl Overrides {
         }
         if let Some(v) = self.hold_when_uninformative {
             l.hold_when_uninformative = v;
+        }
+        if let Some(v) = self.search_lead {
+            l.search_lead = v;
         }
         if self.no_shortcuts {
             s.world.share_untouched = false;

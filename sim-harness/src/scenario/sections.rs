@@ -224,6 +224,27 @@ pub struct LearningConfig {
     /// it is 0, so a `results.json` written before the option existed reads back as it was made.
     #[serde(default)]
     pub rescore: usize,
+    /// Search each action's contact lead (rad): near the object every joint's command stays
+    /// within this of its measured angle (not in the paper). Absent from a file, it is false
+    /// (stiff, the paper's arm), so a `results.json` written before it reads back as made.
+    #[serde(default)]
+    pub search_lead: bool,
+    /// Lower bound of the searched contact lead (rad).
+    #[serde(default = "default_lead_low")]
+    pub lead_low: f64,
+    /// Upper bound of the searched contact lead (rad).
+    #[serde(default = "default_lead_high")]
+    pub lead_high: f64,
+}
+
+/// The default lower bound of the contact lead (rad; the core's, docs/scenario.md).
+fn default_lead_low() -> f64 {
+    0.003
+}
+
+/// The default upper bound of the contact lead (rad; the core's, docs/scenario.md).
+fn default_lead_high() -> f64 {
+    0.008
 }
 
 impl Default for LearningConfig {
@@ -248,6 +269,9 @@ impl Default for LearningConfig {
             keep_best: true,
             hold_when_uninformative: true,
             rescore: 0,
+            search_lead: true,
+            lead_low: default_lead_low(),
+            lead_high: default_lead_high(),
         }
     }
 }

@@ -70,9 +70,7 @@ fn cpu_name() -> String {
 pub fn full_rollout_rate(s: &RunConfig) -> Result<f64, StudyError> {
     let mut bench = SimBench::new(s, 99)?;
     bench.draw(ENVIRONMENTS)?;
-    let push = SimAction {
-        steps: [[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]],
-    };
+    let push = SimAction::stiff([[0.3, 0.0, -0.18], [0.4, 0.0, 0.0], [0.0, 0.0, 0.2]]);
     let (mut series, mut classes) = (vec![SimSeries::new(); ENVIRONMENTS], vec![None; ENVIRONMENTS]);
     let mut outcomes = vec![TrialOutcome::default(); ENVIRONMENTS];
     let started = Instant::now();

@@ -32,6 +32,9 @@ fn small_options() -> CpLearnerOptions {
         alpha: 0.0,
         keep_best: 0,
         hold_when_uninformative: 0,
+        search_lead: 0,
+        lead_low: 0.0,
+        lead_high: 0.0,
     };
     // SAFETY: `o` is writable.
     assert_eq!(unsafe { cp_learner_options_default(&mut o) }, CpStatus::CpOk);
@@ -110,7 +113,7 @@ fn trial(m: &mut TrialMem) -> *mut CpTrial {
         let mut start = [0.0f32; 3];
         let p: *mut c_void = m.0.as_mut_ptr().cast();
         assert_eq!(
-            cp_trial_start(p, CP_TRIAL_SIZE, ACTION.as_ptr(), 1, start.as_mut_ptr()),
+            cp_trial_start(p, CP_TRIAL_SIZE, ACTION.as_ptr(), f32::INFINITY, 1, start.as_mut_ptr()),
             CpStatus::CpOk
         );
         p.cast()
@@ -139,6 +142,7 @@ fn every_handle_call(l: *mut CpLearner, t: *mut CpTrial) -> [CpStatus; 17] {
             count: 0,
             environment: 0,
             action: [0.0; 9],
+            lead: 0.0,
         };
         let mut o = small_options();
         let mut progress = CpProgress {
@@ -212,7 +216,14 @@ fn learn_sliced(l: *mut CpLearner, tm: &mut TrialMem, steps: usize, slices: u32)
             let mut start = [0.0f32; 3];
             let p: *mut c_void = tm.0.as_mut_ptr().cast();
             assert_eq!(
-                cp_trial_start(p, CP_TRIAL_SIZE, q.action.as_ptr(), u64::from(q.environment), start.as_mut_ptr()),
+                cp_trial_start(
+                    p,
+                    CP_TRIAL_SIZE,
+                    q.action.as_ptr(),
+                    q.lead,
+                    u64::from(q.environment),
+                    start.as_mut_ptr()
+                ),
                 CpStatus::CpOk
             );
             let x = 1.4 + 0.01 * (q.environment % 2) as f32;

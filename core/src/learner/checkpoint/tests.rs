@@ -131,8 +131,9 @@ fn corrupted_truncated_or_foreign_buffers_are_typed_errors() {
     magic[0] = b'X';
     assert_eq!(L::restore(&magic).unwrap_err(), CheckpointError::NotACheckpoint);
     let mut version = good;
-    version[4] = 2;
-    assert_eq!(L::restore(&version).unwrap_err(), CheckpointError::Version { found: 2 });
+    let found = CHECKPOINT_VERSION + 1;
+    version[4] = u8::try_from(found).unwrap();
+    assert_eq!(L::restore(&version).unwrap_err(), CheckpointError::Version { found });
     let other = Learner::<3, 50, 8, 12, 6>::restore(&good);
     assert!(
         matches!(other, Err(CheckpointError::BufferTooSmall { .. } | CheckpointError::Capacities)),
