@@ -60,6 +60,10 @@ enum Phase {
     Over,
 }
 
+/// Share of the monitor's joint-rate limit above which a compliant action's lead stops pushing
+/// a joint further in its direction of motion (`TrialMachine::hold_back`).
+pub const LEAD_RATE_SHARE: f32 = 0.25;
+
 /// One trial of `W` displacement vectors recording `T` samples, driven by the host.
 #[derive(Clone, Debug)]
 pub struct TrialMachine<const W: usize, const T: usize> {
@@ -74,6 +78,7 @@ pub struct TrialMachine<const W: usize, const T: usize> {
     tick: u32,
     phase: Phase,
     measured: JointAngles,
+    rates: JointAngles,
 }
 
 impl Executor {
@@ -99,6 +104,7 @@ impl Executor {
             tick: 0,
             phase: Phase::Start,
             measured: self.start.angles,
+            rates: [0.0; 3],
         })
     }
 }
@@ -306,7 +312,9 @@ impl<const W: usize, const T: usize> TrialMachine<W, T> {
 
     /// Within the contact clearance of the object (or without a reading of it), holds each
     /// joint's command to at most the action's lead from its measured angle: the arm then pushes
-    /// with a bounded force, and a held-back command is where the next tick's motion starts.
+    /// with a bounded force, and a held-back command is where the next tick's motion starts. A
+    /// joint already turning faster than [`LEAD_RATE_SHARE`] of the monitor's rate limit gets no
+    /// lead in that direction, so a bounded push in free space cannot accelerate it without end.
     fn hold_back(&mut self) {
         let clearance = self.monitor.clearance(&self.exec.arm, &self.measured);
         if let Some(d) = clearance {
@@ -316,10 +324,11 @@ impl<const W: usize, const T: usize> TrialMachine<W, T> {
         if !near || !self.action.is_compliant() {
             return;
         }
-        let lead = self.action.lead;
+        let (lead, cap) = (self.action.lead, LEAD_RATE_SHARE * self.exec.options.monitor.max_joint_rate);
         let mut held = false;
-        for (c, &m) in self.cmd.iter_mut().zip(self.measured.iter()) {
-            let limited = c.min(m + lead).max(m - lead);
+        for ((c, &m), &r) in self.cmd.iter_mut().zip(self.measured.iter()).zip(self.rates.iter()) {
+            let (up, down) = (if r > cap { 0.0 } else { lead }, if r < -cap { 0.0 } else { lead });
+            let limited = c.min(m + up).max(m - down);
             held |= limited != *c;
             *c = limited;
         }
@@ -332,6 +341,7 @@ impl<const W: usize, const T: usize> TrialMachine<W, T> {
     fn judge_joints(&mut self, state: &JointState) -> Result<(), TrialError<Infallible>> {
         check_finite(state, self.tick)?;
         self.measured = state.angles;
+        self.rates = state.rates;
         let arm = &self.exec.arm;
         if arm.within_limits(&state.angles, self.exec.options.monitor.joint_margin) {
             self.held = state.angles;

@@ -22,7 +22,7 @@ use core::convert::Infallible;
 use rand_core::Rng;
 
 mod machine;
-pub use machine::{Step, TickInput, TrialMachine};
+pub use machine::{LEAD_RATE_SHARE, Step, TickInput, TrialMachine};
 
 /// Bisection steps of the speed limiter.
 const LIMITER_STEPS: u32 = 24;
