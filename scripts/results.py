@@ -38,8 +38,10 @@ VARIANTS = {
     "hold": "+ no CEM update when every action tied (`hold_when_uninformative`)",
     "first-40": "+ 40 actions in the uniform first iteration (`first_actions`)",
     "rescore-2": "+ the best 2 actions of each iteration scored again on fresh environments (`rescore`)",
-    "all": "keep-best + hold + first-40 (the default profile)",
+    "all": "keep-best + hold + first-40 (the default profile before the contact lead)",
     "all-rescore-2": "keep-best + hold + first-40 + rescore 2 (not the default)",
+    "stiff-16": "keep-best + hold + first-40, stiff arm (`--stiff`; 0.5 mm sensor noise, 256 held-out objects)",
+    "lead-16": "+ a searched contact lead (`search_lead`: the default profile; same sensor)",
 }
 # Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
@@ -178,7 +180,7 @@ def ceiling_environments(case):
 
 def ceiling_cells(case, rs):
     """The R ceiling and 'accuracy (Bayes)' cells of a row's seeds."""
-    ns = {int(r["heldout_n"] or OLD_HELDOUT_N) for r in rs}
+    ns = {int(r["heldout_n"] or OLD_HELDOUT_N) for r in rs if r["heldout_n"] != "0"}  # 0: stopped early
     if len(ns) != 1:
         sys.exit(f"results/seeds.csv: {case} row mixes held-out counts {sorted(ns)}")
     ceil_r, bayes = ceilings(case, ns.pop())

@@ -196,14 +196,14 @@ impl SimBench {
     }
 
     /// True when the arm moved alike in every environment, given the first one's report: always
-    /// for a stiff action; for a compliant one only if the arm stayed outside the lead's zone
-    /// there by a margin (1 cm plus the sensor's resolution and 20 sigma of its noise) that no
-    /// other environment's reading of its resting cube comes near, so no command was held back.
+    /// for a stiff action; for a compliant one only if every tick where its lead would change
+    /// the command was inside or outside the lead's zone by a margin (1 cm plus the sensor's
+    /// resolution and 20 sigma of its noise) that no other environment's reading of its resting
+    /// cube comes near, so each environment held back the same commands.
     fn arm_alike<const W: usize>(&self, action: &Action<W>, first: &TrialReport) -> bool {
         let s = self.spec.scenario.scenario();
         let margin = 0.01 + s.sensor.resolution + 20.0 * s.sensor.noise_sigma;
-        let zone = f64::from(self.spec.scenario.exec().monitor.contact_clearance);
-        !action.is_compliant() || f64::from(first.min_clearance) > zone + margin
+        !action.is_compliant() || f64::from(first.lead_margin) > margin
     }
 
     /// Rollouts run so far (shared counter, for progress and throughput).

@@ -56,5 +56,9 @@ fn a_compliant_action_clear_of_the_cube_is_the_stiff_one() {
     let (moved_stiff, stiff) = pushed(&bench, 40.0, &Action::stiff(lift));
     let (moved_soft, soft) = pushed(&bench, 40.0, &Action { steps: lift, lead: 1e-4 });
     assert!(soft.min_clearance > 0.3 && soft.held_back_ticks == 0, "{soft:?}");
+    let soft = TrialReport {
+        lead_margin: stiff.lead_margin,
+        ..soft
+    }; // the one difference
     assert_eq!((moved_stiff.to_bits(), stiff), (moved_soft.to_bits(), soft));
 }

@@ -66,7 +66,7 @@ typedef struct CpTrial CpTrial;
 
 // Bytes of static storage that hold a trial on every supported target (`cp_trial_size()`
 // is at most this; equal on 64-bit targets).
-#define CP_TRIAL_SIZE 1224
+#define CP_TRIAL_SIZE 1240
 
 // Alignment of a trial's storage (`cp_trial_align()` is at most this).
 #define CP_TRIAL_ALIGN 8

@@ -35,7 +35,7 @@ pub const CP_LEARNER_SIZE: usize = 24112;
 pub const CP_LEARNER_ALIGN: usize = 8;
 /// Bytes of static storage that hold a trial on every supported target (`cp_trial_size()`
 /// is at most this; equal on 64-bit targets).
-pub const CP_TRIAL_SIZE: usize = 1224;
+pub const CP_TRIAL_SIZE: usize = 1240;
 /// Alignment of a trial's storage (`cp_trial_align()` is at most this).
 pub const CP_TRIAL_ALIGN: usize = 8;
 /// Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).

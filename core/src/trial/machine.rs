@@ -316,23 +316,27 @@ impl<const W: usize, const T: usize> TrialMachine<W, T> {
     /// joint already turning faster than [`LEAD_RATE_SHARE`] of the monitor's rate limit gets no
     /// lead in that direction, so a bounded push in free space cannot accelerate it without end.
     fn hold_back(&mut self) {
+        let zone = self.exec.options.monitor.contact_clearance;
         let clearance = self.monitor.clearance(&self.exec.arm, &self.measured);
         if let Some(d) = clearance {
             self.report.min_clearance = self.report.min_clearance.min(d);
         }
-        let near = clearance.is_none_or(|d| d <= self.exec.options.monitor.contact_clearance);
-        if !near || !self.action.is_compliant() {
+        if !self.action.is_compliant() {
             return;
         }
         let (lead, cap) = (self.action.lead, LEAD_RATE_SHARE * self.exec.options.monitor.max_joint_rate);
-        let mut held = false;
-        for ((c, &m), &r) in self.cmd.iter_mut().zip(self.measured.iter()).zip(self.rates.iter()) {
+        let mut limited = self.cmd;
+        for ((c, &m), &r) in limited.iter_mut().zip(self.measured.iter()).zip(self.rates.iter()) {
             let (up, down) = (if r > cap { 0.0 } else { lead }, if r < -cap { 0.0 } else { lead });
-            let limited = c.min(m + up).max(m - down);
-            held |= limited != *c;
-            *c = limited;
+            *c = c.min(m + up).max(m - down);
         }
-        if held {
+        if limited == self.cmd {
+            return; // the zone does not matter this tick
+        }
+        let margin = clearance.map_or(0.0, |d| (d - zone).abs());
+        self.report.lead_margin = self.report.lead_margin.min(margin);
+        if clearance.is_none_or(|d| d <= zone) {
+            self.cmd = limited;
             self.cmd_p = self.exec.arm.forward(&self.cmd);
             self.report.held_back_ticks = self.report.held_back_ticks.saturating_add(1);
         }

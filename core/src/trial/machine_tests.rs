@@ -259,11 +259,59 @@ fn a_compliant_action_that_stays_clear_of_the_object_is_the_stiff_one_bit_for_bi
     let zone = ExecOptions::default().monitor.contact_clearance;
     assert!(soft.min_clearance > zone, "the lift stays clear: {soft:?}");
     assert_eq!(soft.held_back_ticks, 0);
-    assert_eq!(stiff, soft);
+    assert!(
+        soft.lead_margin > 0.0 && soft.lead_margin.is_finite(),
+        "the lead had work, far away"
+    );
+    assert_eq!(
+        stiff,
+        TrialReport {
+            lead_margin: stiff.lead_margin,
+            ..soft
+        }
+    );
     assert!(
         stiff_log
             .iter()
             .zip(&soft_log)
             .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits))
     );
+}
+
+#[test]
+fn a_compliant_joint_turning_fast_gets_no_lead_in_its_direction_of_motion() {
+    let push = Action {
+        steps: [[0.3, 0.0, -0.17], [0.3, 0.0, 0.0], [0.0; 3]],
+        lead: 0.004,
+    };
+    let fast = 1.1 * LEAD_RATE_SHARE * ExecOptions::default().monitor.max_joint_rate;
+    for sign in [1.0f32, -1.0] {
+        let e = exec();
+        let mut m = e.trial::<3, 50>(&push).unwrap();
+        let (mut noise, mut faults) = (Xoshiro256PlusPlus::seed_from_u64(3), FaultCounts::ZERO);
+        let mut cmd = m.begin(Ok([1.4, 0.0, 0.125]), &mut faults).unwrap();
+        let mut held = 0;
+        for _ in 0..400 {
+            // The arm is where it was told to be, its shoulder reported turning fast.
+            let at = cmd;
+            let input = TickInput {
+                period: Some(1.0 / 240.0),
+                joints: JointState {
+                    angles: at,
+                    rates: [0.0, sign * fast, 0.0],
+                },
+                object: Ok([1.4, 0.0, 0.125]),
+            };
+            let step = m.tick(&input, &mut noise, &mut faults);
+            let Ok(Step::Command(next)) = step else {
+                panic!("{step:?} at {at:?}")
+            };
+            if m.monitor.clearance(&e.arm, &at).is_some_and(|d| d <= 0.3) {
+                assert!(sign * (next[1] - at[1]) <= 0.0, "shoulder pushed on at {} rad/s", sign * fast);
+                held += 1;
+            }
+            cmd = next;
+        }
+        assert!(held > 10, "only {held} ticks near the cube");
+    }
 }

@@ -193,6 +193,10 @@ pub struct TrialReport {
     /// Smallest distance (m) between the arm and the object's last good reading over the
     /// trial's ticks (infinite without a reading): how near the lead's zone it came.
     pub min_clearance: f32,
+    /// Over the ticks where the lead would change the command, the smallest distance (m)
+    /// between the arm's clearance and the zone's edge (0 without a reading; infinite when
+    /// there were none): how far every such tick's decision was from going the other way.
+    pub lead_margin: f32,
 }
 
 impl Default for TrialReport {
@@ -207,6 +211,7 @@ impl Default for TrialReport {
             ticks: 0,
             held_back_ticks: 0,
             min_clearance: f32::INFINITY,
+            lead_margin: f32::INFINITY,
         }
     }
 }
