@@ -101,7 +101,10 @@ proptest! {
             prop_assert!(finite3(&p), "{m:?} read {truth:?} as {p:?}");
             if m.noise_sigma == 0.0 {
                 for (a, b) in p.iter().zip(truth) {
-                    prop_assert!((a - b).abs() <= 0.5 * r + 2e-5, "{m:?} read {truth:?} as {p:?}");
+                    // Half a resolution, plus the f32 rounding of `round(x / r) * r` near 100 m
+                    // (regression: r 0.9991187 read -97.50038 as -98.0, 6e-5 over half of r).
+                    let rounding = 2e-5 + 8.0 * f32::EPSILON * b.abs();
+                    prop_assert!((a - b).abs() <= 0.5 * r + rounding, "{m:?} read {truth:?} as {p:?}");
                 }
             }
         }
