@@ -57,12 +57,10 @@ PY
 tiny=(--actions 2 --iterations 2 --envs 4 --first-actions 0 --rescore 0 --heldout 8)
 "$bin" run "${tiny[@]}" --seeds 1 --out "$out/run-tiny" >/dev/null
 echo "-- link faults at the plant: the run completes with the same results; the counts agree"
-faults_started=$(date +%s%N)
 timeout 900 "$bin" target "${tiny[@]}" --out "$out/faults" --timeout-s 800 \
   --reply-timeout-ms 200 \
   --link-fault drop_reply=0.0005 --link-fault corrupt_reply=0.0005 --link-fault seed=7 \
   --record "$out/faults-link.mcap" 2>"$out/faults.log" | tail -n 1
-faults_ns=$(( $(date +%s%N) - faults_started ))
 python3 scripts/same_results.py --except-faults "$out/run-tiny" "$out/faults"
 python3 - "$out/faults/target.json" <<'PY'
 import json, sys
@@ -147,9 +145,8 @@ sys.exit(0 if s["resumed_after_requests"] > 0 else "target --resume did not resu
 PY
 
 echo "-- a board reset mid-run: the firmware resumes from its checkpoint, the same results"
-# Halfway through, whatever this machine's speed: half the wall time of the same run above.
-reset_s=$(python3 -c "print(f'{max(2.0, $faults_ns / 2e9):.1f}')")
-timeout 900 "$bin" target "${tiny[@]}" --out "$out/reset" --timeout-s 800 --reset-after-s "$reset_s" --checkpoint-every 16 2>"$out/reset.log" | tail -n 1
+# Reset once the board kept its first checkpoint, whatever this machine's speed.
+timeout 900 "$bin" target "${tiny[@]}" --out "$out/reset" --timeout-s 800 --reset-after-checkpoint --checkpoint-every 16 2>"$out/reset.log" | tail -n 1
 same "$out/run-tiny" "$out/reset"
 python3 - "$out/reset/target.json" <<'PY'
 import json, sys

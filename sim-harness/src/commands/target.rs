@@ -7,7 +7,7 @@ use super::progress::Bars;
 use super::{Failure, every_seed_a_result};
 use causal_probe_link::session::{Budget, Cost};
 use causal_probe_sim::link::faults::LinkFaultsConfig;
-use causal_probe_sim::link::firmware::{self, TargetOptions, TargetSeed};
+use causal_probe_sim::link::firmware::{self, ResetAt, TargetOptions, TargetSeed};
 use causal_probe_sim::link::record::LinkRecorder;
 use causal_probe_sim::study::outputs::{run_title, write_outputs};
 use causal_probe_sim::study::seeds::{Start, run_seeds};
@@ -46,8 +46,12 @@ pub struct TargetArgs {
     #[arg(long = "link-fault", value_name = "NAME=VALUE")]
     pub link_faults: Vec<String>,
     /// Kill the emulator this many seconds into each seed and start it again (a board reset).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "reset_after_checkpoint")]
     pub reset_after_s: Option<f64>,
+    /// Kill the emulator of each seed once its board kept its first checkpoint, and start it
+    /// again (a board reset that always has a checkpoint to resume from).
+    #[arg(long)]
+    pub reset_after_checkpoint: bool,
     /// A checkpoint in non-volatile storage after every this many learner requests (0: none).
     #[arg(long, default_value_t = 64)]
     pub checkpoint_every: u32,
@@ -78,9 +82,13 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
     if args.seeds == 0 {
         return Err("--seeds must be at least 1".into());
     }
-    let reset_after = match args.reset_after_s {
+    let reset = match args.reset_after_s {
         Some(s) if !(s.is_finite() && s > 0.0 && s < 1e6) => return Err(format!("--reset-after-s {s}: must be in (0, 1e6)").into()),
-        s => s.map(Duration::from_secs_f64),
+        Some(s) => Some(ResetAt::Elapsed(Duration::from_secs_f64(s))),
+        None if args.reset_after_checkpoint && args.checkpoint_every == 0 => {
+            return Err("--reset-after-checkpoint with --checkpoint-every 0: the board keeps no checkpoint".into());
+        }
+        None => args.reset_after_checkpoint.then_some(ResetAt::FirstCheckpoint),
     };
     // The emulator runs in each seed's folder: the firmware's path must not be relative.
     let elf = std::fs::canonicalize(&args.elf)
@@ -96,7 +104,7 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
         work: args.out.join("sessions"),
         timeout: Duration::from_secs(args.timeout_s),
         link_faults: LinkFaultsConfig::parse(&args.link_faults)?,
-        reset_after,
+        reset,
         checkpoint_every: args.checkpoint_every,
         reply_timeout_ms: args.reply_timeout_ms,
         realtime: args.realtime,

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
 
 /// How to run the firmware.
 #[derive(Clone, Debug)]
@@ -38,9 +38,9 @@ pub struct TargetOptions {
     pub timeout: Duration,
     /// Link faults injected at the plant.
     pub link_faults: LinkFaultsConfig,
-    /// Kill the emulator once, this long into the session, and start it again (a board reset:
-    /// the firmware resumes from its checkpoint in storage).
-    pub reset_after: Option<Duration>,
+    /// Kill the emulator once and start it again (a board reset: the firmware resumes from its
+    /// checkpoint in storage).
+    pub reset: Option<ResetAt>,
     /// A checkpoint after every this many learner requests (0: none).
     pub checkpoint_every: u32,
     /// The firmware's longest wait for a byte of the link (ms of the board's clock).
@@ -52,6 +52,16 @@ pub struct TargetOptions {
     pub resume: bool,
     /// The plant's flight recorder, shared by the seeds' sessions (`target --record`).
     pub record: Option<Arc<Mutex<LinkRecorder>>>,
+}
+
+/// When a session's board is reset (its emulator killed and started again), once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ResetAt {
+    /// This long into the session.
+    Elapsed(Duration),
+    /// As soon as the board has kept a checkpoint in this session: a reset that always has a
+    /// checkpoint to resume from, whatever this machine's speed.
+    FirstCheckpoint,
 }
 
 /// What one seed on the target gave beyond its result.
@@ -264,6 +274,7 @@ fn drive_qemu(opts: &TargetOptions, dir: &Path, socket: &Path, started: Instant)
             .spawn()
             .map_err(|e| failed(format!("{}: {e} (install qemu-system-arm)", opts.qemu.display())))
     };
+    let wall_started = SystemTime::now();
     let mut child = spawn()?;
     let mut resets = 0;
     loop {
@@ -286,13 +297,25 @@ fn drive_qemu(opts: &TargetOptions, dir: &Path, socket: &Path, started: Instant)
                 opts.timeout.as_secs_f64()
             )));
         }
-        if resets == 0 && opts.reset_after.is_some_and(|t| elapsed >= t) {
+        if resets == 0 && opts.reset.is_some_and(|at| reset_due(at, dir, elapsed, wall_started)) {
             let _ = child.kill();
             let _ = child.wait();
             resets += 1;
             child = spawn()?;
         }
         std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Whether a reset at `at` is due: `elapsed` into the session, whose emulator started at
+/// `wall_started` in `dir`.
+fn reset_due(at: ResetAt, dir: &Path, elapsed: Duration, wall_started: SystemTime) -> bool {
+    match at {
+        ResetAt::Elapsed(t) => elapsed >= t,
+        // The firmware renames each checkpoint it keeps into nvm.bin (storage by semihosting).
+        ResetAt::FirstCheckpoint => std::fs::metadata(dir.join("nvm.bin"))
+            .and_then(|m| m.modified())
+            .is_ok_and(|kept| kept >= wall_started),
     }
 }
 
@@ -444,5 +467,34 @@ mod tests {
         );
         s.learning.heldout_environments = reference::HELDOUT;
         assert_eq!(fits_the_board(&s.resolve().unwrap()), Ok(()));
+    }
+
+    #[test]
+    fn regression_a_board_reset_by_checkpoint_waits_for_one_kept_in_this_session() {
+        let dir = std::env::temp_dir().join(format!("causal-probe-reset-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let nvm = dir.join("nvm.bin");
+        let _ = std::fs::remove_file(&nvm);
+        let started = SystemTime::now();
+        let due = || reset_due(ResetAt::FirstCheckpoint, &dir, Duration::ZERO, started);
+        assert!(!due(), "no checkpoint yet");
+        let f = std::fs::File::create(&nvm).unwrap();
+        f.set_modified(started - Duration::from_secs(60)).unwrap();
+        assert!(!due(), "a checkpoint of an earlier session");
+        f.set_modified(started + Duration::from_millis(1)).unwrap();
+        assert!(due(), "a checkpoint kept in this session");
+        assert!(!reset_due(
+            ResetAt::Elapsed(Duration::from_secs(2)),
+            &dir,
+            Duration::from_secs(1),
+            started
+        ));
+        assert!(reset_due(
+            ResetAt::Elapsed(Duration::from_secs(2)),
+            &dir,
+            Duration::from_secs(2),
+            started
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
