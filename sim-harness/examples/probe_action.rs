@@ -57,6 +57,12 @@ fn main() {
             h.accuracy.unwrap_or(0.0),
             faults.failed_trials
         );
+        if let Some(why) = bench.last_failure() {
+            println!("  last failed trial: {why}");
+        }
+        if ends.is_empty() {
+            continue;
+        }
         for q in [
             0,
             ends.len() / 4,

@@ -101,15 +101,14 @@ fn each_fault_kind_alone_ends_in_the_typed_error_with_nothing_lost() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         learner.step(&mut bench, &mut rng).unwrap();
         let best = *learner.best_ever().unwrap();
-        // The rig goes bad: the learner stops within F = 8 failed trials (of at most 3 attempts).
+        // The rig goes bad: every trial of the next action fails (8 environments, each of at
+        // most 3 attempts), and the next action's first failure, the ninth in a row and past
+        // the action they began in (F = 8), stops the learner.
         let mut bad = SimBench::new(&causal_probe_tests::config(&small(&[fault])), 2).unwrap();
         let e = learner.step(&mut bad, &mut rng).unwrap_err();
         let LearnerError::Faults(stop) = e else { panic!("{fault}: {e:?}") };
-        assert_eq!((stop.kind, stop.consecutive), (kind, 8), "{fault}");
-        assert!(
-            stop.counts.failed_trials >= 8 && stop.counts.failed_trials <= 16,
-            "{fault}: {stop:?}"
-        );
+        assert_eq!((stop.kind, stop.consecutive), (kind, 9), "{fault}");
+        assert_eq!(stop.counts.failed_trials, 9, "{fault}: {stop:?}");
         assert_eq!(learner.history().len(), 1, "{fault}: the finished iteration is kept");
         assert_eq!(*learner.best_ever().unwrap(), best, "{fault}: nothing learned is lost");
         // The cause removed, learning goes on.

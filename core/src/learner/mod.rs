@@ -303,16 +303,21 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     }
 
     /// Adds the last scored action's trial outcomes to the counters, in environment order;
-    /// stops when too many trials failed in a row (and starts counting afresh).
+    /// stops when too many trials failed in a row (and starts counting afresh), but only once
+    /// the failures reach past the action they began in: an action that faults the arm in some
+    /// environments (a hard push on a heavy object) fails that action, not the learner, while
+    /// a broken arm fails the next action's first trial too.
     fn account<E>(&mut self, n: usize, iteration: &mut FaultCounts) -> Result<(), LearnerError<E>> {
+        // Whether the failures in a row began in an earlier action.
+        let mut carried = self.consecutive > 0;
         for o in self.eval.outcomes.iter().take(n) {
             iteration.add(&o.faults);
             self.faults.add(&o.faults);
             match o.status {
-                TrialStatus::Ok => self.consecutive = 0,
+                TrialStatus::Ok => (self.consecutive, carried) = (0, false),
                 TrialStatus::Failed(kind) if kind.is_fault() => {
                     self.consecutive = self.consecutive.saturating_add(1);
-                    if self.consecutive >= self.options.max_consecutive_failures {
+                    if carried && self.consecutive >= self.options.max_consecutive_failures {
                         let stop = FaultStop {
                             kind,
                             consecutive: self.consecutive,

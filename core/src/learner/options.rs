@@ -36,7 +36,8 @@ pub struct LearnerOptions {
     /// paper's method) is off; at most `M` and at most the larger of `actions` and `first_actions`.
     pub rescore: usize,
     /// Failed trials in a row (by fault, see [`crate::hal::ErrorKind::is_fault`]) after which the learner
-    /// stops with [`super::LearnerError::Faults`]. In `1..=`[`MAX_CONSECUTIVE_FAILURES`].
+    /// stops with [`super::LearnerError::Faults`], counted only once they reach past the action
+    /// they began in (one action's failures fail that action). In `1..=`[`MAX_CONSECUTIVE_FAILURES`].
     pub max_consecutive_failures: u32,
     /// Times a failed [`crate::batch::Environments::draw`] is tried again before the learner stops with
     /// [`super::LearnerError::Faults`]. At most [`crate::fault::MAX_RETRIES`].

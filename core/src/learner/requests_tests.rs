@@ -171,15 +171,16 @@ fn draw_faults_are_retried_then_stop_and_the_iteration_starts_again() {
 fn consecutive_failed_trials_stop_and_learning_resumes_with_nothing_lost() {
     let (mut l, mut rng) = (L::new(rich_options()).unwrap(), Xoshiro256PlusPlus::seed_from_u64(4));
     let mut batch = SyntheticBatch::<16>::new(4);
-    // Runs 30..=31 fail every trial: the eighth in a row stops learning mid-iteration.
-    let e = host(&mut l, &mut batch, &mut rng, |r, _| r == 30).unwrap_err();
+    // Runs 30..=31 fail every trial: the first trial of the second action (the 17th failure in
+    // a row, past the action they began in) stops learning mid-iteration.
+    let e = host(&mut l, &mut batch, &mut rng, |r, _| r == 30 || r == 31).unwrap_err();
     let LearnerError::Faults(stop) = e else { panic!("{e:?}") };
-    assert_eq!((stop.kind, stop.consecutive), (ErrorKind::ActuatorFault, 8));
+    assert_eq!((stop.kind, stop.consecutive), (ErrorKind::ActuatorFault, 17));
     let done = l.history().len();
     assert!((1..6).contains(&done), "{done} iterations before the stop");
     host(&mut l, &mut batch, &mut rng, |_, _| false).unwrap();
     assert_eq!(l.history().len(), 6);
-    assert!(l.faults().failed_trials >= 8);
+    assert!(l.faults().failed_trials >= 17);
 }
 
 /// The host of [`host`] answering with [`Learner::receive_trial`] and at most `slices` slices

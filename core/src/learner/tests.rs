@@ -226,8 +226,10 @@ fn consecutive_failures_stop_with_a_typed_error_and_nothing_is_lost() {
     let before = (*l.best_ever().unwrap(), l.history().len(), *l.cem());
     let e = l.step(&mut batch, &mut rng).unwrap_err();
     let LearnerError::Faults(stop) = e else { panic!("{e:?}") };
-    assert_eq!((stop.kind, stop.consecutive), (ErrorKind::ActuatorFault, 8));
-    assert_eq!(stop.counts.failed_trials, 8, "stopped at the eighth failed trial in a row");
+    // Every trial of action 45 failed (16, in an action that began well); the first of action
+    // 46 takes the failures past the action they began in: the stop.
+    assert_eq!((stop.kind, stop.consecutive), (ErrorKind::ActuatorFault, 17));
+    assert_eq!(stop.counts.failed_trials, 17, "stopped at the next action's first failed trial");
     assert_eq!(
         (*l.best_ever().unwrap(), l.history().len(), *l.cem()),
         before,
@@ -237,7 +239,54 @@ fn consecutive_failures_stop_with_a_typed_error_and_nothing_is_lost() {
     repaired.set(true);
     assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::Iterations);
     assert_eq!(l.history().len(), 20);
-    assert_eq!(l.faults().failed_trials, 8);
+    assert_eq!(l.faults().failed_trials, 17);
+}
+
+/// Regression: one action of seed 9's first iteration (the default mass case at 10 actions,
+/// with the contact lead searched) drove the arm's azimuth past the monitor's rate limit in all
+/// 16 environments, and the first eight of those failed trials in a row stopped the learner
+/// for good (`--resume` met the same action again). An action's own failures, in some or all of
+/// its environments, fail that action; the learner goes on.
+#[test]
+fn regression_one_action_faulting_in_its_environments_fails_the_action_not_the_learner() {
+    let mut batch = Faulty {
+        inner: SyntheticBatch::new(9),
+        runs: 0,
+        fail: |r, env| (r == 20 || (r == 30 && env >= 8)).then_some(ErrorKind::ActuatorFault),
+        draw_failures: 0,
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+    let mut l = L::new(LearnerOptions::default()).unwrap();
+    assert_eq!(l.run(&mut batch, &mut rng).unwrap(), StopReason::Iterations);
+    assert_eq!(l.history().len(), 20);
+    assert_eq!(l.faults().failed_trials, 24);
+    assert_eq!(l.history().iter().map(|h| h.failed).sum::<u32>(), 2, "the two actions failed");
+}
+
+/// A broken arm (every trial from some point on fails) still stops the learner, within F
+/// failed trials once the failures reach a second action.
+#[test]
+fn a_broken_arm_stops_the_learner_at_the_next_actions_failure() {
+    let opts = LearnerOptions {
+        max_consecutive_failures: 3,
+        ..LearnerOptions::default()
+    };
+    let mut batch = Faulty {
+        inner: SyntheticBatch::new(10),
+        runs: 0,
+        // Breaks in the middle of action 5.
+        fail: |r, env| (r > 5 || (r == 5 && env >= 14)).then_some(ErrorKind::ActuatorFault),
+        draw_failures: 0,
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(10);
+    let mut l = L::new(opts).unwrap();
+    let e = l.run(&mut batch, &mut rng).unwrap_err();
+    let LearnerError::Faults(stop) = e else { panic!("{e:?}") };
+    // Two failures in action 5 (not past it), then action 6's first: the third in a row.
+    assert_eq!(
+        (stop.kind, stop.consecutive, stop.counts.failed_trials),
+        (ErrorKind::ActuatorFault, 3, 3)
+    );
 }
 
 #[test]

@@ -284,7 +284,8 @@ pub struct ResponseConfig {
     pub bridge_samples: u8,
     /// Retries of a failed trial (K).
     pub trial_retries: u8,
-    /// Failed trials in a row that stop the learner (F).
+    /// Failed trials in a row that stop the learner (F), once they reach past the action they
+    /// began in.
     pub max_consecutive_failures: u32,
     /// Retries of a failed draw of environments.
     pub draw_retries: u8,

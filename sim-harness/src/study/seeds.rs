@@ -166,7 +166,7 @@ pub fn run_seeds(
             }
         }
         results.push(new);
-        checkpoint::write(dir, s.scenario(), &results)?;
+        checkpoint::write(dir, s.scenario(), &stored(&results, &earlier))?;
     }
     if missing == 0 {
         // Every seed came from the file: these, exactly.
@@ -174,6 +174,14 @@ pub fn run_seeds(
     }
     progress.finish();
     Ok((results, plot))
+}
+
+/// The seeds results.json holds while a run goes on: those run or kept so far and the earlier
+/// ones still ahead (a resumed seed before them must not drop them from the file), by seed.
+fn stored(results: &[SeedResult], ahead: &[SeedResult]) -> Vec<SeedResult> {
+    let mut all: Vec<SeedResult> = results.iter().chain(ahead).cloned().collect();
+    all.sort_by_key(|r| r.seed);
+    all
 }
 
 /// Rollouts of one seed of `s` (learning and held-out).
@@ -202,6 +210,31 @@ mod tests {
             Start::in_dir(&dir, &s, 2, true),
             Err(SeedsError::Resume(checkpoint::StoredError::Unreadable(..)))
         ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Regression: resuming a run whose seed 9 of 16 had stopped on faults ran seed 9 again and
+    /// wrote results.json with seeds 0-9 only: the kept seeds after a re-run one were left out
+    /// of the file (the outputs and the printed summary had all 16).
+    #[test]
+    fn regression_a_resumed_seed_keeps_the_earlier_seeds_after_it_in_results_json() {
+        let dir = std::env::temp_dir().join(format!("cp-resume-middle-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut sc = Scenario::reference(Factor::Mass);
+        (sc.learning.actions, sc.learning.first_actions, sc.learning.iterations) = (2, 2, 1);
+        (sc.learning.environments, sc.learning.heldout_environments) = (4, 4);
+        let s = sc.resolve().unwrap();
+        let asset = runner::load_asset(s.scenario()).unwrap();
+        let run_one = |seed, on: &mut dyn FnMut(&IterationRecord)| runner::run_seed(&s, &asset, seed, on);
+        let (all, _) = run_seeds(&s, &[0, 1, 2], "all", &Quiet, Start::default(), &dir, run_one).unwrap();
+        // A folder holding seeds 0 and 2 (seed 1 to run again, as after a stop).
+        checkpoint::write(&dir, s.scenario(), &[all[0].clone(), all[2].clone()]).unwrap();
+        let start = Start::in_dir(&dir, &s, 3, true).unwrap();
+        assert_eq!(start.earlier.len(), 2);
+        run_seeds(&s, &[0, 1, 2], "resumed", &Quiet, start, &dir, run_one).unwrap();
+        let kept = checkpoint::stored_seeds(&dir.join("results.json"), s.scenario()).unwrap();
+        assert_eq!(kept.iter().map(|r| r.seed).collect::<Vec<_>>(), [0, 1, 2]);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
