@@ -146,13 +146,14 @@ pub fn run_seeds(
     mut run_one: impl FnMut(u64, &mut dyn FnMut(&IterationRecord)) -> Result<SeedResult, RunError>,
 ) -> Result<Ran, SeedsError> {
     let (l, o) = (&s.scenario().learning, s.learner());
-    let Start { mut earlier, mut plot } = start;
-    let missing = wanted.iter().filter(|k| !earlier.iter().any(|r| r.seed == **k)).count() as u64;
+    let Start { earlier, mut plot } = start;
+    // The kept seeds, and each new one in its place: results.json holds every seed so far.
+    let mut results: Vec<SeedResult> = earlier.into_iter().filter(|r| wanted.contains(&r.seed)).collect();
+    results.sort_by_key(|r| r.seed);
+    let missing = wanted.iter().filter(|k| !results.iter().any(|r| r.seed == **k)).count() as u64;
     progress.start(label, rollouts_per_seed(s) * missing);
-    let mut results = Vec::new();
     for &seed in wanted {
-        if let Some(i) = earlier.iter().position(|r| r.seed == seed) {
-            results.push(earlier.swap_remove(i));
+        if results.iter().any(|r| r.seed == seed) {
             continue;
         }
         let mut on_iteration = |r: &IterationRecord| progress.advance((o.evaluations_in(r.iteration as usize) * l.environments) as u64);
@@ -166,7 +167,8 @@ pub fn run_seeds(
             }
         }
         results.push(new);
-        checkpoint::write(dir, s.scenario(), &stored(&results, &earlier))?;
+        results.sort_by_key(|r| r.seed);
+        checkpoint::write(dir, s.scenario(), &results)?;
     }
     if missing == 0 {
         // Every seed came from the file: these, exactly.
@@ -174,14 +176,6 @@ pub fn run_seeds(
     }
     progress.finish();
     Ok((results, plot))
-}
-
-/// The seeds results.json holds while a run goes on: those run or kept so far and the earlier
-/// ones still ahead (a resumed seed before them must not drop them from the file), by seed.
-fn stored(results: &[SeedResult], ahead: &[SeedResult]) -> Vec<SeedResult> {
-    let mut all: Vec<SeedResult> = results.iter().chain(ahead).cloned().collect();
-    all.sort_by_key(|r| r.seed);
-    all
 }
 
 /// Rollouts of one seed of `s` (learning and held-out).
