@@ -4,11 +4,13 @@
   scripts/results.py collect OUT_DIR ...   per-seed summaries of `causal-probe reproduce` output
                                            folders (rows <case>-<profile>-<actions>/) and of
                                            scripts/ablation.sh folders (out/ablation/<case>-
-                                           <actions>-<variant>/) into results/seeds.csv and
+                                           <actions>-<variant>/; under a folder named trials,
+                                           <case>-<actions>-e<envs>f<first>i<iterations>/: the
+                                           trials-to-solution study) into results/seeds.csv and
                                            results/curves.csv (rows already there are replaced);
                                            copies each case's clustered-series figure
   scripts/results.py render [--check]      docs/results.md's generated blocks and the reward-curve
-                                           figures from results/ alone; --check only compares
+                                           and trials figures from results/ alone; --check only compares
                                            the markdown (exit 1 when docs/results.md is stale)
 
 Formats: docs/results-format.md, "The results folder". Python 3 standard library, plus
@@ -44,6 +46,8 @@ VARIANTS = {
     "lead-16": "+ a searched contact lead (`search_lead`: the default profile; same sensor)",
 }
 # Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
+# A trials-study budget: environments per action, actions in the first iteration, iterations.
+BUDGET = re.compile(r"e(\d+)f(\d+)i(\d+)")
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
         2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
         2.045, 2.042]
@@ -94,8 +98,11 @@ def folders(out):
     """(table, case, profile, actions, folder) of every result folder under `out`."""
     for f in sorted(out.glob("*-*-*/results.json")):
         parts = f.parent.name.split("-", 2)
-        if parts[1].isdigit():  # scripts/ablation.sh: <case>-<actions>-<variant>
-            yield ("ablation", parts[0], parts[2], int(parts[1]), f.parent)
+        if parts[1].isdigit():  # <case>-<actions>-<variant>: scripts/ablation.sh, or the trials study
+            table = "trials" if out.name == "trials" else "ablation"
+            if table == "trials" and not BUDGET.fullmatch(parts[2]):
+                sys.exit(f"{f.parent}: a trials folder is <case>-<actions>-e<envs>f<first>i<iterations>")
+            yield (table, parts[0], parts[2], int(parts[1]), f.parent)
         else:
             yield ("reproduction", parts[0], parts[1], int(parts[2]), f.parent)
 
@@ -157,6 +164,11 @@ def f3(v):
     return f"{v:.3f}"
 
 
+def builds(rs):
+    """The commits a row's seeds ran on, abbreviated."""
+    return ", ".join(sorted({r["commit"][:7] for r in rs if r["commit"]})) or "-"
+
+
 def ceilings(case, n):
     """(R ceiling, Bayes accuracy) of `case` (its shipped scenario file) for a held-out score of
     n objects: the trials-weighted mean of scores of batches of at most HELDOUT_BATCH, as
@@ -196,8 +208,8 @@ def reproduction_md(groups, paper):
             if not keys:
                 continue
             lines += [f"### {case}: {PROFILES[profile]}\n",
-                      "| actions | seeds | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | paper R | paper F | paper S | final R | final F | final S | rollouts |",
-                      "|" + " --- |" * 15]
+                      "| actions | seeds | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | paper R | paper F | paper S | final R | final F | final S | rollouts | build |",
+                      "|" + " --- |" * 16]
             for k in keys:
                 rs = groups[k]
                 col = lambda name: [float(r[name]) for r in rs]
@@ -210,7 +222,7 @@ def reproduction_md(groups, paper):
                     ceil_r, f3(stats(col("heldout_f"))[0]), f3(stats(col("heldout_s"))[0]), acc,
                     *([f3(v) for v in p] if p else ["-"] * 3),
                     f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]), f3(stats(col("final_s"))[0]),
-                    f"{sum(int(r['rollouts']) for r in rs):,}"]) + " |")
+                    f"{sum(int(r['rollouts']) for r in rs):,}", builds(rs)]) + " |")
                 if p and profile == "default":
                     verdicts.append((case, k[3], hr, ci, stats(col("final_r"))[0], p[0]))
             lines.append("")
@@ -246,8 +258,8 @@ def ablation_md(groups):
         keys = [k for k in groups if k[:2] == (table, case) and k[3] == actions]
         n = sorted({len(groups[k]) for k in keys})
         lines += [f"**{case}, {actions} actions per iteration, {'/'.join(map(str, n))} seeds**\n",
-                  "| variant | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | final R | final F | final S | rollouts |",
-                  "|" + " --- |" * 11]
+                  "| variant | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | final R | final F | final S | rollouts | build |",
+                  "|" + " --- |" * 12]
         for variant, label in VARIANTS.items():
             rs = groups.get((table, case, variant, actions))
             if not rs:
@@ -258,9 +270,103 @@ def ablation_md(groups):
             lines.append(f"| {label} | {f3(hr)} | {f'± {ci:.3f}' if ci is not None else '-'} | {ceil_r} | "
                          f"{f3(stats(col('heldout_f'))[0])} | {f3(stats(col('heldout_s'))[0])} | {acc} | "
                          f"{f3(stats(col('final_r'))[0])} | {f3(stats(col('final_f'))[0])} | "
-                         f"{f3(stats(col('final_s'))[0])} | {sum(int(r['rollouts']) for r in rs):,} |")
+                         f"{f3(stats(col('final_s'))[0])} | {sum(int(r['rollouts']) for r in rs):,} | {builds(rs)} |")
         lines.append("")
     return lines
+
+
+def learning_trials(budget, actions):
+    """(environments, first actions, iterations, trials of one learning run) of a trials-study
+    budget label: every action of every iteration on every environment, held-out trials apart."""
+    envs, first, iters = map(int, BUDGET.fullmatch(budget).groups())
+    first = max(first, actions)
+    return envs, first, iters, envs * (first + (iters - 1) * actions)
+
+
+def trials_rows(groups, case):
+    """(trials, environments, actions, first, iterations, seeds' rows) of a case's study, fewest
+    trials first."""
+    rows = []
+    for k, rs in groups.items():
+        if k[:2] == ("trials", case):
+            envs, first, iters, n = learning_trials(k[2], k[3])
+            rows.append((n, envs, k[3], first, iters, rs))
+    return sorted(rows, key=lambda r: r[:5])
+
+
+def trials_md(groups):
+    lines = []
+    for case in CASES:
+        rows = trials_rows(groups, case)
+        if not rows:
+            continue
+        lines += [f"**{case}**\n",
+                  "| trials per run | environments | actions | first actions | iterations | seeds | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | build |",
+                  "|" + " --- |" * 13]
+        for n, envs, actions, first, iters, rs in rows:
+            col = lambda name: [float(r[name]) for r in rs]
+            hr, ci = stats(col("heldout_r"))
+            ceil_r, acc = ceiling_cells(case, rs)
+            lines.append(f"| {n:,} | {envs} | {actions} | {first} | {iters} | {seed_list(int(r['seed']) for r in rs)} | "
+                         f"{f3(hr)} | {f'± {ci:.3f}' if ci is not None else '-'} | {ceil_r} | "
+                         f"{f3(stats(col('heldout_f'))[0])} | {f3(stats(col('heldout_s'))[0])} | {acc} | {builds(rs)} |")
+        lines.append("")
+    return lines
+
+
+def dress(ax, xlabel, ylabel, title, ylim, legend_size):
+    """The labels, range, grid and legend every figure of the page has."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.set_ylim(*ylim)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=legend_size)
+
+
+def save(plt, fig, name):
+    fig.tight_layout()
+    fig.savefig(FIGS / name)
+    plt.close(fig)
+
+
+def trials_figure(groups):
+    """Held-out R against the trials of a learning run: each budget family (environments, actions,
+    first actions) cut after several iterations as a line with its 95% band, a lone budget as a
+    point with its interval."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cases = [c for c in CASES if trials_rows(groups, c)]
+    if not cases:
+        return
+    fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4.5), dpi=110, squeeze=False)
+    for ax, case in zip(axes[0], cases):
+        rows = trials_rows(groups, case)
+        families = {}
+        for r in rows:
+            families.setdefault(r[1:4], []).append(r)
+        for i, ((envs, actions, first), fam) in enumerate(sorted(families.items(), reverse=True)):
+            xs = [r[0] for r in fam]
+            ms = [stats([float(x["heldout_r"]) for x in r[5]]) for r in fam]
+            its = "-".join(str(r[4]) for r in fam) if len(fam) > 1 else str(fam[0][4])
+            label = f"{envs} env. x {actions} actions, {first} first, {its} it."
+            color = f"C{i}"
+            if len(fam) > 1:
+                ax.plot(xs, [m for m, _ in ms], color=color, marker=".", label=label)
+                ax.fill_between(xs, [m - (c or 0) for m, c in ms], [m + (c or 0) for m, c in ms],
+                                color=color, alpha=0.12)
+            else:
+                ax.errorbar(xs, [ms[0][0]], yerr=[ms[0][1] or 0], color=color, marker="o", capsize=3,
+                            linestyle="none", label=label)
+        ceil_r = float(ceiling_cells(case, rows[0][5])[0])
+        ax.axhline(ceil_r, color="0.35", linestyle="--", linewidth=1.2, label=f"Bayes ceiling R {ceil_r:.3f}")
+        ax.axhline(0.90, color="C3", linestyle=":", linewidth=1.2, label="R 0.90")
+        ax.axvline(1000, color="C3", linestyle=":", linewidth=1.0)
+        ax.set_xscale("log")
+        dress(ax, "trials of one learning run (held-out trials apart)", "held-out R of the final action",
+              f"{case}: mean over seeds, 95% interval", (0.75, 1.0), 7)
+    save(plt, fig, "trials.png")
 
 
 def replace_block(text, name, lines):
@@ -303,15 +409,9 @@ def curves_figures(curves, paper):
             ax.axhline(ceilings(case, n)[0], color="0.35", linestyle="--", linewidth=1.2,
                        label=f"Bayes ceiling R on {n} objects")
             ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
-            ax.set_xlabel("iteration")
-            ax.set_ylabel("best reward R of the iteration")
-            ax.set_title(f"{case}, {profile} profile: mean over seeds, 95% band")
-            ax.set_ylim(0.4, 1.02)
-            ax.grid(alpha=0.3)
-            ax.legend(loc="lower right", fontsize=8)
-            fig.tight_layout()
-            fig.savefig(FIGS / f"curves-{case}-{profile}.png")
-            plt.close(fig)
+            dress(ax, "iteration", "best reward R of the iteration",
+                  f"{case}, {profile} profile: mean over seeds, 95% band", (0.4, 1.02), 8)
+            save(plt, fig, f"curves-{case}-{profile}.png")
 
 
 def render(check):
@@ -326,6 +426,7 @@ def render(check):
     new = replace_block(text, "verdict", verdict_md(verdicts))
     new = replace_block(new, "reproduction", repro)
     new = replace_block(new, "ablation", ablation_md(groups))
+    new = replace_block(new, "trials", trials_md(groups))
     if check:
         if new != text:
             sys.exit("docs/results.md is stale: run `scripts/results.py render`")
@@ -333,7 +434,8 @@ def render(check):
         return
     path.write_text(new)
     curves_figures(read_csv(RESULTS / "curves.csv", CURVE_FIELDS), paper)
-    print("docs/results.md and docs/figures/curves-*.png written from results/")
+    trials_figure(groups)
+    print("docs/results.md and docs/figures/{curves-*,trials}.png written from results/")
 
 
 if __name__ == "__main__":
