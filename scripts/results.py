@@ -45,9 +45,9 @@ VARIANTS = {
     "stiff-16": "keep-best + hold + first-40, stiff arm (`--stiff`; 0.5 mm sensor noise, 256 held-out objects)",
     "lead-16": "+ a searched contact lead (`search_lead`: the default profile; same sensor)",
 }
-# Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
 # A trials-study budget: environments per action, actions in the first iteration, iterations.
 BUDGET = re.compile(r"e(\d+)f(\d+)i(\d+)")
+# Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
         2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
         2.045, 2.042]
@@ -200,6 +200,16 @@ def ceiling_cells(case, rs):
     return [f3(ceil_r), f"{f3(sum(acc) / len(acc)) if len(acc) == len(rs) else '-'} ({f3(bayes)})"]
 
 
+def heldout_cells(case, rs):
+    """(mean held-out R, its CI half-width, and the cells every table shows for it: held-out R,
+    95% CI, R ceiling, held-out F, held-out S, accuracy (Bayes)) of a row's seeds."""
+    col = lambda name: [float(r[name]) for r in rs]
+    hr, ci = stats(col("heldout_r"))
+    ceil_r, acc = ceiling_cells(case, rs)
+    return hr, ci, [f3(hr), f"± {ci:.3f}" if ci is not None else "-", ceil_r,
+                    f3(stats(col("heldout_f"))[0]), f3(stats(col("heldout_s"))[0]), acc]
+
+
 def reproduction_md(groups, paper):
     lines, verdicts, total_s = [], [], 0.0
     for case in CASES:
@@ -213,13 +223,11 @@ def reproduction_md(groups, paper):
             for k in keys:
                 rs = groups[k]
                 col = lambda name: [float(r[name]) for r in rs]
-                hr, ci = stats(col("heldout_r"))
+                hr, ci, cells = heldout_cells(case, rs)
                 p = paper.get((case, k[3]))
                 total_s += sum(col("seconds"))
-                ceil_r, acc = ceiling_cells(case, rs)
                 lines.append("| " + " | ".join([
-                    str(k[3]), seed_list(int(r["seed"]) for r in rs), f3(hr), f"± {ci:.3f}" if ci is not None else "-",
-                    ceil_r, f3(stats(col("heldout_f"))[0]), f3(stats(col("heldout_s"))[0]), acc,
+                    str(k[3]), seed_list(int(r["seed"]) for r in rs), *cells,
                     *([f3(v) for v in p] if p else ["-"] * 3),
                     f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]), f3(stats(col("final_s"))[0]),
                     f"{sum(int(r['rollouts']) for r in rs):,}", builds(rs)]) + " |")
@@ -231,7 +239,8 @@ def reproduction_md(groups, paper):
         if (FIGS / f"series-{case}.png").exists():
             lines.append(f"![{case}: the best held-out seed's learned action, its held-out series coloured by cluster]"
                          f"(figures/series-{case}.png)\n")
-    lines.append(f"Sum of the seeds' wall times in these tables: {total_s / 60:.0f} min (2-core machine, 2 threads).\n")
+    lines.append(f"Sum of the seeds' wall times in these tables: {total_s / 60:.0f} min on a 2-core machine "
+                 "(threads per seed: see \"Which code these rows ran on\").\n")
     return lines, verdicts
 
 
@@ -265,12 +274,9 @@ def ablation_md(groups):
             if not rs:
                 continue
             col = lambda name: [float(r[name]) for r in rs]
-            hr, ci = stats(col("heldout_r"))
-            ceil_r, acc = ceiling_cells(case, rs)
-            lines.append(f"| {label} | {f3(hr)} | {f'± {ci:.3f}' if ci is not None else '-'} | {ceil_r} | "
-                         f"{f3(stats(col('heldout_f'))[0])} | {f3(stats(col('heldout_s'))[0])} | {acc} | "
-                         f"{f3(stats(col('final_r'))[0])} | {f3(stats(col('final_f'))[0])} | "
-                         f"{f3(stats(col('final_s'))[0])} | {sum(int(r['rollouts']) for r in rs):,} | {builds(rs)} |")
+            lines.append("| " + " | ".join([
+                label, *heldout_cells(case, rs)[2], f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]),
+                f3(stats(col("final_s"))[0]), f"{sum(int(r['rollouts']) for r in rs):,}", builds(rs)]) + " |")
         lines.append("")
     return lines
 
@@ -304,12 +310,9 @@ def trials_md(groups):
                   "| trials per run | environments | actions | first actions | iterations | seeds | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | build |",
                   "|" + " --- |" * 13]
         for n, envs, actions, first, iters, rs in rows:
-            col = lambda name: [float(r[name]) for r in rs]
-            hr, ci = stats(col("heldout_r"))
-            ceil_r, acc = ceiling_cells(case, rs)
-            lines.append(f"| {n:,} | {envs} | {actions} | {first} | {iters} | {seed_list(int(r['seed']) for r in rs)} | "
-                         f"{f3(hr)} | {f'± {ci:.3f}' if ci is not None else '-'} | {ceil_r} | "
-                         f"{f3(stats(col('heldout_f'))[0])} | {f3(stats(col('heldout_s'))[0])} | {acc} | {builds(rs)} |")
+            lines.append("| " + " | ".join([
+                f"{n:,}", str(envs), str(actions), str(first), str(iters), seed_list(int(r["seed"]) for r in rs),
+                *heldout_cells(case, rs)[2], builds(rs)]) + " |")
         lines.append("")
     return lines
 
@@ -349,8 +352,7 @@ def trials_figure(groups):
         for i, ((envs, actions, first), fam) in enumerate(sorted(families.items(), reverse=True)):
             xs = [r[0] for r in fam]
             ms = [stats([float(x["heldout_r"]) for x in r[5]]) for r in fam]
-            its = "-".join(str(r[4]) for r in fam) if len(fam) > 1 else str(fam[0][4])
-            label = f"{envs} env. x {actions} actions, {first} first, {its} it."
+            label = f"{envs} env. x {actions} actions, {first} first, {'-'.join(str(r[4]) for r in fam)} it."
             color = f"C{i}"
             if len(fam) > 1:
                 ax.plot(xs, [m for m, _ in ms], color=color, marker=".", label=label)
