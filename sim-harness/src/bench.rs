@@ -38,6 +38,17 @@ pub struct Environment {
     pub factor: f64,
     /// Seed of its sensor noise.
     pub seed: u64,
+    /// The second factor's draw, in a two-factor case.
+    pub second: Option<SecondDraw>,
+}
+
+/// The second factor of an environment of a two-factor case.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SecondDraw {
+    /// Peak it was drawn from (0 or 1).
+    pub class: u8,
+    /// The drawn value.
+    pub value: f64,
 }
 
 /// A failed rollout: which environment, and why.
@@ -192,7 +203,9 @@ impl SimBench {
     /// the cube (mass or friction), and the shortcut is on.
     fn can_share(&self) -> bool {
         let s = &self.spec.scenario;
-        s.scenario().world.share_untouched && s.scenario().case.factor.only_the_cube() && !self.faults.enabled()
+        let case = &s.scenario().case;
+        let cube_only = case.factor.only_the_cube() && case.second.as_ref().is_none_or(|f| f.factor.only_the_cube());
+        s.scenario().world.share_untouched && cube_only && !self.faults.enabled()
     }
 
     /// True when the arm moved alike in every environment, given the first one's report: always
@@ -213,10 +226,8 @@ impl SimBench {
 
     /// Draws one factor value from peak `class`, clipped to the physical minimum.
     pub fn draw_factor(&mut self, class: u8) -> f64 {
-        let c = &self.spec.scenario.scenario().case;
-        let peak = c.peaks[usize::from(class != 0)];
         let z = f64::from(rng::standard_normal(&mut self.rng));
-        (peak + c.sigma * z).max(c.minimum)
+        self.spec.scenario.scenario().case.value(class, z)
     }
 
     /// An environment of the given class with a freshly drawn factor.
@@ -227,7 +238,38 @@ impl SimBench {
             class,
             factor,
             seed: self.rng.next_u64(),
+            second: None,
         }
+    }
+
+    /// An environment of a two-factor case of kind `kind` (0..4: the first factor's class
+    /// `kind / 2`, the second's `kind % 2`), both factors freshly drawn; a one-factor case's
+    /// environment of class `kind / 2` otherwise.
+    pub fn draw_kind(&mut self, kind: u8) -> Environment {
+        let class = u8::from(kind >= 2);
+        let Some(second) = self.spec.scenario.scenario().case.second_case() else {
+            return self.draw_environment(class);
+        };
+        let factor = self.draw_factor(class);
+        let draw = SecondDraw {
+            class: kind & 1,
+            value: second.value(kind & 1, f64::from(rng::standard_normal(&mut self.rng))),
+        };
+        let mut params = EnvParams::with_factor(self.spec.scenario.scenario(), factor);
+        params.set(second.factor, draw.value);
+        Environment {
+            params,
+            class,
+            factor,
+            seed: self.rng.next_u64(),
+            second: Some(draw),
+        }
+    }
+
+    /// True in a two-factor case, which is learned without labels: the batch reports no
+    /// classes, so the reward is the silhouette alone.
+    fn label_free(&self) -> bool {
+        self.spec.scenario.scenario().case.second.is_some()
     }
 
     /// Runs one trial of `action` in environment `env`, returning the series and the report.
@@ -433,6 +475,11 @@ pub(crate) fn trial_status(
     }
 }
 
+/// The kind of environment `i` of `count` in a stratified two-factor draw: a quarter each.
+fn kind_of(i: usize, count: usize) -> u8 {
+    u8::try_from((i * 4 / count.max(1)).min(3)).unwrap_or(3)
+}
+
 /// A draw has at least two environments (one per class).
 pub(crate) fn check_draw(count: usize) -> Result<(), BenchError> {
     if count < 2 {
@@ -444,8 +491,13 @@ pub(crate) fn check_draw(count: usize) -> Result<(), BenchError> {
 impl Environments for SimBench {
     fn draw(&mut self, count: usize) -> Result<(), BenchError> {
         check_draw(count)?;
-        let half = count / 2;
-        let envs = (0..count).map(|i| self.draw_environment(u8::from(i >= half))).collect();
+        let envs = if self.label_free() {
+            // Stratified over the four kinds: a quarter of the environments each.
+            (0..count).map(|i| self.draw_kind(kind_of(i, count))).collect()
+        } else {
+            let half = count / 2;
+            (0..count).map(|i| self.draw_environment(u8::from(i >= half))).collect()
+        };
         self.set_environments(envs);
         Ok(())
     }
@@ -460,8 +512,9 @@ impl Environments for SimBench {
         check_batch(self.envs.len(), series.len(), classes.len(), outcomes.len())?;
         self.runs += 1;
         let run = self.runs;
+        let label_free = self.label_free();
         for (c, env) in classes.iter_mut().zip(self.envs.iter()) {
-            *c = Some(env.class);
+            *c = (!label_free).then_some(env.class);
         }
         let results = self.run_all(action, series, run);
         for (i, ((r, _, faults), o)) in results.into_iter().zip(outcomes.iter_mut()).enumerate() {

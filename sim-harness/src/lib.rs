@@ -23,6 +23,7 @@
 //! | [`report`] | tables, JSON, CSV |
 //! | `plot` | reward curves and clustered series as PNG and SVG |
 //! | [`checkpoint`] | results.json after every seed; `--resume` refuses edited files |
+//! | [`hierarchy`] | a two-factor case learned without labels, one action per factor, scored per factor |
 //! | [`replay`] | a seed's final action re-simulated tick by tick, written as MCAP for Foxglove |
 //! | [`link`] | HIL over a socket: the plant server and the flight side; the firmware's plant |
 //! | [`study`] | many seeds: checkpoints, output files, a reproduction's plan, shards, tables, merge |
@@ -33,6 +34,7 @@ pub mod budget;
 pub mod ceiling;
 pub mod checkpoint;
 pub(crate) mod counts;
+pub mod hierarchy;
 pub mod inject;
 pub mod link;
 pub mod output;

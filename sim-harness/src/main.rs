@@ -6,7 +6,7 @@ mod commands;
 
 use causal_probe_sim::output;
 use clap::{Parser, Subcommand};
-use commands::{Failure, bench, budget as budget_cmd, classify, flight, plant, replay, reproduce, run, target};
+use commands::{Failure, bench, budget as budget_cmd, classify, factors, flight, plant, replay, reproduce, run, target};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -26,6 +26,9 @@ enum Command {
     Run(run::RunArgs),
     /// The paper's Tables 2-4: 3 cases x 10/20/40/60 actions, beside the paper's numbers.
     Reproduce(reproduce::ReproduceArgs),
+    /// A two-factor case learned without labels, one action per factor (hierarchically), each
+    /// scored on held-out objects against both factors' true classes.
+    Factors(factors::FactorsArgs),
     /// Classify K new random objects with a learned action and its centroids.
     Classify(classify::ClassifyArgs),
     /// Re-simulate a seed's final action in some of its held-out environments and write an
@@ -80,6 +83,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => run::execute(&a),
         Command::Reproduce(a) => reproduce::execute(&a),
+        Command::Factors(a) => factors::execute(&a),
         Command::Classify(a) => classify::execute(&a),
         Command::Replay(a) => replay::execute(&a),
         Command::Budget(a) => budget_cmd::execute(&a),

@@ -374,15 +374,29 @@ pub fn evaluate_heldout<B: Bench>(
     faults: &mut FaultCounts,
 ) -> Result<HeldOut, RunError> {
     let n = scenario.scenario().learning.heldout_environments;
+    Ok(HeldOut::of_batches(heldout_batches(bench, learned, scenario, rng, faults)?, n))
+}
+
+/// The batches of [`evaluate_heldout`], each with its own clustering and score.
+///
+/// # Errors
+/// [`RunError::Learner`] for a fatal bench error.
+pub fn heldout_batches<B: Bench>(
+    bench: &mut B,
+    learned: &SimLearned,
+    scenario: &RunConfig,
+    rng: &mut Xoshiro256PlusPlus,
+    faults: &mut FaultCounts,
+) -> Result<Vec<HeldOut>, RunError> {
     let mut eval: Box<Evaluator<SAMPLES, HELDOUT_BATCH>> = Box::default();
     let mut batches = Vec::new();
-    let mut left = n;
+    let mut left = scenario.scenario().learning.heldout_environments;
     while left > 0 {
         let size = left.min(HELDOUT_BATCH);
         batches.push(heldout_batch(&mut eval, bench, learned, size, scenario, rng, faults)?);
         left -= size;
     }
-    Ok(HeldOut::of_batches(batches, n))
+    Ok(batches)
 }
 
 /// One batch of the held-out evaluation: `n` fresh environments scored together.
@@ -437,6 +451,7 @@ mod tests {
             class,
             factor: 30.0,
             seed: 0,
+            second: None,
         }
     }
 

@@ -55,6 +55,19 @@ fn bad_flags_are_errors_not_panics() {
 }
 
 #[test]
+fn factors_needs_a_second_factor_and_the_hil_commands_refuse_one() {
+    let (ok, _, err) = run(&["factors", "--case", "mass", "--seeds", "1"]);
+    assert!(
+        !ok && err.contains("case mass has one factor") && err.contains("[case.second]"),
+        "{err}"
+    );
+    let two = format!("{}/../assets/scenarios/mass-friction.toml", env!("CARGO_MANIFEST_DIR"));
+    let (ok, _, err) = run(&["flight", "--link", "unix:/nonexistent/cp.sock", "--scenario", &two]);
+    assert!(!ok && err.contains("`flight` carries one factor per trial"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
 fn budget_prints_structure_sizes_and_stack() {
     let (ok, out, err) = run(&["budget"]);
     assert!(ok, "{err}");

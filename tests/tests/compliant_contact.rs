@@ -20,6 +20,7 @@ fn pushed(bench: &SimBench, mass: f64, action: &Action<3>) -> (f32, TrialReport)
         class: u8::from(mass > 37.5),
         factor: mass,
         seed: 11,
+        second: None,
     };
     let mut series = Series::<50>::new();
     let report = bench.rollout(&env, action, 1, &mut series).unwrap();

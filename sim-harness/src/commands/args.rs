@@ -131,3 +131,18 @@ fn flag_of(field: &str, l: &LearningArgs) -> Option<&'static str> {
         _ => None,
     }
 }
+
+/// Refuses a two-factor case for a command whose link carries one factor per trial.
+///
+/// # Errors
+/// The case's name and what runs it instead.
+pub fn one_factor(s: &RunConfig, command: &str) -> Result<(), String> {
+    match &s.scenario().case.second {
+        None => Ok(()),
+        Some(f) => Err(format!(
+            "case {}: `{command}` carries one factor per trial over its link, and this case has a second ([case.second] factor {}); run it in process with `run` or `factors`",
+            s.scenario().case.name,
+            f.factor.name()
+        )),
+    }
+}

@@ -1,7 +1,7 @@
 //! `causal-probe flight`: the learner over a HIL link to `causal-probe plant`, the
 //! environments one after the other on the single plant; writes the same outputs as `run`.
 
-use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
+use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, one_factor, plural};
 use super::progress::Bars;
 use super::{Failure, every_seed_a_result};
 use causal_probe_core::trial::Executor;
@@ -59,6 +59,7 @@ pub fn execute(args: &FlightArgs) -> Result<(), Failure> {
     }
     let timing = LinkTiming::new(args.reply_timeout_ms, args.reconnect_s)?;
     let s = load_scenario(&args.scenario, &args.learning, &FaultArgs::default())?;
+    one_factor(&s, "flight")?;
     output::prepare_dir(&args.out)?;
     let start = Start::in_dir(&args.out, &s, args.seeds, args.resume)?;
     let asset = runner::load_asset(s.scenario()).map_err(|e| e.to_string())?;

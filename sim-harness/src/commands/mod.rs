@@ -4,6 +4,7 @@ pub mod args;
 pub mod bench;
 pub mod budget;
 pub mod classify;
+pub mod factors;
 pub mod flight;
 pub mod plant;
 pub mod progress;

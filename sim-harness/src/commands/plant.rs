@@ -1,7 +1,7 @@
 //! `causal-probe plant`: serve one simulated rover over a HIL link (docs/hil.md).
 
 use super::Failure;
-use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario};
+use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, one_factor};
 use causal_probe_link::LinkStats;
 use causal_probe_sim::link::faults::{LinkFaults, LinkFaultsConfig};
 use causal_probe_sim::link::plant::{SimPlant, serve_connection};
@@ -54,6 +54,7 @@ pub fn execute(args: &PlantArgs) -> Result<(), Failure> {
     }
     let idle = Duration::from_secs_f64(args.idle_timeout_s);
     let config = load_scenario(&args.scenario, &LearningArgs::default(), &FaultArgs::default())?;
+    one_factor(&config, "plant")?;
     let faults = LinkFaultsConfig::parse(&args.link_faults)?;
     let asset = runner::load_asset(config.scenario()).map_err(|e| e.to_string())?;
     let listener = Listener::bind(&args.listen)?;

@@ -2,7 +2,7 @@
 //! against the simulated plant, one emulator session per seed; writes the same outputs as
 //! `run`, and target.json with what the work cost on the target (docs/target.md).
 
-use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
+use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, one_factor, plural};
 use super::progress::Bars;
 use super::{Failure, every_seed_a_result};
 use causal_probe_link::session::{Budget, Cost};
@@ -96,6 +96,7 @@ pub fn execute(args: &TargetArgs) -> Result<(), Failure> {
         .filter(|p| p.is_file())
         .ok_or_else(|| format!("--elf {}: no such firmware (build it with scripts/firmware.sh)", args.elf.display()))?;
     let s = load_scenario(&args.scenario, &args.learning, &FaultArgs::default())?;
+    one_factor(&s, "target")?;
     firmware::fits_the_board(&s)?;
     output::prepare_dir(&args.out)?;
     let opts = TargetOptions {

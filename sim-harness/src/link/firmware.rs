@@ -371,6 +371,7 @@ fn read_session(
                     class,
                     factor: truth.factor,
                     seed: truth.noise_seed,
+                    second: None,
                 });
                 let mut s = SimSeries::new();
                 for p in &samples {

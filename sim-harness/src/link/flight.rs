@@ -112,6 +112,7 @@ impl Environments for LinkBench<'_> {
             class: 0,
             factor: 0.0,
             seed: 0,
+            second: None,
         };
         self.envs = vec![blank; count];
         Ok(())
@@ -134,6 +135,7 @@ impl Environments for LinkBench<'_> {
                     class: trial.class,
                     factor: truth.factor,
                     seed: truth.noise_seed,
+                    second: None,
                 };
             }
             if let (TrialStatus::Failed(_), Some(e)) = (trial.outcome.status, trial.error) {

@@ -3,7 +3,7 @@
 //! (docs/scenario.md, "Ranges").
 
 use super::error::Range;
-use super::{ErrorKind, Factor, Scenario, ScenarioError};
+use super::{CaseConfig, ErrorKind, Factor, Scenario, ScenarioError};
 use causal_probe_core::arm::ArmModel;
 
 const fn range(lo: f64, hi: f64, unit: &'static str) -> Range {
@@ -78,15 +78,22 @@ impl Scenario {
         }
     }
 
-    /// The physical quantities of `[case]` and `[world]` against their ranges.
-    pub(super) fn physical_check(&self) -> Result<(), ScenarioError> {
-        let c = &self.case;
+    /// One factor's peaks, sigma and minimum (fields under `section`) against its range.
+    fn factor_check(&self, section: &str, c: &CaseConfig) -> Result<(), ScenarioError> {
         let fr = factor_range(c.factor);
         for (i, p) in c.peaks.iter().enumerate() {
-            self.in_range(&format!("case.peaks[{i}]"), *p, fr)?;
+            self.in_range(&format!("{section}.peaks[{i}]"), *p, fr)?;
         }
-        self.in_range("case.sigma", c.sigma, range(0.0, fr.hi - fr.lo, fr.unit))?;
-        self.in_range("case.minimum", c.minimum, fr)?;
+        self.in_range(&format!("{section}.sigma"), c.sigma, range(0.0, fr.hi - fr.lo, fr.unit))?;
+        self.in_range(&format!("{section}.minimum"), c.minimum, fr)
+    }
+
+    /// The physical quantities of `[case]` and `[world]` against their ranges.
+    pub(super) fn physical_check(&self) -> Result<(), ScenarioError> {
+        self.factor_check("case", &self.case)?;
+        if let Some(second) = self.case.second_case() {
+            self.factor_check("case.second", &second)?;
+        }
         let (w, t) = (&self.world, &self.trial);
         for (field, v, r) in [
             ("world.cube_side", w.cube_side, CUBE_SIDE),

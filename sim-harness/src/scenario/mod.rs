@@ -18,7 +18,7 @@ pub use error::{ErrorKind, Range, ScenarioError};
 pub use faults::{FAULT_NAMES, FaultFlagError, FaultFlagProblem, FaultsConfig};
 pub use overrides::{OverrideError, Overrides, Physics};
 pub use resolve::RunConfig;
-pub use sections::{CaseConfig, LearningConfig, ResponseConfig, SensorConfig, TrialConfig, WorldConfig};
+pub use sections::{CaseConfig, LearningConfig, ResponseConfig, SecondFactor, SensorConfig, TrialConfig, WorldConfig};
 
 use causal_probe_core::fault::MonitorLimits;
 use serde::{Deserialize, Serialize};
@@ -177,6 +177,7 @@ impl Scenario {
                 peaks: [0.4, 0.6],
                 sigma: 0.2 / 3.0,
                 minimum: 0.05,
+                second: None,
             },
             Factor::Gravity => CaseConfig {
                 name: "gravity".into(),
@@ -184,6 +185,7 @@ impl Scenario {
                 peaks: [1.625, 3.721],
                 sigma: 0.01,
                 minimum: 0.1,
+                second: None,
             },
         };
         Self {

@@ -210,3 +210,48 @@ fn regression_a_shipped_scenario_copied_elsewhere_finds_its_urdf() {
     let tried = vec![dir.join("nowhere.urdf"), assets_dir().join("scenarios").join("nowhere.urdf")];
     assert_eq!(e.kind, ErrorKind::UrdfNotFound { tried }, "{e}");
 }
+
+#[test]
+fn a_second_factor_is_checked_as_the_first_is_and_must_be_another_factor() {
+    let dir = folder("second");
+    let second = |body: &str| format!("[case]\nfactor = \"mass\"\n[case.second]\n{body}\n");
+    let e = error_of(&dir, &second("factor = \"mass\"\npeaks = [25.0, 50.0]\nsigma = 8.0\nminimum = 1.0"));
+    assert_eq!((e.field.as_str(), e.value.as_str()), ("case.second.factor", "\"mass\""), "{e}");
+    let e = error_of(
+        &dir,
+        &second("factor = \"friction\"\npeaks = [0.4, 0.4]\nsigma = 0.1\nminimum = 0.05"),
+    );
+    assert_eq!(e.field, "case.second.peaks", "{e}");
+    let e = error_of(
+        &dir,
+        &second("factor = \"friction\"\npeaks = [0.4, 60.0]\nsigma = 0.1\nminimum = 0.05"),
+    );
+    assert_eq!(
+        (e.field.as_str(), e.kind.clone()),
+        ("case.second.peaks[1]", ErrorKind::OutOfRange { range: FRICTION }),
+        "{e}"
+    );
+    let e = error_of(&dir, &second("factor = \"friction\"\npeaks = [0.4, 0.6]"));
+    assert!(matches!(e.kind, ErrorKind::Parse { .. }), "a second factor without its sigma: {e}");
+}
+
+#[test]
+fn the_shipped_two_factor_case_is_the_mass_case_with_the_friction_case_as_its_second() {
+    let s = Scenario::load(&assets_dir().join("scenarios").join("mass-friction.toml")).unwrap();
+    let (mass, friction) = (Scenario::reference(Factor::Mass), Scenario::reference(Factor::Friction));
+    let second = s.case.second_case().unwrap();
+    assert_eq!(
+        (second.factor, second.peaks, second.sigma, second.minimum),
+        (
+            friction.case.factor,
+            friction.case.peaks,
+            friction.case.sigma,
+            friction.case.minimum
+        )
+    );
+    let mut one = s.clone();
+    one.case.second = None;
+    one.case.name = "mass".into();
+    one.source = mass.source.clone();
+    assert_eq!(one, mass);
+}

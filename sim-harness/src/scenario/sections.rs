@@ -21,6 +21,10 @@ pub struct CaseConfig {
     pub sigma: f64,
     /// Smallest physical value; draws are clipped up to it.
     pub minimum: f64,
+    /// A second factor, bimodal too and drawn independently of the first: four kinds of
+    /// object, learned without labels (docs/scenario.md, "Two factors at once").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second: Option<SecondFactor>,
 }
 
 impl Default for CaseConfig {
@@ -31,7 +35,43 @@ impl Default for CaseConfig {
             peaks: [25.0, 50.0],
             sigma: 25.0 / 3.0,
             minimum: 1.0,
+            second: None,
         }
+    }
+}
+
+/// The second factor of a two-factor case: which, and its bimodal distribution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SecondFactor {
+    /// The factor.
+    pub factor: Factor,
+    /// Means of its two peaks: class 0, class 1.
+    pub peaks: [f64; 2],
+    /// Standard deviation of each peak.
+    pub sigma: f64,
+    /// Smallest physical value; draws are clipped up to it.
+    pub minimum: f64,
+}
+
+impl CaseConfig {
+    /// The second factor as a one-factor case of its own (for its draws, ranges and ceiling).
+    pub fn second_case(&self) -> Option<CaseConfig> {
+        self.second.as_ref().map(|s| CaseConfig {
+            name: format!("{}/{}", self.name, s.factor.name()),
+            factor: s.factor,
+            peaks: s.peaks,
+            sigma: s.sigma,
+            minimum: s.minimum,
+            second: None,
+        })
+    }
+
+    /// One factor value from peak `class` (0 or 1) given a standard normal draw `z`, clipped up
+    /// to the physical minimum.
+    pub fn value(&self, class: u8, z: f64) -> f64 {
+        let peak = self.peaks[usize::from(class != 0)];
+        (peak + self.sigma * z).max(self.minimum)
     }
 }
 

@@ -24,6 +24,18 @@ impl Scenario {
         if c.peaks[0] == c.peaks[1] {
             return Err(self.err("case.peaks", c.peaks, rule("the two peaks must differ".into())));
         }
+        if let Some(second) = &c.second {
+            if second.peaks[0] == second.peaks[1] {
+                return Err(self.err("case.second.peaks", second.peaks, rule("the two peaks must differ".into())));
+            }
+            if second.factor == c.factor {
+                return Err(self.err(
+                    "case.second.factor",
+                    second.factor.name(),
+                    rule(format!("must differ from case.factor ({})", c.factor.name())),
+                ));
+            }
+        }
         let w = &self.world;
         if w.rover_min.iter().zip(w.rover_max.iter()).any(|(a, b)| a >= b) {
             return Err(self.err(

@@ -122,12 +122,17 @@ impl EnvParams {
             friction: w.friction as f32,
             gravity: w.gravity as f32,
         };
-        match scenario.case.factor {
-            Factor::Mass => p.mass = value as f32,
-            Factor::Friction => p.friction = value as f32,
-            Factor::Gravity => p.gravity = value as f32,
-        }
+        p.set(scenario.case.factor, value);
         p
+    }
+
+    /// Sets `factor` to `value`.
+    pub fn set(&mut self, factor: Factor, value: f64) {
+        match factor {
+            Factor::Mass => self.mass = value as f32,
+            Factor::Friction => self.friction = value as f32,
+            Factor::Gravity => self.gravity = value as f32,
+        }
     }
 }
 
