@@ -12,7 +12,8 @@ use libm::sqrtf;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Score {
-    /// Reward `(1 - alpha) F + alpha S`, or `S` alone when the true classes are unknown.
+    /// Reward `(1 - alpha) F + alpha S`, or, when the true classes are unknown, `S x H`, the
+    /// silhouette weighted by the balance of the clusters' sizes ([`balance`]).
     pub reward: f32,
     /// F1 of class 1 under the better mapping; `None` when the true classes are unknown.
     pub f1: Option<f32>,
@@ -110,13 +111,26 @@ pub fn silhouette<const N: usize, const K: usize, const T: usize>(series: &[Seri
     total / crate::num::count_f32(n)
 }
 
+/// The balance of a 2-clustering: the binary entropy (bits) of the fraction of series in
+/// cluster 1, 1 for equal clusters, 0.81 for 1 : 3, 0 for one cluster. Without labels it
+/// weights the silhouette, which alone rewards a split that sets a few objects apart or steps
+/// anywhere in a factor's range (docs/results.md, "Two factors at once").
+pub fn balance(labels: &[u8]) -> f32 {
+    let ones = labels.iter().filter(|&&l| l == 1).count();
+    let p = crate::num::count_f32(ones) / crate::num::count_f32(labels.len().max(1));
+    if p <= 0.0 || p >= 1.0 {
+        return 0.0;
+    }
+    -(p * libm::log2f(p) + (1.0 - p) * libm::log2f(1.0 - p))
+}
+
 /// Reward `(1 - alpha) F + alpha S`.
 pub fn reward(f1: f32, silhouette: f32, alpha: f32) -> f32 {
     (1.0 - alpha) * f1 + alpha * silhouette
 }
 
 /// Scores a 2-clustering of at most `N` series: F1 against `classes` when every class is
-/// known, silhouette, reward.
+/// known, silhouette, reward (without classes, the silhouette weighted by [`balance`]).
 pub fn score<const N: usize, const T: usize>(series: &[Series<T>], labels: &[u8], classes: &[Option<u8>], alpha: f32) -> Score {
     let s = silhouette::<N, 2, T>(series, labels);
     if !labels.is_empty() && classes.len() == labels.len() && classes.iter().all(Option::is_some) {
@@ -129,7 +143,7 @@ pub fn score<const N: usize, const T: usize>(series: &[Series<T>], labels: &[u8]
         }
     } else {
         Score {
-            reward: s,
+            reward: s * balance(labels),
             f1: None,
             silhouette: s,
             swapped: false,
@@ -194,6 +208,18 @@ mod tests {
         assert!((sc.reward - (0.7 * 0.75 + 0.3 * 0.664_043_2)).abs() < 1e-5);
         let unknown = score::<8, 2>(&s, &LABELS, &[None; 8], 0.3);
         assert_eq!(unknown.f1, None);
-        assert_eq!(unknown.reward, unknown.silhouette);
+        assert_eq!(unknown.reward, unknown.silhouette, "4 : 4 is balanced");
+        let uneven = [0, 0, 0, 0, 0, 0, 1, 1];
+        let lopsided = score::<8, 2>(&s, &uneven, &[None; 8], 0.3);
+        assert!((lopsided.reward - lopsided.silhouette * 0.811_278_1).abs() < 1e-5);
+    }
+
+    #[test]
+    fn balance_is_the_entropy_of_the_cluster_sizes() {
+        assert_eq!(balance(&[0, 1, 0, 1]), 1.0);
+        assert!((balance(&[0, 0, 0, 1]) - 0.811_278_1).abs() < 1e-6);
+        assert_eq!(balance(&[1; 4]), 0.0);
+        assert_eq!(balance(&[0; 4]), 0.0);
+        assert_eq!(balance(&[]), 0.0);
     }
 }

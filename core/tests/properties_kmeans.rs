@@ -110,12 +110,12 @@ proptest! {
                 let input = series.clone();
                 let labels: Vec<u8> = out.labels().to_vec();
                 let random: Vec<u8> = random_labels[..n].to_vec();
-                let cls = classes.to_vec();
+                let (cls, scored) = (classes.to_vec(), [labels.clone(), random.clone()]);
                 let ((fitted, rand), _) = bounded("score::score", move || {
                     (score::score::<16, 50>(&input, &labels, &cls, alpha), score::score::<16, 50>(&input, &random, &cls, alpha))
                 })?;
                 let known = classes.iter().all(Option::is_some);
-                for s in [fitted, rand] {
+                for (s, labels) in [fitted, rand].into_iter().zip(&scored) {
                     prop_assert!(s.reward.is_finite() && (-1.0..=1.0).contains(&s.reward), "{s:?}");
                     prop_assert!(s.silhouette.is_finite() && (-1.0..=1.0).contains(&s.silhouette), "{s:?}");
                     match s.f1 {
@@ -125,7 +125,7 @@ proptest! {
                         }
                         None => {
                             prop_assert!(!known, "no F1 with every class known");
-                            prop_assert_eq!(s.reward.to_bits(), s.silhouette.to_bits());
+                            prop_assert_eq!(s.reward.to_bits(), (s.silhouette * score::balance(labels)).to_bits());
                         }
                     }
                 }

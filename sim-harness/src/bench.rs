@@ -267,7 +267,8 @@ impl SimBench {
     }
 
     /// True in a two-factor case, which is learned without labels: the batch reports no
-    /// classes, so the reward is the silhouette alone.
+    /// classes, so the reward is the core's label-free one (the silhouette weighted by the
+    /// clusters' balance).
     fn label_free(&self) -> bool {
         self.spec.scenario.scenario().case.second.is_some()
     }

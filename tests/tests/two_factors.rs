@@ -1,5 +1,5 @@
 //! Requirement B-1 (docs/requirements.md): a two-factor case draws its four kinds of object
-//! stratified, reports no classes to the learner (the reward is the silhouette alone), and the
+//! stratified, reports no classes to the learner (its reward is then label-free), and the
 //! hierarchy (action A on every kind, action B on the objects A sorts into one cluster) is
 //! deterministic and scores both actions against both factors.
 
