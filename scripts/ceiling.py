@@ -7,7 +7,7 @@ file's [learning] environments and heldout_environments): the Bayes error of tel
 class from its true factor, the expected F1 of the oracle that thresholds the factor at the Bayes
 boundary (scored as core/src/score.rs does), R with S = 1 and its sd over batches, and R of a step
 and of a linear response read through the sensor. Closed forms (exact binomial sums) beside a
-seeded Monte Carlo of the harness's draws (sim-harness/src/bench.rs). Python 3.11+ stdlib only.
+seeded Monte Carlo of the harness's draws (sim-harness/src/bench/mod.rs). Python 3.11+ stdlib only.
 """
 import argparse, json, math, os, random, sys, tempfile, time, tomllib
 from bisect import bisect_left, bisect_right

@@ -6,6 +6,10 @@
 //! own noise generator, seeded from the environment and the rollout count, so results do not
 //! depend on thread scheduling: the same seed gives the same bits.
 
+mod kinds;
+
+pub use kinds::SecondDraw;
+
 use crate::inject::{FaultyRig, Injected};
 use crate::scenario::FaultsConfig;
 use crate::scenario::RunConfig;
@@ -40,15 +44,6 @@ pub struct Environment {
     pub seed: u64,
     /// The second factor's draw, in a two-factor case.
     pub second: Option<SecondDraw>,
-}
-
-/// The second factor of an environment of a two-factor case.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SecondDraw {
-    /// Peak it was drawn from (0 or 1).
-    pub class: u8,
-    /// The drawn value.
-    pub value: f64,
 }
 
 /// A failed rollout: which environment, and why.
@@ -240,37 +235,6 @@ impl SimBench {
             seed: self.rng.next_u64(),
             second: None,
         }
-    }
-
-    /// An environment of a two-factor case of kind `kind` (0..4: the first factor's class
-    /// `kind / 2`, the second's `kind % 2`), both factors freshly drawn; a one-factor case's
-    /// environment of class `kind / 2` otherwise.
-    pub fn draw_kind(&mut self, kind: u8) -> Environment {
-        let class = u8::from(kind >= 2);
-        let Some(second) = self.spec.scenario.scenario().case.second_case() else {
-            return self.draw_environment(class);
-        };
-        let factor = self.draw_factor(class);
-        let draw = SecondDraw {
-            class: kind & 1,
-            value: second.value(kind & 1, f64::from(rng::standard_normal(&mut self.rng))),
-        };
-        let mut params = EnvParams::with_factor(self.spec.scenario.scenario(), factor);
-        params.set(second.factor, draw.value);
-        Environment {
-            params,
-            class,
-            factor,
-            seed: self.rng.next_u64(),
-            second: Some(draw),
-        }
-    }
-
-    /// True in a two-factor case, which is learned without labels: the batch reports no
-    /// classes, so the reward is the core's label-free one (the silhouette weighted by the
-    /// clusters' balance).
-    fn label_free(&self) -> bool {
-        self.spec.scenario.scenario().case.second.is_some()
     }
 
     /// Runs one trial of `action` in environment `env`, returning the series and the report.
@@ -476,11 +440,6 @@ pub(crate) fn trial_status(
     }
 }
 
-/// The kind of environment `i` of `count` in a stratified two-factor draw: a quarter each.
-fn kind_of(i: usize, count: usize) -> u8 {
-    u8::try_from((i * 4 / count.max(1)).min(3)).unwrap_or(3)
-}
-
 /// A draw has at least two environments (one per class).
 pub(crate) fn check_draw(count: usize) -> Result<(), BenchError> {
     if count < 2 {
@@ -494,7 +453,7 @@ impl Environments for SimBench {
         check_draw(count)?;
         let envs = if self.label_free() {
             // Stratified over the four kinds: a quarter of the environments each.
-            (0..count).map(|i| self.draw_kind(kind_of(i, count))).collect()
+            (0..count).map(|i| self.draw_kind(kinds::kind_of(i, count))).collect()
         } else {
             let half = count / 2;
             (0..count).map(|i| self.draw_environment(u8::from(i >= half))).collect()
