@@ -1,5 +1,6 @@
 //! Using a learned action on a new object: run the action once, then say which of the two
-//! learned centroids the object's series is nearer to, and how far it is from each.
+//! learned centroids the object's series is nearer to, how far it is from each, and how sure
+//! that is (the series' silhouette against the two centroids).
 
 use crate::learner::Learned;
 use crate::score;
@@ -14,6 +15,10 @@ pub struct Classification {
     pub class: Option<u8>,
     /// Euclidean distance to each centroid.
     pub distances: [f32; 2],
+    /// How clearly the series sits in its cluster, in `[0, 1]`: `(far - near) / far`, the
+    /// silhouette of one series against the two centroids (1 on its centroid, 0 halfway
+    /// between them). It uses no labels, so it is there for a label-free action too.
+    pub confidence: f32,
 }
 
 /// Why a series cannot be classified.
@@ -60,7 +65,14 @@ pub fn classify<const W: usize, const T: usize>(learned: &Learned<W, T>, series:
         cluster,
         class: learned.class_of_cluster(cluster),
         distances,
+        confidence: confidence(distances),
     })
+}
+
+/// `(far - near) / far` of two distances; 0 when both are 0 (the centroids coincide).
+fn confidence([a, b]: [f32; 2]) -> f32 {
+    let far = a.max(b);
+    if far > 0.0 { (far - a.min(b)) / far } else { 0.0 }
 }
 
 #[cfg(test)]
@@ -90,7 +102,18 @@ mod tests {
             .filter(|(s, c)| classify(&learned, s).unwrap().class == **c)
             .count();
         assert!(correct >= 15, "{correct} of 16");
+        let on_centroid = classify(&learned, &learned.centroids[1]).unwrap();
+        assert_eq!((on_centroid.cluster, on_centroid.confidence), (1, 1.0));
         let short = Series::<50>::new();
         assert_eq!(classify(&learned, &short), Err(ClassifyError::Length { len: 0, expected: 50 }));
+    }
+
+    #[test]
+    fn confidence_is_the_silhouette_against_the_two_centroids() {
+        assert_eq!(confidence([1.0, 3.0]), 2.0 / 3.0);
+        assert_eq!(confidence([3.0, 1.0]), 2.0 / 3.0);
+        assert_eq!(confidence([2.0, 2.0]), 0.0, "halfway");
+        assert_eq!(confidence([0.0, 0.0]), 0.0, "coinciding centroids");
+        assert_eq!(confidence([0.0, 5.0]), 1.0, "on a centroid");
     }
 }

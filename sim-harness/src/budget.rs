@@ -44,6 +44,10 @@ pub fn sizes() -> Vec<(&'static str, usize)> {
             "TrialMachine<W3,T50> (one host-driven trial)",
             size_of::<TrialMachine<WAYPOINTS, SAMPLES>>(),
         ),
+        (
+            "ResponseCurve<T50> (the factor's value: 16 knots, docs/classify.md)",
+            size_of::<causal_probe_core::calibrate::ResponseCurve<SAMPLES>>(),
+        ),
         ("Series<T50>", size_of::<Series<SAMPLES>>()),
         ("Action<W3>", size_of::<Action<WAYPOINTS>>()),
         ("ArmModel", size_of::<ArmModel>()),

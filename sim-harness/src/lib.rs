@@ -23,14 +23,17 @@
 //! | [`report`] | tables, JSON, CSV |
 //! | `plot` | reward curves and clustered series as PNG and SVG |
 //! | [`checkpoint`] | results.json after every seed; `--resume` refuses edited files |
+//! | [`calibration`] | the factor's value read from one trial of a learned action, fitted and scored in simulation |
 //! | [`hierarchy`] | a two-factor case learned without labels, one action per factor, scored per factor |
 //! | [`replay`] | a seed's final action re-simulated tick by tick, written as MCAP for Foxglove |
 //! | [`link`] | HIL over a socket: the plant server and the flight side; the firmware's plant |
+//! | [`recorded`] | series recorded elsewhere (a CSV, a flight recorder's MCAP), read for `classify` |
 //! | [`study`] | many seeds: checkpoints, output files, a reproduction's plan, shards, tables, merge |
 
 pub mod asset;
 pub mod bench;
 pub mod budget;
+pub mod calibration;
 pub mod ceiling;
 pub mod checkpoint;
 pub(crate) mod counts;
@@ -40,6 +43,7 @@ pub mod link;
 pub mod output;
 pub mod phases;
 pub(crate) mod plot;
+pub mod recorded;
 pub mod replay;
 pub mod report;
 pub mod runner;

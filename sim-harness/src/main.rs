@@ -6,7 +6,7 @@ mod commands;
 
 use causal_probe_sim::output;
 use clap::{Parser, Subcommand};
-use commands::{Failure, bench, budget as budget_cmd, classify, factors, flight, plant, replay, reproduce, run, target};
+use commands::{Failure, bench, budget as budget_cmd, calibrate, classify, factors, flight, plant, replay, reproduce, run, target};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -29,8 +29,12 @@ enum Command {
     /// A two-factor case learned without labels, one action per factor (hierarchically), each
     /// scored on held-out objects against both factors' true classes.
     Factors(factors::FactorsArgs),
-    /// Classify K new random objects with a learned action and its centroids.
+    /// Classify objects with a learned action and its centroids: K new random ones, or
+    /// series recorded elsewhere (a CSV, a flight recorder's MCAP).
     Classify(classify::ClassifyArgs),
+    /// Fit and score, per seed, the map from one trial of the learned action to the factor's
+    /// value (calibration.json, which classify then reads).
+    Calibrate(calibrate::CalibrateArgs),
     /// Re-simulate a seed's final action in some of its held-out environments and write an
     /// MCAP file (Foxglove's schemas) of every tick: arm, cubes, joints, contacts, readings.
     Replay(replay::ReplayArgs),
@@ -85,6 +89,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => reproduce::execute(&a),
         Command::Factors(a) => factors::execute(&a),
         Command::Classify(a) => classify::execute(&a),
+        Command::Calibrate(a) => calibrate::execute(&a),
         Command::Replay(a) => replay::execute(&a),
         Command::Budget(a) => budget_cmd::execute(&a),
         Command::Workload(a) => budget_cmd::workload(&a),

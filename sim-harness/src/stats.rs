@@ -116,6 +116,26 @@ pub fn ci95_half_width(values: &[f64]) -> f64 {
     t * (var / n as f64).sqrt()
 }
 
+/// A mean over seeds and the half-width of its 95% interval (null for one seed).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeanCi {
+    /// Mean.
+    pub mean: f64,
+    /// Half-width of the 95% confidence interval (Student's t over seeds).
+    pub ci95: Option<f64>,
+}
+
+impl MeanCi {
+    /// Of `values`.
+    pub fn of(values: &[f64]) -> Self {
+        let h = ci95_half_width(values);
+        Self {
+            mean: mean(values.iter().copied()),
+            ci95: h.is_finite().then_some(h),
+        }
+    }
+}
+
 /// Each seed's best reward in iteration `i` (a seed that stopped early holds its last value).
 fn best_rewards(results: &[SeedResult], i: usize) -> impl Iterator<Item = f64> + '_ {
     results

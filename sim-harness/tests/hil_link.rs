@@ -5,56 +5,19 @@
 use causal_probe_sim::link::report::LinkReport;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 #[path = "hil_link/record.rs"]
 mod record;
 use record::recorded_as_counted;
+#[path = "hil_link/process.rs"]
+mod process;
+use process::{BIN, Plant, dir, read, run, text};
 
 /// One test at a time: the real-time test needs a quiet machine, the others two processes each.
 static SERIAL: Mutex<()> = Mutex::new(());
-
-const BIN: &str = env!("CARGO_BIN_EXE_causal-probe");
-
-/// A plant process, killed when dropped.
-struct Plant {
-    child: Child,
-    log: PathBuf,
-}
-
-impl Drop for Plant {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// A test's scratch folder, removed when the test passes (kept for a look when it fails).
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
-
-fn dir(name: &str) -> Scratch {
-    let d = std::env::temp_dir().join(format!("causal-probe-hil-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    Scratch(d)
-}
 
 /// A small mass scenario: 4 actions x 3 iterations x 8 environments, 8 held-out, with sensor
 /// noise (so that each trial's noise seed matters); `extra` adds sections.
@@ -118,52 +81,6 @@ fn plant_report(p: &Path, flight: &LinkReport) -> LinkReport {
     }
 }
 
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_default()
-}
-
-/// Runs the program to its end, killing it (and failing) after 180 s: every test is bounded.
-fn run(args: &[&str]) -> Output {
-    let mut child = Command::new(BIN)
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (mut out, mut err) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
-    let reader = std::thread::spawn(move || {
-        let mut o = Vec::new();
-        std::io::Read::read_to_end(&mut out, &mut o).unwrap();
-        o
-    });
-    let err_reader = std::thread::spawn(move || {
-        let mut e = Vec::new();
-        std::io::Read::read_to_end(&mut err, &mut e).unwrap();
-        e
-    });
-    let started = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if started.elapsed() > Duration::from_secs(180) {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("causal-probe {args:?} ran longer than 180 s");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    Output {
-        status,
-        stdout: reader.join().unwrap(),
-        stderr: err_reader.join().unwrap(),
-    }
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
 /// The learning results of a results.json: every field of every seed but the wall time and
 /// the fault counts (of the seed and of each iteration).
 fn learned(p: &Path) -> Vec<Value> {
@@ -220,13 +137,19 @@ fn in_process(scen: &Path, out: &Path) {
     assert!(o.status.success(), "{}", text(&o));
 }
 
-#[test]
-fn h1_a_run_over_the_link_is_bit_identical_to_the_run_in_one_process() {
-    let _one = SERIAL.lock();
-    let d = dir("h1");
+/// A scratch folder, the small scenario in it, and a plant of it listening on `p.sock` there.
+fn plain_plant(name: &str) -> (process::Scratch, PathBuf, PathBuf, Plant) {
+    let d = dir(name);
     let scen = scenario(&d, "");
     let sock = d.join("p.sock");
     let p = plant(&d, &sock, &["--scenario", scen.to_str().unwrap()], "a");
+    (d, scen, sock, p)
+}
+
+#[test]
+fn h1_a_run_over_the_link_is_bit_identical_to_the_run_in_one_process() {
+    let _one = SERIAL.lock();
+    let (d, scen, sock, p) = plain_plant("h1");
     let o = flight(&sock, &scen, &d.join("flight"), &[]);
     assert!(o.status.success(), "{}\n{}", text(&o), read(&p.log));
     in_process(&scen, &d.join("run"));
@@ -465,4 +388,78 @@ fn regression_an_idle_connection_does_not_keep_the_next_flight_side_out() {
     assert!(read(&p.log).contains("idle timeout"), "{}", read(&p.log));
     in_process(&scen, &d.join("run"));
     same_learning(&d.join("flight/results.json"), &d.join("run/results.json"));
+}
+
+/// The verdicts `classify` printed, one (cluster and class, confidence) per series.
+fn verdicts(out: &str) -> Vec<(String, f64)> {
+    out.lines()
+        .filter_map(|l| {
+            let (_, v) = l.split_once(": cluster ")?;
+            let (cluster, rest) = v.split_once(", confidence ")?;
+            Some((cluster.to_string(), rest.split_whitespace().next()?.parse().ok()?))
+        })
+        .collect()
+}
+
+/// An action's numbers as f32 (the recorder and results.json print them in different digits).
+fn f32s(v: &Value) -> Vec<f32> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s.as_array().unwrap())
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect()
+}
+
+/// B-3: `classify` reads the series a flight over the link recorded from the plant (every
+/// trial of the learned action), and gives them the verdicts it gives the same series written
+/// as CSVs on a 20 Hz grid, as another recorder would write them.
+#[test]
+fn b3_classify_reads_the_series_a_flight_over_the_link_recorded_from_the_plant() {
+    let _one = SERIAL.lock();
+    let (d, scen, sock, _p) = plain_plant("b3");
+    let rec = d.join("trials.mcap");
+    let o = flight(&sock, &scen, &d.join("flight"), &["--record", rec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let results = d.join("flight/results.json");
+    let o = run(&[
+        "classify",
+        "--results",
+        results.to_str().unwrap(),
+        "--series",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let from_mcap = verdicts(&String::from_utf8_lossy(&o.stdout));
+    let v: Value = serde_json::from_str(&read(&results)).unwrap();
+    let best = &v["runs"][0]["final_best"];
+    let bytes = std::fs::read(&rec).unwrap();
+    let mut args = vec!["classify".to_string(), "--results".into(), results.display().to_string()];
+    for m in mcap::MessageStream::new(&bytes).unwrap().map(Result::unwrap) {
+        let t: Value = serde_json::from_slice(&m.data).unwrap();
+        if m.channel.topic != "/trials" || f32s(&t["action"]) != f32s(&best["action"]) || t["lead"] != best["lead"] || t["status"] != "ok" {
+            continue;
+        }
+        let mut csv = String::from("t,x,y,z\n");
+        for (i, p) in t["series"].as_array().unwrap().iter().enumerate() {
+            csv.push_str(&format!("{},{},{},{}\n", (i + 1) as f64 * 0.05, p[0], p[1], p[2]));
+        }
+        let path = d.join(format!("trial_{}.csv", args.len()));
+        std::fs::write(&path, csv).unwrap();
+        args.extend(["--series".into(), path.display().to_string()]);
+    }
+    assert!(args.len() > 3, "no recorded trial of the learned action {}", best["action"]);
+    let scored = v["runs"][0]["heldout_scored"].as_u64().unwrap() as usize;
+    assert!(
+        from_mcap.len() > scored,
+        "the learning batch and the {scored} held-out trials: {from_mcap:?}"
+    );
+    let o = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", text(&o));
+    let from_csv = verdicts(&String::from_utf8_lossy(&o.stdout));
+    assert_eq!(from_csv.len(), from_mcap.len());
+    for (a, b) in from_mcap.iter().zip(&from_csv) {
+        assert!(a.0 == b.0 && (a.1 - b.1).abs() <= 0.011, "{a:?} from the MCAP, {b:?} from its CSV");
+    }
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("{} recorded series classified", from_mcap.len())));
 }

@@ -375,20 +375,24 @@ int main(int argc, char **argv) {
   }
   /* Classify new objects with the learned action. */
   int correct = 0, objects = 20;
+  double confidence = 0.0;
   for (int k = 0; k < objects; k++) {
     float series[CP_SAMPLES][3];
     uint32_t n = 0, outcome = CP_OK;
     CpFaultCounts f;
-    int cls = k % 2, got = -1;
+    int cls = k % 2;
+    CpClassification got;
     if (run_trial(plain.action, plain.lead, cls, 5000u + (uint64_t)k, series, &n, &outcome, &f) == CP_OK && outcome == CP_OK &&
-        cp_classify(&plain, &series[0][0], n, &got) == CP_OK && got == cls) {
-      correct++;
+        cp_classify_detail(&plain, &series[0][0], n, &got) == CP_OK) {
+      confidence += (double)got.confidence;
+      correct += got.class_id == cls;
     }
   }
   printf("C flight app: %u requests, learner %zu bytes, checkpoint %zu bytes, trial %zu bytes; best reward %.3f "
-         "(F1 %.3f); restored after %u requests: %s (%s, %s); %d of %d new objects classified right\n",
+         "(F1 %.3f); restored after %u requests: %s (%s, %s); %d of %d new objects classified right (mean confidence %.2f)\n",
          requests, cp_learner_size(), cp_checkpoint_size(), cp_trial_size(), (double)plain.reward, (double)plain.f1,
-         requests / 2, same ? "identical result" : "DIFFERENT", cp_status_str(runs.a), cp_status_str(runs.b), correct, objects);
+         requests / 2, same ? "identical result" : "DIFFERENT", cp_status_str(runs.a), cp_status_str(runs.b), correct, objects,
+         confidence / objects);
   printf("stack high-water of learning (both runs, the restore included, on a thread): %zu bytes\n", stack);
   return same && correct >= objects * 3 / 4 ? 0 : 1;
 }

@@ -224,6 +224,19 @@ typedef struct CpLearned {
   float centroids[2][CP_SAMPLES][3];
 } CpLearned;
 
+// The verdict on one new object's series (`cp_classify_detail`).
+typedef struct CpClassification {
+  // The class (0 or 1), or -1 when the classes were unknown while learning.
+  int32_t class_id;
+  // The nearer centroid (0 or 1).
+  uint32_t cluster;
+  // How clearly the series sits in that cluster, 0 (halfway) to 1 (on its centroid):
+  // `(far - near) / far` of the two distances.
+  float confidence;
+  // Euclidean distance to each centroid, m.
+  float distances[2];
+} CpClassification;
+
 // What the host measured in one control period.
 typedef struct CpTickInput {
   // The measured length of the period (s), when `period_measured` is 1: a value that is
@@ -335,6 +348,14 @@ enum CpStatus cp_classify(const struct CpLearned *learned,
                           const float *series,
                           uint32_t samples,
                           int32_t *class_out);
+
+// `cp_classify` with all of its verdict: the class, the nearer centroid, the confidence and
+// the distance to each centroid into `out` (required). The same arguments and errors as
+// `cp_classify`.
+enum CpStatus cp_classify_detail(const struct CpLearned *learned,
+                                 const float *series,
+                                 uint32_t samples,
+                                 struct CpClassification *out_);
 
 // Bytes of a learner checkpoint (`CP_CHECKPOINT_SIZE`).
 size_t cp_checkpoint_size(void);

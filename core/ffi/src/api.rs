@@ -393,3 +393,27 @@ pub unsafe extern "C" fn cp_classify(learned: *const CpLearned, series: *const f
         Ok(())
     })())
 }
+
+/// `cp_classify` with all of its verdict: the class, the nearer centroid, the confidence and
+/// the distance to each centroid into `out` (required). The same arguments and errors as
+/// `cp_classify`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn cp_classify_detail(
+    learned: *const CpLearned,
+    series: *const f32,
+    samples: u32,
+    out_: *mut CpClassification,
+) -> CpStatus {
+    status((|| {
+        let l = learned_of(input(learned)?)?;
+        let s = series_of(series, samples)?;
+        let r = classify(&l, &s).map_err(|_| CpStatus::CpInvalidArgument)?;
+        *out(out_)? = CpClassification {
+            class_id: r.class.map_or(-1, i32::from),
+            cluster: u32::from(r.cluster != 0),
+            confidence: r.confidence,
+            distances: r.distances,
+        };
+        Ok(())
+    })())
+}

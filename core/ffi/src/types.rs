@@ -367,3 +367,18 @@ pub struct CpLearned {
     /// The two centroids: `CP_SAMPLES` samples of (x, y, z) each, m (the first `samples` used).
     pub centroids: [[[f32; 3]; CP_SAMPLES]; 2],
 }
+
+/// The verdict on one new object's series (`cp_classify_detail`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CpClassification {
+    /// The class (0 or 1), or -1 when the classes were unknown while learning.
+    pub class_id: i32,
+    /// The nearer centroid (0 or 1).
+    pub cluster: u32,
+    /// How clearly the series sits in that cluster, 0 (halfway) to 1 (on its centroid):
+    /// `(far - near) / far` of the two distances.
+    pub confidence: f32,
+    /// Euclidean distance to each centroid, m.
+    pub distances: [f32; 2],
+}

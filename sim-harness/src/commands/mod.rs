@@ -3,6 +3,7 @@
 pub mod args;
 pub mod bench;
 pub mod budget;
+pub mod calibrate;
 pub mod classify;
 pub mod factors;
 pub mod flight;
@@ -58,6 +59,8 @@ failure_from!(
     causal_probe_sim::replay::McapError,
     causal_probe_sim::link::record::RecordError,
     causal_probe_sim::replay::trials::TrialLogError,
+    causal_probe_sim::recorded::RecordedError,
+    causal_probe_sim::calibration::CalibrateError,
 );
 
 impl From<&str> for Failure {

@@ -13,7 +13,7 @@ use crate::bench::SimBench;
 use crate::report::{CeilingJson, Provenance};
 use crate::runner::{Bench, RunError, SeedResult, heldout_batches, learn_seed, run_seed};
 use crate::scenario::RunConfig;
-use crate::stats::{ci95_half_width, mean};
+pub use crate::stats::MeanCi;
 use crate::world::{ArmAsset, SimError};
 use causal_probe_core::fault::FaultCounts;
 use metrics::{OnFactors, on_factors};
@@ -132,26 +132,6 @@ impl TwoFactorSeed {
             mutual_information: pick(&|o, f| o.mutual_information[f], true),
             cross_mutual_information: pick(&|o, f| o.mutual_information[f], false),
         })
-    }
-}
-
-/// A mean over seeds and the half-width of its 95% interval (null for one seed).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct MeanCi {
-    /// Mean.
-    pub mean: f64,
-    /// Half-width of the 95% confidence interval (Student's t over seeds).
-    pub ci95: Option<f64>,
-}
-
-impl MeanCi {
-    /// Of `values`.
-    pub fn of(values: &[f64]) -> Self {
-        let h = ci95_half_width(values);
-        Self {
-            mean: mean(values.iter().copied()),
-            ci95: h.is_finite().then_some(h),
-        }
     }
 }
 

@@ -16,6 +16,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
+/// The topic of the trial messages.
+pub const TOPIC: &str = "/trials";
+
 const TRIAL_SCHEMA: &str = r#"{"title":"causal_probe.Trial","type":"object","properties":{"seed":{"type":"integer"},"batch":{"type":"integer","description":"the seed's batches so far: one per scored action"},"environment":{"type":"integer"},"class":{"type":["integer","null"]},"factor":{"type":["number","null"]},"status":{"type":"string","description":"ok, not run, or the failure's kind"},"faults":{"type":"object"},"action":{"type":"array"},"series":{"type":"array","description":"the samples the learner read, m"}}}"#;
 
 /// Why the trial log could not write.
@@ -46,7 +49,7 @@ impl TrialLog {
             why,
         };
         let mut file = FileOut::create(path, mcap::WriteOptions::default(), Instant::now()).map_err(err)?;
-        let channel = file.json_channel("/trials", "causal_probe.Trial", TRIAL_SCHEMA).map_err(err)?;
+        let channel = file.json_channel(TOPIC, "causal_probe.Trial", TRIAL_SCHEMA).map_err(err)?;
         Ok(Self {
             file: Mutex::new(file),
             channel,

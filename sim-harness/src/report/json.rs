@@ -183,3 +183,13 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
 pub fn read_results(path: &Path) -> Result<ResultsJson, ReadError> {
     crate::output::read_json(path, "results.json")
 }
+
+/// The resolved scenario a results file's runs used (its case file as the base).
+///
+/// # Errors
+/// A message naming the file when its scenario no longer resolves.
+pub fn scenario_of(results: &ResultsJson, path: &Path) -> Result<crate::scenario::RunConfig, String> {
+    let mut s = results.scenario.clone();
+    s.source = Some(crate::scenario::case_file(s.case.factor));
+    s.resolve().map_err(|e| format!("{}: scenario inside: {e}", path.display()))
+}

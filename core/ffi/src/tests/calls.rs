@@ -76,6 +76,34 @@ fn regression_codes_flags_and_classes_outside_their_sets_are_refused() {
 }
 
 #[test]
+fn the_detailed_verdict_names_the_cluster_its_class_and_the_confidence() {
+    let s: Vec<f32> = (0..150).map(|i| 0.01 * i as f32).collect();
+    let mut learned = core::mem::MaybeUninit::<CpLearned>::zeroed();
+    // SAFETY: all-zero bytes are a valid `CpLearned` (floats, integers, a u8 flag).
+    let mut learned = unsafe { *learned.as_mut_ptr() };
+    (learned.samples, learned.swapped) = (50, 1);
+    for (dst, src) in learned.centroids[1].iter_mut().zip(s.chunks(3)) {
+        dst.copy_from_slice(src);
+    }
+    let mut got = CpClassification::default();
+    // SAFETY: every pointer is valid for what the call reads or writes, or null where tested.
+    unsafe {
+        assert_eq!(cp_classify_detail(&learned, s.as_ptr(), 50, &mut got), CpStatus::CpOk);
+        assert_eq!((got.cluster, got.class_id, got.confidence, got.distances[1]), (1, 0, 1.0, 0.0));
+        let mut class = 7;
+        assert_eq!(cp_classify(&learned, s.as_ptr(), 50, &mut class), CpStatus::CpOk);
+        assert_eq!(class, got.class_id, "the same verdict as cp_classify");
+        assert_eq!(
+            cp_classify_detail(&learned, s.as_ptr(), 50, core::ptr::null_mut()),
+            CpStatus::CpNullPointer
+        );
+        learned.f1 = f32::NAN;
+        assert_eq!(cp_classify_detail(&learned, s.as_ptr(), 50, &mut got), CpStatus::CpOk);
+        assert_eq!(got.class_id, -1, "no classes while learning");
+    }
+}
+
+#[test]
 fn regression_one_misuse_one_code() {
     // SAFETY: every pointer passed below is null where the call allows it, or valid
     // for what its documentation says the call reads or writes.
