@@ -39,7 +39,7 @@ cargo build -q -p causal-probe-sim
 bin=target/debug/causal-probe
 out=target/firmware/runs
 rm -rf "$out"
-same() { python3 scripts/same_results.py "$1" "$2"; }
+same() { python3 scripts/same_results.py --except-kinds "$1" "$2"; }
 
 echo "-- a learning run on the board equals run, bit for bit"
 small=(--actions 4 --iterations 3 --envs 8 --first-actions 0 --rescore 0 --heldout 64)
@@ -61,7 +61,7 @@ timeout 900 "$bin" target "${tiny[@]}" --out "$out/faults" --timeout-s 800 \
   --reply-timeout-ms 200 \
   --link-fault drop_reply=0.0005 --link-fault corrupt_reply=0.0005 --link-fault seed=7 \
   --record "$out/faults-link.mcap" 2>"$out/faults.log" | tail -n 1
-python3 scripts/same_results.py --except-faults "$out/run-tiny" "$out/faults"
+python3 scripts/same_results.py --except-kinds --except-faults "$out/run-tiny" "$out/faults"
 python3 - "$out/faults/target.json" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))["seeds"][0]
@@ -125,7 +125,7 @@ stopped() { # the exit status of a run whose seed stopped early is 3
 stopped "$bin" run --scenario "$weak/weak.toml" "${tiny[@]}" --seeds 1 --out "$weak/run"
 stopped timeout 300 "$bin" target --scenario "$weak/weak.toml" "${tiny[@]}" --out "$weak/target" --timeout-s 240
 grep "stopped on faults" "$weak/out.txt"
-python3 scripts/same_results.py --except-failure-text "$weak/run" "$weak/target"
+python3 scripts/same_results.py --except-kinds --except-failure-text "$weak/run" "$weak/target"
 
 echo "-- the host killed mid-run: target --resume continues the seed from its board's checkpoint"
 setsid "$bin" target "${tiny[@]}" --out "$out/killed" --timeout-s 800 --checkpoint-every 16 >/dev/null 2>"$out/killed-1.log" &

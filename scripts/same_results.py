@@ -7,9 +7,11 @@ exactly (round-trip). Exit 0 when equal, 1 with the first differences listed.
 With --except-faults the fault counters are left out too (results.json's `faults` objects,
 history.csv's fault columns): for a run with faults injected against one without. With
 --except-failure-text a stopped seed's `last` (the latest failed trial's reason, in the
-harness's words) is left out: the firmware reports a failure's kind, not that text.
+harness's words) is left out: the firmware reports a failure's kind, not that text. With
+--except-kinds each seed's `heldout_kinds` is left out: the harness counts the kinds of its
+held-out series, the firmware's report carries labels only (`target` writes none).
 
-    python3 scripts/same_results.py [--except-faults] [--except-failure-text] OUT_A OUT_B
+    python3 scripts/same_results.py [--except-faults] [--except-failure-text] [--except-kinds] OUT_A OUT_B
 """
 import csv
 import io
@@ -61,7 +63,8 @@ def main():
     args = sys.argv[1:]
     except_faults = "--except-faults" in args
     except_text = "--except-failure-text" in args
-    args = [x for x in args if x not in ("--except-faults", "--except-failure-text")]
+    except_kinds = "--except-kinds" in args
+    args = [x for x in args if x not in ("--except-faults", "--except-failure-text", "--except-kinds")]
     if len(args) != 2:
         sys.exit(__doc__)
     a, b = Path(args[0]), Path(args[1])
@@ -69,8 +72,10 @@ def main():
 
     def load(d):
         doc = json.loads((d / "results.json").read_text(), parse_float=str)
-        for run in doc.get("runs", []) if except_text else []:
-            for stop in run["stop"].values() if isinstance(run.get("stop"), dict) else []:
+        for run in doc.get("runs", []):
+            if except_kinds:
+                run.pop("heldout_kinds", None)
+            for stop in run["stop"].values() if except_text and isinstance(run.get("stop"), dict) else []:
                 stop.pop("last", None)
         return strip(doc, ignored)
 
@@ -81,7 +86,7 @@ def main():
         print(f"{a} and {b} differ:", *diffs[:20], sep="\n  ")
         sys.exit(1)
     what = "but wall times, provenance" + (", fault counts" if except_faults else "") + (
-        ", a stopped seed's failure text" if except_text else "")
+        ", a stopped seed's failure text" if except_text else "") + (", held-out kinds" if except_kinds else "")
     print(f"{a} and {b}: the same results, bit for bit (results.json {what}; history.csv)")
 
 

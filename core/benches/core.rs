@@ -80,6 +80,7 @@ fn bench_kmeans_cap(c: &mut Criterion) {
         .run(&action, &mut series, &mut [None; 64], &mut [TrialOutcome::default(); 64])
         .unwrap();
     let options = KMeansOptions {
+        clusters: 2,
         restarts: 4,
         max_iterations: 64,
         tolerance: 0.0,

@@ -1,6 +1,6 @@
-//! Using a learned action on a new object: run the action once, then say which of the two
-//! learned centroids the object's series is nearer to, how far it is from each, and how sure
-//! that is (the series' silhouette against the two centroids).
+//! Using a learned action on a new object: run the action once, then say which of the learned
+//! centroids the object's series is nearest to, how far it is from each, and how sure that is
+//! (the series' silhouette against its two nearest centroids).
 
 use crate::learner::Learned;
 use crate::score;
@@ -8,16 +8,17 @@ use crate::series::Series;
 
 /// The verdict on one new series.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Classification {
-    /// Nearest cluster (0 or 1).
+pub struct Classification<const K: usize = 2> {
+    /// Nearest cluster (`0..clusters`).
     pub cluster: usize,
-    /// The class that cluster stands for, when the classes were known while learning.
+    /// The class that cluster stands for, when the classes were known while learning (k = 2).
     pub class: Option<u8>,
-    /// Euclidean distance to each centroid.
-    pub distances: [f32; 2],
-    /// How clearly the series sits in its cluster, in `[0, 1]`: `(far - near) / far`, the
-    /// silhouette of one series against the two centroids (1 on its centroid, 0 halfway
-    /// between them). It uses no labels, so it is there for a label-free action too.
+    /// Euclidean distance to each centroid in use (infinite beyond the learned clusters).
+    pub distances: [f32; K],
+    /// How clearly the series sits in its cluster, in `[0, 1]`: `(far - near) / far` with `far`
+    /// the distance to the second-nearest centroid, the silhouette of one series against its
+    /// two nearest centroids (1 on its centroid, 0 halfway between them). It uses no labels,
+    /// so it is there for a label-free action too.
     pub confidence: f32,
 }
 
@@ -48,8 +49,11 @@ impl core::fmt::Display for ClassifyError {
 ///
 /// # Errors
 /// [`ClassifyError`] for a length mismatch or non-finite values.
-pub fn classify<const W: usize, const T: usize>(learned: &Learned<W, T>, series: &Series<T>) -> Result<Classification, ClassifyError> {
-    let expected = learned.centroids[0].len();
+pub fn classify<const W: usize, const T: usize, const K: usize>(
+    learned: &Learned<W, T, K>,
+    series: &Series<T>,
+) -> Result<Classification<K>, ClassifyError> {
+    let expected = learned.centroids().first().map_or(0, Series::len);
     if series.len() != expected {
         return Err(ClassifyError::Length {
             len: series.len(),
@@ -59,20 +63,36 @@ pub fn classify<const W: usize, const T: usize>(learned: &Learned<W, T>, series:
     if !series.is_finite() {
         return Err(ClassifyError::NonFinite);
     }
-    let distances = learned.centroids.map(|c| score::distance(series, &c));
-    let cluster = usize::from(distances[1] < distances[0]);
+    let mut distances = [f32::INFINITY; K];
+    for (d, c) in distances.iter_mut().zip(learned.centroids()) {
+        *d = score::distance(series, c);
+    }
+    // The nearest (the first among equals) and the second-nearest.
+    let (mut cluster, mut near, mut far) = (0, f32::INFINITY, f32::INFINITY);
+    for (k, &d) in distances.iter().enumerate() {
+        if d < near {
+            (cluster, near, far) = (k, d, near);
+        } else if d < far {
+            far = d;
+        }
+    }
     Ok(Classification {
         cluster,
         class: learned.class_of_cluster(cluster),
         distances,
-        confidence: confidence(distances),
+        confidence: confidence([near, far]),
     })
 }
 
-/// `(far - near) / far` of two distances; 0 when both are 0 (the centroids coincide).
+/// `(far - near) / far` of the nearest and second-nearest distances; 0 when both are 0 (the
+/// centroids coincide).
 fn confidence([a, b]: [f32; 2]) -> f32 {
     let far = a.max(b);
-    if far > 0.0 { (far - a.min(b)) / far } else { 0.0 }
+    if far > 0.0 && far.is_finite() {
+        (far - a.min(b)) / far
+    } else {
+        0.0
+    }
 }
 
 #[cfg(test)]

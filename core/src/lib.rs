@@ -55,6 +55,7 @@ pub mod classify;
 pub mod fault;
 pub mod hal;
 pub mod ik;
+pub mod kinds;
 pub mod kmeans;
 pub mod learner;
 pub(crate) mod monitor;

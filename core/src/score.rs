@@ -1,6 +1,6 @@
 //! Scoring a clustering (docs/scenario.md, "Learning"): binary F1 of class 1 under the better of
-//! the two cluster-to-class mappings, the silhouette, and the reward
-//! `R = (1 - alpha) F + alpha S`.
+//! the two cluster-to-class mappings (k = 2) or the macro F1 under the best of the k! mappings
+//! (k > 2), the silhouette, and the reward `R = (1 - alpha) F + alpha S`.
 //!
 //! Distances are exact Euclidean (`sqrt(sum (x - y)^2)`), not scikit-learn's
 //! `|x|^2 + |y|^2 - 2 x.y` shortcut, which is rounding noise below ~1e-7 separation.
@@ -15,11 +15,13 @@ pub struct Score {
     /// Reward `(1 - alpha) F + alpha S`, or, when the true classes are unknown, `S x H`, the
     /// silhouette weighted by the balance of the clusters' sizes ([`balance`]).
     pub reward: f32,
-    /// F1 of class 1 under the better mapping; `None` when the true classes are unknown.
+    /// F1 of class 1 under the better mapping (k = 2), the macro F1 under the best mapping
+    /// (k > 2); `None` when the true classes are unknown.
     pub f1: Option<f32>,
     /// Mean silhouette, in `[-1, 1]`.
     pub silhouette: f32,
-    /// True when cluster 0 maps to class 1 (the swapped mapping scored higher).
+    /// True when cluster 0 maps to class 1 (the swapped mapping scored higher); k = 2 only
+    /// (false for k > 2, whose clusters are kinds, not classes).
     pub swapped: bool,
 }
 
@@ -124,30 +126,168 @@ pub fn balance(labels: &[u8]) -> f32 {
     -(p * libm::log2f(p) + (1.0 - p) * libm::log2f(1.0 - p))
 }
 
+/// The balance of a k-clustering: the entropy of its clusters' sizes over `log2 k`, 1 for equal
+/// clusters, 0 for one; [`balance`] for k = 2.
+pub fn balance_of(labels: &[u8], clusters: usize) -> f32 {
+    if clusters <= 2 {
+        return balance(labels);
+    }
+    let mut sizes = [0usize; MAX_SCORED_CLUSTERS];
+    for &l in labels {
+        if let Some(s) = sizes.get_mut(usize::from(l)) {
+            *s = s.saturating_add(1);
+        }
+    }
+    let n = crate::num::count_f32(labels.len().max(1));
+    let h: f32 = sizes
+        .iter()
+        .filter(|&&s| s > 0)
+        .map(|&s| {
+            let p = crate::num::count_f32(s) / n;
+            -p * libm::log2f(p)
+        })
+        .sum();
+    (h / libm::log2f(crate::num::count_f32(clusters))).min(1.0)
+}
+
+/// Most clusters [`score_k`] maps to classes (all `k!` mappings are tried: 720 at most).
+pub const MAX_SCORED_CLUSTERS: usize = 6;
+
+/// Macro F1 (the mean over classes `0..k` of each class's F1) when cluster `j` predicts class
+/// `mapping[j]`, from the confusion counts `m[cluster][class]`.
+fn macro_f1(m: &[[u32; MAX_SCORED_CLUSTERS]; MAX_SCORED_CLUSTERS], mapping: &[usize], k: usize) -> f32 {
+    let mut total = 0.0f32;
+    for (j, &c) in mapping.iter().enumerate().take(k) {
+        let row = m.get(j).map_or(0, |r| r.iter().take(k).sum::<u32>());
+        let col = m.iter().take(k).map(|r| r.get(c).copied().unwrap_or(0)).sum::<u32>();
+        let tp = m.get(j).and_then(|r| r.get(c)).copied().unwrap_or(0);
+        let denom = row.saturating_add(col);
+        if denom > 0 {
+            total += crate::num::u32_f32(tp.saturating_mul(2)) / crate::num::u32_f32(denom);
+        }
+    }
+    total / crate::num::count_f32(k.max(1))
+}
+
+/// A cluster-to-class mapping: cluster `j` stands for class `mapping[j]` (the first `k` used).
+pub type Mapping = [u8; MAX_SCORED_CLUSTERS];
+
+/// The macro F1 of `labels` (clusters `0..k`) against `classes` (`0..k`) under the best of the
+/// `k!` cluster-to-class mappings (the first in lexicographic order among equals), and that
+/// mapping, for `2 <= k <=` [`MAX_SCORED_CLUSTERS`]; `None` beyond, or for a class or label out
+/// of range.
+pub fn macro_f1_best_mapping(labels: &[u8], classes: &[u8], k: usize) -> Option<(f32, Mapping)> {
+    if !(2..=MAX_SCORED_CLUSTERS).contains(&k) {
+        return None;
+    }
+    let mut m = [[0u32; MAX_SCORED_CLUSTERS]; MAX_SCORED_CLUSTERS];
+    for (&l, &c) in labels.iter().zip(classes) {
+        let (l, c) = (usize::from(l), usize::from(c));
+        if l >= k || c >= k {
+            return None;
+        }
+        if let Some(x) = m.get_mut(l).and_then(|r| r.get_mut(c)) {
+            *x = x.saturating_add(1);
+        }
+    }
+    // Every permutation of 0..k in lexicographic order (next-permutation), k! <= 720 of them.
+    let mut p = [0usize; MAX_SCORED_CLUSTERS];
+    for (i, x) in p.iter_mut().enumerate() {
+        *x = i;
+    }
+    let p = p.get_mut(..k)?;
+    let mut best = (macro_f1(&m, p, k), [0u8; MAX_SCORED_CLUSTERS]);
+    let keep = |mapping: &mut Mapping, p: &[usize]| {
+        for (d, &c) in mapping.iter_mut().zip(p) {
+            *d = crate::num::label_u8(c);
+        }
+    };
+    keep(&mut best.1, p);
+    for _ in 1..720 {
+        if !next_permutation(p) {
+            break;
+        }
+        let f = macro_f1(&m, p, k);
+        if f > best.0 {
+            best.0 = f;
+            keep(&mut best.1, p);
+        }
+    }
+    Some(best)
+}
+
+/// Rearranges `p` into the next permutation in lexicographic order; false after the last.
+fn next_permutation(p: &mut [usize]) -> bool {
+    let n = p.len();
+    let Some(i) = (1..n).rev().find(|&i| p.get(i.saturating_sub(1)) < p.get(i)) else {
+        return false;
+    };
+    let pivot = i.saturating_sub(1);
+    let Some(j) = (i..n).rev().find(|&j| p.get(j) > p.get(pivot)) else {
+        return false;
+    };
+    let (Some(&a), Some(&b)) = (p.get(pivot), p.get(j)) else {
+        return false;
+    };
+    for (at, v) in [(pivot, b), (j, a)] {
+        if let Some(x) = p.get_mut(at) {
+            *x = v;
+        }
+    }
+    if let Some(tail) = p.get_mut(i..) {
+        tail.reverse();
+    }
+    true
+}
+
 /// Reward `(1 - alpha) F + alpha S`.
 pub fn reward(f1: f32, silhouette: f32, alpha: f32) -> f32 {
     (1.0 - alpha) * f1 + alpha * silhouette
 }
 
-/// Scores a 2-clustering of at most `N` series: F1 against `classes` when every class is
-/// known, silhouette, reward (without classes, the silhouette weighted by [`balance`]).
+/// Scores a 2-clustering of at most `N` series: [`score_k`] with k = 2.
 pub fn score<const N: usize, const T: usize>(series: &[Series<T>], labels: &[u8], classes: &[Option<u8>], alpha: f32) -> Score {
-    let s = silhouette::<N, 2, T>(series, labels);
-    if !labels.is_empty() && classes.len() == labels.len() && classes.iter().all(Option::is_some) {
-        let (f, swapped) = best_of_mappings(labels, || classes.iter().map(|c| c.unwrap_or(0)));
-        Score {
+    score_k::<N, 2, T>(series, labels, 2, classes, alpha)
+}
+
+/// Scores a clustering of at most `N` series into `k` of at most `K` clusters: F1 against
+/// `classes` when every class is known (k = 2: of class 1 under the better mapping; k > 2: the
+/// macro F1 under the best), silhouette, reward (without classes, the silhouette weighted by
+/// [`balance_of`]).
+pub fn score_k<const N: usize, const K: usize, const T: usize>(
+    series: &[Series<T>],
+    labels: &[u8],
+    k: usize,
+    classes: &[Option<u8>],
+    alpha: f32,
+) -> Score {
+    let s = silhouette::<N, K, T>(series, labels);
+    let known = !labels.is_empty() && classes.len() == labels.len() && classes.iter().all(Option::is_some);
+    let f1 = match known {
+        false => None,
+        true if k <= 2 => Some(best_of_mappings(labels, || classes.iter().map(|c| c.unwrap_or(0)))),
+        true => {
+            let mut flat = [0u8; N];
+            for (x, c) in flat.iter_mut().zip(classes) {
+                *x = c.unwrap_or(0);
+            }
+            let n = classes.len().min(N);
+            macro_f1_best_mapping(labels, flat.get(..n).unwrap_or(&[]), k).map(|(f, _)| (f, false))
+        }
+    };
+    match f1 {
+        Some((f, swapped)) => Score {
             reward: reward(f, s, alpha),
             f1: Some(f),
             silhouette: s,
             swapped,
-        }
-    } else {
-        Score {
-            reward: s * balance(labels),
+        },
+        None => Score {
+            reward: s * balance_of(labels, k),
             f1: None,
             silhouette: s,
             swapped: false,
-        }
+        },
     }
 }
 
@@ -212,6 +352,43 @@ mod tests {
         let uneven = [0, 0, 0, 0, 0, 0, 1, 1];
         let lopsided = score::<8, 2>(&s, &uneven, &[None; 8], 0.3);
         assert!((lopsided.reward - lopsided.silhouette * 0.811_278_1).abs() < 1e-5);
+    }
+
+    #[test]
+    fn macro_f1_takes_the_best_of_the_k_factorial_mappings() {
+        let labels = [0, 0, 0, 1, 1, 2, 2, 2];
+        let classes = [2, 2, 1, 0, 0, 1, 1, 1];
+        // cluster 0 -> class 2 (F1 4/5), 1 -> 0 (1), 2 -> 1 (6/7).
+        let (f, mapping) = macro_f1_best_mapping(&labels, &classes, 3).unwrap();
+        assert!((f - (0.8 + 1.0 + 6.0 / 7.0) / 3.0).abs() < 1e-6, "{f}");
+        assert_eq!(mapping[..3], [2, 0, 1]);
+        let same: [u8; 8] = labels.map(|l| (l + 1) % 3);
+        assert_eq!(macro_f1_best_mapping(&labels, &same, 3).unwrap().0, 1.0);
+        assert_eq!(macro_f1_best_mapping(&labels, &classes, 2), None, "label 2 with k = 2");
+        assert_eq!(macro_f1_best_mapping(&labels, &classes, 7), None);
+        let four = [0, 1, 2, 3, 3, 2, 1, 0];
+        assert_eq!(macro_f1_best_mapping(&four, &four.map(|l| 3 - l), 4).unwrap().1[..4], [3, 2, 1, 0]);
+    }
+
+    #[test]
+    fn two_clusters_at_a_larger_capacity_score_the_same_bits() {
+        let s = data();
+        let known = CLASSES.map(Some);
+        for classes in [&known[..], &[None; 8][..]] {
+            assert_eq!(
+                score_k::<8, 4, 2>(&s, &LABELS, 2, classes, 0.3),
+                score::<8, 2>(&s, &LABELS, classes, 0.3)
+            );
+        }
+        let three = [0, 0, 0, 1, 1, 1, 2, 2];
+        let sc = score_k::<8, 4, 2>(&s, &three, 3, &[0, 0, 0, 1, 1, 1, 2, 2].map(Some), 0.3);
+        assert_eq!(sc.f1, Some(1.0));
+        assert!(!sc.swapped);
+        let free = score_k::<8, 4, 2>(&s, &three, 3, &[None; 8], 0.3);
+        assert!((free.reward - free.silhouette * balance_of(&three, 3)).abs() < 1e-7);
+        assert_eq!(balance_of(&[0, 1, 2, 0, 1, 2], 3), 1.0);
+        assert_eq!(balance_of(&[1; 6], 3), 0.0);
+        assert_eq!(balance_of(&LABELS, 2), balance(&LABELS));
     }
 
     #[test]

@@ -256,6 +256,7 @@ wire_struct!(FaultCounts {
 });
 wire_struct!(TrialOutcome { status, faults });
 wire_struct!(KMeansOptions {
+    clusters,
     restarts,
     max_iterations,
     tolerance
@@ -361,10 +362,11 @@ impl<const T: usize> Wire for Series<T> {
 
 impl<const N: usize, const K: usize, const T: usize> Wire for Clustering<N, K, T> {
     #[allow(clippy::arithmetic_side_effects)]
-    const SIZE: usize = <[u8; N]>::SIZE + usize::SIZE + <[Series<T>; K]>::SIZE + <[usize; K]>::SIZE + f32::SIZE + u32::SIZE;
+    const SIZE: usize = <[u8; N]>::SIZE + 2 * usize::SIZE + <[Series<T>; K]>::SIZE + <[usize; K]>::SIZE + f32::SIZE + u32::SIZE;
     fn put(&self, w: &mut Writer<'_>) {
         self.labels.put(w);
         self.len.put(w);
+        self.clusters.put(w);
         self.centroids.put(w);
         self.sizes.put(w);
         self.inertia.put(w);
@@ -374,30 +376,33 @@ impl<const N: usize, const K: usize, const T: usize> Wire for Clustering<N, K, T
         let c = Self {
             labels: Wire::take(r)?,
             len: Wire::take(r)?,
+            clusters: Wire::take(r)?,
             centroids: Wire::take(r)?,
             sizes: Wire::take(r)?,
             inertia: Wire::take(r)?,
             iterations: Wire::take(r)?,
         };
-        Self::valid(&c.labels, c.len, &c.sizes)?;
+        Self::valid(&c.labels, c.len, c.clusters, &c.sizes)?;
         Ok(c)
     }
     fn check(r: &mut Reader<'_>) -> Result<(), WireError> {
         let labels = <[u8; N]>::take(r)?;
         let len = usize::take(r)?;
+        let clusters = usize::take(r)?;
         <[Series<T>; K]>::check(r)?;
         let sizes = <[usize; K]>::take(r)?;
         f32::check(r)?;
         u32::check(r)?;
-        Self::valid(&labels, len, &sizes)
+        Self::valid(&labels, len, clusters, &sizes)
     }
 }
 
 impl<const N: usize, const K: usize, const T: usize> Clustering<N, K, T> {
     /// The invariants of a decoded clustering.
-    fn valid(labels: &[u8; N], len: usize, sizes: &[usize; K]) -> Result<(), WireError> {
-        let labels_ok = labels.iter().all(|&l| usize::from(l) < K);
-        if len > N || !labels_ok || sizes.iter().any(|&s| s > N) {
+    fn valid(labels: &[u8; N], len: usize, clusters: usize, sizes: &[usize; K]) -> Result<(), WireError> {
+        let in_use = labels.get(..len).is_some_and(|l| l.iter().all(|&l| usize::from(l) < clusters));
+        let labels_ok = in_use && labels.iter().all(|&l| usize::from(l) < K);
+        if clusters > K || !labels_ok || sizes.iter().any(|&s| s > N) {
             return invalid("clustering");
         }
         Ok(())

@@ -349,6 +349,7 @@ fn costliest_accepted_learner_step_is_bounded() {
         first_actions: 20,
         rescore: 20,
         kmeans: KMeansOptions {
+            clusters: 2,
             restarts: 8,
             max_iterations: 128,
             tolerance: 0.0,

@@ -230,6 +230,7 @@ pub mod workload {
     #[inline(never)]
     pub fn kmeans_cap_once(series: &[Series<SAMPLES>], rng: &mut Xoshiro256PlusPlus, cl: &mut Clustering<64, CLUSTERS, SAMPLES>) -> f32 {
         let options = KMeansOptions {
+            clusters: CLUSTERS,
             restarts: 4,
             max_iterations: 64,
             tolerance: 0.0,
@@ -292,6 +293,7 @@ pub mod workload {
     /// Options under which every step after a seeding is a Lloyd iteration (tolerance 0: it
     /// never stops early), the costliest clustering slice.
     const NEVER_CONVERGE: KMeansOptions = KMeansOptions {
+        clusters: CLUSTERS,
         restarts: 1,
         max_iterations: 200,
         tolerance: 0.0,

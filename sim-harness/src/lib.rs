@@ -72,10 +72,14 @@ pub const HELDOUT: usize = 256;
 /// [`reference::HELDOUT`], within the k-means work the core allows one fit.
 pub const HELDOUT_BATCH: usize = reference::HELDOUT;
 
+/// Most kinds of object (clusters) this bench learns: a case's peaks, 2 to 4. The firmware and
+/// the C API keep the core's default of 2.
+pub const CLUSTERS: usize = 4;
+
 /// The learner at this build's capacities.
-pub type SimLearner = causal_probe_core::learner::Learner<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, ITERATIONS>;
+pub type SimLearner = causal_probe_core::learner::Learner<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, ITERATIONS, CLUSTERS>;
 /// A learned action at this build's capacities.
-pub type SimLearned = causal_probe_core::learner::Learned<WAYPOINTS, SAMPLES>;
+pub type SimLearned = causal_probe_core::learner::Learned<WAYPOINTS, SAMPLES, CLUSTERS>;
 /// A series at this build's capacity.
 pub type SimSeries = causal_probe_core::series::Series<SAMPLES>;
 /// An action at this build's capacity.

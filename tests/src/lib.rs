@@ -1,15 +1,24 @@
 //! Shared helpers of the hardware-in-the-loop-style tests: the reference scenario, worlds,
 //! and a recording rig that wraps a simulated world and logs what happens at every tick.
 
-use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, case_file};
+use causal_probe_sim::scenario::{Factor, RunConfig, Scenario, assets_dir, case_file};
 use causal_probe_sim::world::{EnvParams, World, WorldSpec};
 use std::sync::Arc;
 
 /// The shipped scenario of a case (change it, then [`config`]).
 pub fn scenario(factor: Factor) -> Scenario {
-    match Scenario::load(&case_file(factor)) {
+    load(&case_file(factor))
+}
+
+/// A shipped scenario by its file name in `assets/scenarios` (`mass-three.toml`, ...).
+pub fn shipped(file: &str) -> Scenario {
+    load(&assets_dir().join("scenarios").join(file))
+}
+
+fn load(path: &std::path::Path) -> Scenario {
+    match Scenario::load(path) {
         Ok(s) => s,
-        Err(e) => panic!("shipped scenario: {e}"),
+        Err(e) => panic!("shipped scenario {}: {e}", path.display()),
     }
 }
 
@@ -19,6 +28,14 @@ pub fn accurate_scenario(factor: Factor) -> Scenario {
     let mut s = scenario(factor);
     s.world.accurate_physics();
     s
+}
+
+/// Shrinks a scenario's learning to a test's size: `iterations` of `actions` each (the first
+/// iteration too), on `environments` objects, scored on `heldout` held-out ones.
+pub fn small(s: &mut Scenario, iterations: usize, actions: usize, environments: usize, heldout: usize) {
+    let l = &mut s.learning;
+    (l.iterations, l.actions, l.first_actions) = (iterations, actions, actions);
+    (l.environments, l.heldout_environments) = (environments, heldout);
 }
 
 /// A scenario resolved into its run configuration.

@@ -20,11 +20,7 @@ use std::sync::Arc;
 /// A small mass scenario: 4 actions, `iterations`, `environments` per action, `heldout` objects.
 fn small(iterations: usize, environments: usize, heldout: usize) -> (RunConfig, Arc<ArmAsset>) {
     let mut s = scenario(Factor::Mass);
-    s.learning.iterations = iterations;
-    s.learning.actions = 4;
-    s.learning.first_actions = 4;
-    s.learning.environments = environments;
-    s.learning.heldout_environments = heldout;
+    causal_probe_tests::small(&mut s, iterations, 4, environments, heldout);
     let asset = runner::load_asset(&s).unwrap();
     (causal_probe_tests::config(&s), asset)
 }

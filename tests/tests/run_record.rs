@@ -13,11 +13,7 @@ use std::time::Instant;
 #[test]
 fn a_recorded_run_has_every_trial_and_the_results_of_a_run_without() {
     let mut s = scenario(Factor::Friction);
-    s.learning.iterations = 2;
-    s.learning.actions = 4;
-    s.learning.first_actions = 4;
-    s.learning.environments = 8;
-    s.learning.heldout_environments = 16;
+    causal_probe_tests::small(&mut s, 2, 4, 8, 16);
     let config = causal_probe_tests::config(&s);
     let asset = runner::load_asset(&s).unwrap();
     let plain = runner::run_seed(&config, &asset, 7, |_| {}).unwrap();

@@ -8,15 +8,12 @@ use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::hierarchy::learn_two_factors;
 use causal_probe_sim::runner::{RunError, load_asset};
-use causal_probe_sim::scenario::{Factor, Scenario, assets_dir};
+use causal_probe_sim::scenario::{Factor, Scenario};
 use causal_probe_sim::world::SimError;
 use causal_probe_sim::{SimLearned, SimSeries};
 
 fn two_factors() -> Scenario {
-    match Scenario::load(&assets_dir().join("scenarios").join("mass-friction.toml")) {
-        Ok(s) => s,
-        Err(e) => panic!("shipped scenario: {e}"),
-    }
+    causal_probe_tests::shipped("mass-friction.toml")
 }
 
 #[test]
@@ -46,11 +43,7 @@ fn draws_are_four_kinds_a_quarter_each_with_both_factors_set_and_no_classes_repo
 #[test]
 fn the_hierarchy_is_deterministic_and_scores_both_actions_on_both_factors() {
     let mut s = two_factors();
-    s.learning.actions = 4;
-    s.learning.first_actions = 4;
-    s.learning.iterations = 2;
-    s.learning.environments = 8;
-    s.learning.heldout_environments = 32;
+    causal_probe_tests::small(&mut s, 2, 4, 8, 32);
     let config = causal_probe_tests::config(&s);
     let asset = load_asset(&s).unwrap();
     let a = learn_two_factors(&config, &asset, 3).unwrap();

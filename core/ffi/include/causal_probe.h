@@ -31,7 +31,7 @@ typedef struct CpTrial CpTrial;
 #define CP_TRIAL_RETRIES 2
 
 // Major version of the C API: a change that breaks source or binary compatibility.
-#define CP_VERSION_MAJOR 2
+#define CP_VERSION_MAJOR 3
 
 // Minor version: additions that keep compatibility.
 #define CP_VERSION_MINOR 0
@@ -40,7 +40,7 @@ typedef struct CpTrial CpTrial;
 #define CP_VERSION_PATCH 0
 
 // `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-#define CP_VERSION 131072
+#define CP_VERSION 196608
 
 // Displacement vectors per action (W).
 #define CP_WAYPOINTS 3
@@ -59,7 +59,7 @@ typedef struct CpTrial CpTrial;
 
 // Bytes of static storage that hold a learner on every supported target (`cp_learner_size()`
 // is at most this; equal on 64-bit targets).
-#define CP_LEARNER_SIZE 24112
+#define CP_LEARNER_SIZE 24176
 
 // Alignment of a learner's storage (`cp_learner_align()` is at most this).
 #define CP_LEARNER_ALIGN 8
@@ -72,7 +72,7 @@ typedef struct CpTrial CpTrial;
 #define CP_TRIAL_ALIGN 8
 
 // Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-#define CP_CHECKPOINT_SIZE 22277
+#define CP_CHECKPOINT_SIZE 22325
 
 // What a call did. Codes 1-6 are the fault kinds of the hardware; they are also what a host
 // passes in to say why a reading, a draw or a trial failed.

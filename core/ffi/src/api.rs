@@ -374,6 +374,7 @@ fn learned_of(c: &CpLearned) -> Result<Learned<CP_WAYPOINTS, CP_SAMPLES>, CpStat
             swapped: flag(c.swapped)?,
         },
         centroids,
+        clusters: 2,
         iteration: c.iteration,
     })
 }

@@ -8,13 +8,13 @@ use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{Learner, LearnerError, LearnerOptions};
 
 /// Major version of the C API: a change that breaks source or binary compatibility.
-pub const CP_VERSION_MAJOR: u32 = 2;
+pub const CP_VERSION_MAJOR: u32 = 3;
 /// Minor version: additions that keep compatibility.
 pub const CP_VERSION_MINOR: u32 = 0;
 /// Patch version: fixes only.
 pub const CP_VERSION_PATCH: u32 = 0;
 /// `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-pub const CP_VERSION: u32 = 0x0002_0000;
+pub const CP_VERSION: u32 = 0x0003_0000;
 const _: () = assert!(CP_VERSION == (CP_VERSION_MAJOR << 16) | (CP_VERSION_MINOR << 8) | CP_VERSION_PATCH);
 
 /// Displacement vectors per action (W).
@@ -30,7 +30,7 @@ pub const CP_ITERATIONS: usize = 20;
 
 /// Bytes of static storage that hold a learner on every supported target (`cp_learner_size()`
 /// is at most this; equal on 64-bit targets).
-pub const CP_LEARNER_SIZE: usize = 24112;
+pub const CP_LEARNER_SIZE: usize = 24176;
 /// Alignment of a learner's storage (`cp_learner_align()` is at most this).
 pub const CP_LEARNER_ALIGN: usize = 8;
 /// Bytes of static storage that hold a trial on every supported target (`cp_trial_size()`
@@ -39,7 +39,7 @@ pub const CP_TRIAL_SIZE: usize = 1240;
 /// Alignment of a trial's storage (`cp_trial_align()` is at most this).
 pub const CP_TRIAL_ALIGN: usize = 8;
 /// Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-pub const CP_CHECKPOINT_SIZE: usize = 22277;
+pub const CP_CHECKPOINT_SIZE: usize = 22325;
 
 pub(crate) type CoreLearner = Learner<CP_WAYPOINTS, CP_SAMPLES, CP_ENVIRONMENTS, CP_ACTIONS, CP_ITERATIONS>;
 

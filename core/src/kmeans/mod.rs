@@ -14,6 +14,9 @@ use rand_core::Rng;
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct KMeansOptions {
+    /// Clusters `k` (at most the capacity `K` of the [`Clustering`]; learning needs 2 or more).
+    #[cfg_attr(feature = "serde", serde(default = "two"))]
+    pub clusters: usize,
     /// Independent k-means++ starts; the lowest inertia is kept.
     pub restarts: u32,
     /// Most Lloyd iterations per start.
@@ -23,12 +26,19 @@ pub struct KMeansOptions {
 }
 
 impl KMeansOptions {
-    /// docs/scenario.md: 4 restarts, at most 50 iterations, tolerance 1e-6.
+    /// docs/scenario.md: 2 clusters, 4 restarts, at most 50 iterations, tolerance 1e-6.
     pub const DEFAULT: Self = Self {
+        clusters: 2,
         restarts: 4,
         max_iterations: 50,
         tolerance: 1e-6,
     };
+}
+
+/// Serde's default of [`KMeansOptions::clusters`], for files written before it existed.
+#[cfg(feature = "serde")]
+fn two() -> usize {
+    KMeansOptions::DEFAULT.clusters
 }
 
 impl Default for KMeansOptions {
@@ -37,6 +47,9 @@ impl Default for KMeansOptions {
     }
 }
 
+/// Most clusters of any fit (labels are `u8`); a [`Clustering`]'s capacity `K` bounds it
+/// further.
+pub const MAX_CLUSTERS: usize = u8::MAX as usize;
 /// Most k-means++ restarts.
 pub const MAX_RESTARTS: u32 = 64;
 /// Most Lloyd iterations per restart.
@@ -53,6 +66,9 @@ impl KMeansOptions {
     /// # Errors
     /// [`KMeansError::Option`] naming the option.
     pub fn validate(&self) -> Result<(), KMeansError> {
+        if self.clusters == 0 || self.clusters > MAX_CLUSTERS {
+            return Err(KMeansError::Option { field: "clusters" });
+        }
         if self.restarts == 0 || self.restarts > MAX_RESTARTS {
             return Err(KMeansError::Option { field: "restarts" });
         }
@@ -133,19 +149,21 @@ impl core::fmt::Display for KMeansError {
             Self::NonFinite { index } => write!(f, "series {index} holds a non-finite value"),
             Self::Option { field } => write!(
                 f,
-                "k-means option `{field}` is out of range (restarts 1..={MAX_RESTARTS}, max_iterations 1..={MAX_LLOYD}, restarts x max_iterations x series x samples <= {MAX_LLOYD_WORK}, tolerance in [0, 1])"
+                "k-means option `{field}` is out of range (clusters 1..=capacity, restarts 1..={MAX_RESTARTS}, max_iterations 1..={MAX_LLOYD}, restarts x max_iterations x series x samples <= {MAX_LLOYD_WORK}, tolerance in [0, 1])"
             ),
         }
     }
 }
 
-/// The result of clustering up to `N` series of capacity `T` into `K` clusters.
+/// The result of clustering up to `N` series of capacity `T` into at most `K` clusters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clustering<const N: usize, const K: usize, const T: usize> {
     /// Cluster of each series (the first `len` are in use).
     pub labels: [u8; N],
     /// Number of series clustered.
     pub len: usize,
+    /// Clusters in use (the first `clusters` centroids and sizes; 0 before a fit).
+    pub clusters: usize,
     /// Cluster centres (means of their members).
     pub centroids: [Series<T>; K],
     /// Members per cluster.
@@ -161,6 +179,7 @@ impl<const N: usize, const K: usize, const T: usize> Clustering<N, K, T> {
     pub const NEW: Self = Self {
         labels: [0; N],
         len: 0,
+        clusters: 0,
         centroids: [Series::new(); K],
         sizes: [0; K],
         inertia: f32::INFINITY,
@@ -180,11 +199,12 @@ impl<const N: usize, const K: usize, const T: usize> Clustering<N, K, T> {
         self.labels.get(..self.len).unwrap_or(&[])
     }
 
-    /// Index of the centroid nearest to `s`, and the squared distance to each centroid.
+    /// Index of the centroid nearest to `s`, and the squared distance to each centroid in use
+    /// (infinite beyond them).
     pub fn nearest(&self, s: &Series<T>) -> (usize, [f32; K]) {
-        let mut d = [0.0f32; K];
+        let mut d = [f32::INFINITY; K];
         let (mut best, mut best_d) = (0, f32::INFINITY);
-        for (k, (dk, c)) in d.iter_mut().zip(self.centroids.iter()).enumerate() {
+        for (k, (dk, c)) in d.iter_mut().zip(self.centroids.iter()).enumerate().take(self.clusters) {
             *dk = s.distance_sq(c);
             if *dk < best_d {
                 (best, best_d) = (k, *dk);
@@ -196,10 +216,14 @@ impl<const N: usize, const K: usize, const T: usize> Clustering<N, K, T> {
 
 /// Checks the input and returns the common series length.
 fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o: &KMeansOptions) -> Result<usize, KMeansError> {
-    if series.len() < K || K == 0 || K > u8::MAX as usize {
+    o.validate()?;
+    if o.clusters > K {
+        return Err(KMeansError::Option { field: "clusters" });
+    }
+    if series.len() < o.clusters {
         return Err(KMeansError::TooFewSeries {
             series: series.len(),
-            clusters: K,
+            clusters: o.clusters,
         });
     }
     if series.len() > N {
@@ -208,7 +232,6 @@ fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o
             capacity: N,
         });
     }
-    o.validate()?;
     let expected = series.first().map_or(0, Series::len);
     for (index, s) in series.iter().enumerate() {
         if s.len() != expected || expected == 0 {
@@ -226,17 +249,17 @@ fn check<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], o
     Ok(expected)
 }
 
-/// k-means++ seeding into `c.centroids`.
+/// k-means++ seeding of `c.clusters` centres into `c.centroids`.
 fn seed<R: Rng + ?Sized, const N: usize, const K: usize, const T: usize>(series: &[Series<T>], rng: &mut R, c: &mut Clustering<N, K, T>) {
     let n = series.len();
     let mut d2 = [f32::INFINITY; N];
     let first = rng::index(rng, n);
     let mut chosen = series.get(first).copied().unwrap_or_default();
-    for k in 0..K {
+    for k in 0..c.clusters.min(K) {
         if let Some(slot) = c.centroids.get_mut(k) {
             *slot = chosen;
         }
-        if k.saturating_add(1) == K {
+        if k.saturating_add(1) == c.clusters {
             break;
         }
         let mut total = 0.0f32;
@@ -270,7 +293,7 @@ fn assign<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], 
     c.sizes = [0; K];
     for (label, s) in c.labels.iter_mut().zip(series) {
         let mut best = (0usize, f32::INFINITY);
-        for (k, centre) in c.centroids.iter().enumerate() {
+        for (k, centre) in c.centroids.iter().enumerate().take(c.clusters) {
             let d = s.distance_sq(centre);
             if d < best.1 {
                 best = (k, d);
@@ -289,7 +312,7 @@ fn assign<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], 
 /// Moves each non-empty cluster's centroid to the mean of its members.
 fn update<const N: usize, const K: usize, const T: usize>(series: &[Series<T>], len: usize, c: &mut Clustering<N, K, T>) {
     let mut sums = [Series::<T>::new(); K];
-    for sum in sums.iter_mut() {
+    for sum in sums.iter_mut().take(c.clusters) {
         sum.fill_from_flat(core::iter::repeat(0.0), len);
     }
     for (s, &l) in series.iter().zip(c.labels.iter()) {
@@ -353,6 +376,7 @@ impl<const N: usize, const K: usize, const T: usize> Run<N, K, T> {
     pub fn start(&mut self, series: &[Series<T>], options: &KMeansOptions, out: &mut Clustering<N, K, T>) -> Result<(), KMeansError> {
         self.phase = Phase::Done;
         self.len = check::<N, K, T>(series, options)?;
+        self.work.clusters = options.clusters;
         self.restart = 0;
         self.phase = Phase::Seed;
         out.inertia = f32::INFINITY;
@@ -421,7 +445,7 @@ impl<const N: usize, const K: usize, const T: usize> Run<N, K, T> {
     }
 }
 
-/// Clusters `series` into `K` clusters, writing the best of the restarts into `out`.
+/// Clusters `series` into `options.clusters` clusters (at most `K`), writing the best of the restarts into `out`.
 ///
 /// # Errors
 /// [`KMeansError`] for too few series, too many for `N`, unequal lengths, non-finite values,

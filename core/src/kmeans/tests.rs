@@ -153,3 +153,51 @@ fn inertia_against_exhaustive_optimum_on_small_sets() {
         "worse: clustered {clustered}; {few} with 4 restarts, {many} with 64"
     );
 }
+
+#[test]
+fn two_clusters_at_a_larger_capacity_fit_the_same_bits() {
+    let mut data = Xoshiro256PlusPlus::seed_from_u64(11);
+    for _ in 0..50 {
+        let (s, _) = random_set::<50>(&mut data, 16, 0.3, 0.2, 50);
+        let (mut r2, mut r4) = (Xoshiro256PlusPlus::seed_from_u64(3), Xoshiro256PlusPlus::seed_from_u64(3));
+        let (mut c2, mut c4) = (Clustering::<16, 2, 50>::default(), Clustering::<16, 4, 50>::default());
+        fit(&s, &KMeansOptions::DEFAULT, &mut r2, &mut c2).unwrap();
+        fit(&s, &KMeansOptions::DEFAULT, &mut r4, &mut c4).unwrap();
+        assert_eq!(
+            (c2.labels, c2.inertia.to_bits(), c2.sizes, c2.clusters),
+            (c4.labels, c4.inertia.to_bits(), [c4.sizes[0], c4.sizes[1]], 2)
+        );
+        assert_eq!(c2.centroids, [c4.centroids[0], c4.centroids[1]]);
+        assert_eq!(c4.sizes[2..], [0, 0]);
+        assert_eq!(r2.next_u64(), r4.next_u64(), "the same draws");
+    }
+}
+
+#[test]
+fn three_separated_groups_give_the_true_partition() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
+    let mut s = [Series::<4>::new(); 12];
+    for (i, x) in s.iter_mut().enumerate() {
+        for _ in 0..4 {
+            x.push([(i % 3) as f32 + rng::normal(&mut rng, 0.0, 0.05), 0.0, 0.0]).unwrap();
+        }
+    }
+    let o = KMeansOptions {
+        clusters: 3,
+        ..KMeansOptions::DEFAULT
+    };
+    let mut c = Clustering::<12, 4, 4>::default();
+    fit(&s, &o, &mut rng, &mut c).unwrap();
+    assert_eq!(c.clusters, 3);
+    for i in 0..12 {
+        assert_eq!(c.labels[i], c.labels[i % 3], "series {i}");
+    }
+    assert_eq!(c.sizes, [4, 4, 4, 0]);
+    let (near, d) = c.nearest(&s[1]);
+    assert_eq!((near, d[3]), (usize::from(c.labels[1]), f32::INFINITY));
+    let too_many = KMeansOptions {
+        clusters: 5,
+        ..KMeansOptions::DEFAULT
+    };
+    assert_eq!(fit(&s, &too_many, &mut rng, &mut c), Err(KMeansError::Option { field: "clusters" }));
+}

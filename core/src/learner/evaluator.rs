@@ -1,4 +1,5 @@
-//! Scoring one action: roll it out in the batch's environments, cluster the series (k = 2),
+//! Scoring one action: roll it out in the batch's environments, cluster the series (k = 2 unless
+//! the options say more, up to the capacity `K`),
 //! score the clustering; a failed trial fails the action. Also the held-out evaluation, and
 //! drawing environments with retries.
 
@@ -15,27 +16,27 @@ use rand_core::Rng;
 /// Buffers to roll out and score one action in up to `N` environments (also used for the
 /// held-out evaluation, with its own `N`).
 #[derive(Clone, Copy, Debug)]
-pub struct Evaluator<const T: usize, const N: usize> {
+pub struct Evaluator<const T: usize, const N: usize, const K: usize = 2> {
     /// The last action's series.
     pub series: [Series<T>; N],
     /// The last action's true classes, where known.
     pub classes: [Option<u8>; N],
     /// The last action's clustering.
-    pub clustering: Clustering<N, 2, T>,
+    pub clustering: Clustering<N, K, T>,
     /// The last action's trial outcomes.
     pub outcomes: [TrialOutcome; N],
     /// The scoring in progress, slice by slice.
-    slicing: Slicing<T, N>,
+    slicing: Slicing<T, N, K>,
 }
 
 /// The scoring of the trials in the buffers, one bounded slice at a time.
 #[derive(Clone, Copy, Debug)]
-struct Slicing<const T: usize, const N: usize> {
+struct Slicing<const T: usize, const N: usize, const K: usize> {
     stage: Slice,
     n: usize,
     /// The buffers hold only good trials (the held-out evaluation): no failure check.
     good_only: bool,
-    run: kmeans::Run<N, 2, T>,
+    run: kmeans::Run<N, K, T>,
 }
 
 /// The next slice of a scoring.
@@ -55,7 +56,7 @@ enum Slice {
 #[allow(clippy::arithmetic_side_effects)]
 pub const MAX_SLICES: u32 = kmeans::MAX_STEPS + 2;
 
-impl<const T: usize, const N: usize> Evaluator<T, N> {
+impl<const T: usize, const N: usize, const K: usize> Evaluator<T, N, K> {
     /// Empty buffers.
     pub const NEW: Self = Self {
         series: [Series::new(); N],
@@ -71,7 +72,7 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
     };
 }
 
-impl<const T: usize, const N: usize> Default for Evaluator<T, N> {
+impl<const T: usize, const N: usize, const K: usize> Default for Evaluator<T, N, K> {
     fn default() -> Self {
         Self::NEW
     }
@@ -97,7 +98,7 @@ pub enum Scored {
     Failed(ErrorKind),
 }
 
-impl<const T: usize, const N: usize> Evaluator<T, N> {
+impl<const T: usize, const N: usize, const K: usize> Evaluator<T, N, K> {
     /// Runs `action` in the batch's current `n` environments, clusters and scores it. The
     /// trials' outcomes are left in [`Evaluator::outcomes`]; a failed trial fails the action.
     ///
@@ -227,9 +228,10 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
                 self.slicing.stage = if done { Slice::Score } else { Slice::Cluster };
                 Ok(None)
             }
-            Slice::Score => Ok(Some(Scored::Ok(score::score::<N, T>(
+            Slice::Score => Ok(Some(Scored::Ok(score::score_k::<N, K, T>(
                 series,
                 self.clustering.labels(),
+                self.clustering.clusters,
                 classes,
                 options.alpha,
             )))),
@@ -300,10 +302,11 @@ impl<const T: usize, const N: usize> Evaluator<T, N> {
     }
 
     /// The last scored action's result as a [`Learned`].
-    pub fn learned<const W: usize>(&self, action: &Action<W>, score: Score, iteration: u32) -> Learned<W, T> {
+    pub fn learned<const W: usize>(&self, action: &Action<W>, score: Score, iteration: u32) -> Learned<W, T, K> {
         Learned {
             action: *action,
             score,
+            clusters: self.clustering.clusters,
             centroids: self.clustering.centroids,
             iteration,
         }

@@ -1,10 +1,11 @@
 //! The learning loop (the paper's Figure 4): each iteration draws fresh environments, plans
 //! actions with the CEM, rolls each out in every environment through the batch interface,
-//! clusters the series (k = 2), scores the clustering and refits the CEM.
+//! clusters the series (k = 2 unless the options say more), scores the clustering and refits
+//! the CEM.
 //!
 //! Everything lives in the [`Learner`] value, sized by const generics: `W` vectors per action,
 //! `T` samples per series, `N` environments, `M` actions per iteration, `I` iterations of
-//! history. Flight software can drive it one trial at a time ([`Learner::next_request`],
+//! history, `K` clusters at most (2 unless given). Flight software can drive it one trial at a time ([`Learner::next_request`],
 //! [`Learner::submit_draw`], [`Learner::submit_trial`]: one trial per activation, over hours),
 //! or one iteration at a time through the batch interface ([`Learner::step`]), or all at
 //! once ([`Learner::run`]); the three give the same bits.
@@ -58,32 +59,63 @@ pub struct IterationRecord {
 
 /// A learned action with what is needed to classify new objects with it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Learned<const W: usize, const T: usize> {
+pub struct Learned<const W: usize, const T: usize, const K: usize = 2> {
     /// The action.
     pub action: Action<W>,
     /// Its score in the iteration that found it.
     pub score: Score,
-    /// The two cluster centroids of its series.
-    pub centroids: [Series<T>; 2],
+    /// Clusters in use: the first `clusters` centroids (2 to `K`).
+    pub clusters: usize,
+    /// The cluster centroids of its series.
+    pub centroids: [Series<T>; K],
     /// Iteration that found it, from 1.
     pub iteration: u32,
 }
 
-impl<const W: usize, const T: usize> Default for Learned<W, T> {
+impl<const W: usize, const T: usize, const K: usize> Default for Learned<W, T, K> {
     fn default() -> Self {
         Self {
             action: Action::default(),
             score: Score::default(),
-            centroids: [Series::new(); 2],
+            clusters: K.min(2),
+            centroids: [Series::new(); K],
             iteration: 0,
         }
     }
 }
 
-impl<const W: usize, const T: usize> Learned<W, T> {
-    /// The class cluster `k` stands for, when the classes were known while learning.
+impl<const W: usize, const T: usize, const K: usize> Learned<W, T, K> {
+    /// The centroids in use.
+    pub fn centroids(&self) -> &[Series<T>] {
+        self.centroids.get(..self.clusters).unwrap_or(&self.centroids)
+    }
+
+    /// The same action at another cluster capacity `K2` (a flight learner's result read by a
+    /// host built for more kinds); `None` when its clusters exceed `K2`.
+    pub fn with_capacity<const K2: usize>(&self) -> Option<Learned<W, T, K2>> {
+        if self.clusters > K2 {
+            return None;
+        }
+        let mut centroids = [Series::new(); K2];
+        for (d, s) in centroids.iter_mut().zip(self.centroids()) {
+            *d = *s;
+        }
+        Some(Learned {
+            action: self.action,
+            score: self.score,
+            clusters: self.clusters,
+            centroids,
+            iteration: self.iteration,
+        })
+    }
+
+    /// The class cluster `k` stands for, when the classes were known while learning (k = 2
+    /// only: a k > 2 action's clusters are kinds).
     pub fn class_of_cluster(&self, k: usize) -> Option<u8> {
         self.score.f1?;
+        if self.clusters != 2 {
+            return None;
+        }
         let k = u8::from(k != 0);
         Some(if self.score.swapped { u8::from(k == 0) } else { k })
     }
@@ -207,24 +239,24 @@ impl<E: core::fmt::Debug> core::fmt::Display for LearnerError<E> {
 
 /// The learner: CEM state, buffers and history, all of fixed size.
 #[derive(Clone, Debug)]
-pub struct Learner<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> {
+pub struct Learner<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize = 2> {
     options: LearnerOptions,
     cem: Cem<W>,
     actions: [Action<W>; M],
     rewards: [f32; M],
     scores: [Option<Score>; M],
-    eval: Evaluator<T, N>,
+    eval: Evaluator<T, N, K>,
     history: Vec<IterationRecord, I>,
-    last_best: Option<Learned<W, T>>,
-    best_ever: Option<Learned<W, T>>,
+    last_best: Option<Learned<W, T, K>>,
+    best_ever: Option<Learned<W, T, K>>,
     stopped: Option<StopReason>,
     faults: FaultCounts,
     consecutive: u32,
     stage: Stage,
-    pass: Pass<W, T, M>,
+    pass: Pass<W, T, M, K>,
 }
 
-impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
+impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize> Learner<W, T, N, M, I, K> {
     /// A learner with validated options.
     ///
     /// # Errors
@@ -235,6 +267,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         // Built in the return slot (no local copy of the learner on the stack); the state
         // equals `BLANK` after `reset` (tested, byte for byte through the checkpoint form).
         options.validate::<T, N, M, I>()?;
+        options.check_clusters(K)?;
         let cem = Cem::new(options.cem).map_err(LearnerError::Cem)?;
         Ok(Self {
             options,
@@ -281,6 +314,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     pub fn reset(&mut self, options: LearnerOptions) -> Result<(), LearnerError<Infallible>> {
         self.stopped = Some(StopReason::Iterations);
         options.validate::<T, N, M, I>()?;
+        options.check_clusters(K)?;
         self.cem = Cem::new(options.cem).map_err(LearnerError::Cem)?;
         self.options = options;
         self.actions.fill(Action::default());
@@ -344,12 +378,12 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     }
 
     /// Best action of the latest iteration (the paper's reported result).
-    pub fn last_best(&self) -> Option<&Learned<W, T>> {
+    pub fn last_best(&self) -> Option<&Learned<W, T, K>> {
         self.last_best.as_ref()
     }
 
     /// Best action of any iteration.
-    pub fn best_ever(&self) -> Option<&Learned<W, T>> {
+    pub fn best_ever(&self) -> Option<&Learned<W, T, K>> {
         self.best_ever.as_ref()
     }
 

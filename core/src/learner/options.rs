@@ -128,12 +128,36 @@ impl LearnerOptions {
             });
         }
         o.kmeans.validate().map_err(LearnerError::KMeans)?;
+        let k = o.kmeans.clusters;
+        if !(2..=crate::score::MAX_SCORED_CLUSTERS).contains(&k) {
+            let limit = if k < 2 { 2 } else { crate::score::MAX_SCORED_CLUSTERS };
+            return Err(LearnerError::Option {
+                field: "kmeans.clusters",
+                value: k,
+                limit,
+            });
+        }
         o.kmeans.check_work(N, T).map_err(LearnerError::KMeans)?;
         if o.rescore > o.actions.max(o.first_actions) {
             return Err(LearnerError::Option {
                 field: "rescore",
                 value: o.rescore,
                 limit: o.actions.max(o.first_actions),
+            });
+        }
+        Ok(())
+    }
+
+    /// Checks the clusters against the capacity `capacity` of a learner's clusterings.
+    ///
+    /// # Errors
+    /// [`LearnerError::Option`] for `kmeans.clusters` above it.
+    pub fn check_clusters(&self, capacity: usize) -> Result<(), LearnerError<Infallible>> {
+        if self.kmeans.clusters > capacity {
+            return Err(LearnerError::Option {
+                field: "kmeans.clusters",
+                value: self.kmeans.clusters,
+                limit: capacity,
             });
         }
         Ok(())

@@ -68,9 +68,9 @@ pub(super) enum Stage {
 
 /// The running sums of the iteration in progress.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Pass<const W: usize, const T: usize, const M: usize> {
-    pub(super) best: Option<Learned<W, T>>,
-    pub(super) rescored_best: Option<Learned<W, T>>,
+pub(super) struct Pass<const W: usize, const T: usize, const M: usize, const K: usize> {
+    pub(super) best: Option<Learned<W, T, K>>,
+    pub(super) rescored_best: Option<Learned<W, T, K>>,
     pub(super) sum_r: f32,
     pub(super) sum_f: f32,
     pub(super) sum_s: f32,
@@ -82,7 +82,7 @@ pub(super) struct Pass<const W: usize, const T: usize, const M: usize> {
     pub(super) rescores: usize,
 }
 
-impl<const W: usize, const T: usize, const M: usize> Pass<W, T, M> {
+impl<const W: usize, const T: usize, const M: usize, const K: usize> Pass<W, T, M, K> {
     /// An empty pass.
     pub(super) const NEW: Self = Self {
         best: None,
@@ -110,13 +110,13 @@ impl<const W: usize, const T: usize, const M: usize> Pass<W, T, M> {
     }
 }
 
-impl<const W: usize, const T: usize, const M: usize> Default for Pass<W, T, M> {
+impl<const W: usize, const T: usize, const M: usize, const K: usize> Default for Pass<W, T, M, K> {
     fn default() -> Self {
         Self::NEW
     }
 }
 
-impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
+impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize> Learner<W, T, N, M, I, K> {
     /// The number of the iteration in progress (from 1).
     pub fn iteration(&self) -> u32 {
         crate::num::count_u32(self.history.len()).saturating_add(1)

@@ -445,3 +445,43 @@ fn regression_min_elites_zero_is_the_cems_error_not_the_actions() {
         Err(LearnerError::Cem(CemError::Option { field: "min_elites", .. }))
     ));
 }
+
+#[test]
+fn a_learner_refuses_more_clusters_than_its_capacity() {
+    let three = LearnerOptions {
+        kmeans: crate::kmeans::KMeansOptions {
+            clusters: 3,
+            ..crate::kmeans::KMeansOptions::DEFAULT
+        },
+        iterations: 2,
+        ..LearnerOptions::default()
+    };
+    let refused = LearnerError::Option {
+        field: "kmeans.clusters",
+        value: 3,
+        limit: 2,
+    };
+    assert_eq!(L::new(three).err(), Some(refused));
+    let mut wide = Learner::<3, 50, 16, 20, 20, 4>::new(three).unwrap();
+    let mut batch = SyntheticBatch::<16>::new(4);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    wide.run(&mut batch, &mut rng).unwrap();
+    let best = wide.last_best().unwrap();
+    assert_eq!((best.clusters, best.centroids().len(), best.class_of_cluster(0)), (3, 3, None));
+    let mut buf = [0u8; Learner::<3, 50, 16, 20, 20, 4>::CHECKPOINT_SIZE];
+    wide.checkpoint(&mut buf).unwrap();
+    let restored = Learner::<3, 50, 16, 20, 20, 4>::restore(&buf).unwrap();
+    assert_eq!(restored.last_best(), wide.last_best());
+    // Two clusters at capacity 4 learn the same bits as at capacity 2.
+    let two = LearnerOptions {
+        iterations: 3,
+        ..LearnerOptions::default()
+    };
+    let (mut a, mut b) = (L::new(two).unwrap(), Learner::<3, 50, 16, 20, 20, 4>::new(two).unwrap());
+    let (mut ba, mut bb) = (SyntheticBatch::<16>::new(8), SyntheticBatch::<16>::new(8));
+    let (mut ra, mut rb) = (Xoshiro256PlusPlus::seed_from_u64(8), Xoshiro256PlusPlus::seed_from_u64(8));
+    a.run(&mut ba, &mut ra).unwrap();
+    b.run(&mut bb, &mut rb).unwrap();
+    assert_eq!(a.history(), b.history());
+    assert_eq!(a.last_best().unwrap().with_capacity::<4>().as_ref(), b.last_best());
+}

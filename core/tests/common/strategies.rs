@@ -275,6 +275,7 @@ pub fn kmeans_options() -> impl Strategy<Value = KMeansOptions> {
         prop_oneof![10 => 0.0f32..=1e-3, 2 => 0.0f32..=1.0, 1 => wild()],
     )
         .prop_map(|(restarts, max_iterations, tolerance)| KMeansOptions {
+            clusters: 2,
             restarts,
             max_iterations,
             tolerance,

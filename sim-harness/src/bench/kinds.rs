@@ -48,7 +48,36 @@ impl SimBench {
     }
 }
 
+/// The class of environment `i` of `count` in a stratified draw of `k` classes: class `c`
+/// from environment `c * count / k` on (k = 2: the first half class 0, the rest class 1).
+pub fn class_of(i: usize, count: usize, k: usize) -> u8 {
+    let k = k.max(1);
+    u8::try_from((1..k).filter(|c| i >= c * count / k).count()).unwrap_or(u8::MAX)
+}
+
 /// The kind of environment `i` of `count` in a stratified two-factor draw: a quarter each.
 pub(super) fn kind_of(i: usize, count: usize) -> u8 {
     u8::try_from((i * 4 / count.max(1)).min(3)).unwrap_or(3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_classes_split_at_the_half_and_three_into_near_thirds() {
+        for count in 2..=64 {
+            for i in 0..count {
+                assert_eq!(class_of(i, count, 2), u8::from(i >= count / 2), "{i} of {count}");
+            }
+        }
+        let sizes = |count, k| {
+            (0..k)
+                .map(|c| (0..count).filter(|&i| class_of(i, count, k) == c as u8).count())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(sizes(16, 3), [5, 5, 6]);
+        assert_eq!(sizes(64, 3), [21, 21, 22]);
+        assert_eq!(sizes(16, 4), [4, 4, 4, 4]);
+    }
 }

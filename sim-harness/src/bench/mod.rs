@@ -8,7 +8,7 @@
 
 mod kinds;
 
-pub use kinds::SecondDraw;
+pub use kinds::{SecondDraw, class_of};
 
 use crate::inject::{FaultyRig, Injected};
 use crate::scenario::FaultsConfig;
@@ -455,8 +455,8 @@ impl Environments for SimBench {
             // Stratified over the four kinds: a quarter of the environments each.
             (0..count).map(|i| self.draw_kind(kinds::kind_of(i, count))).collect()
         } else {
-            let half = count / 2;
-            (0..count).map(|i| self.draw_environment(u8::from(i >= half))).collect()
+            let k = self.spec.scenario.scenario().case.kinds();
+            (0..count).map(|i| self.draw_environment(kinds::class_of(i, count, k))).collect()
         };
         self.set_environments(envs);
         Ok(())

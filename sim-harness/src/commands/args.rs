@@ -132,16 +132,23 @@ fn flag_of(field: &str, l: &LearningArgs) -> Option<&'static str> {
     }
 }
 
-/// Refuses a two-factor case for a command whose link carries one factor per trial.
+/// Refuses, for a command whose link carries one factor per trial to a flight side built for
+/// two kinds, a two-factor case and a case of more than two kinds.
 ///
 /// # Errors
 /// The case's name and what runs it instead.
 pub fn one_factor(s: &RunConfig, command: &str) -> Result<(), String> {
-    match &s.scenario().case.second {
-        None => Ok(()),
+    let case = &s.scenario().case;
+    match &case.second {
+        None if case.kinds() == 2 => Ok(()),
+        None => Err(format!(
+            "case {}: `{command}` links to a flight side built for 2 kinds, and this case has {} peaks; run it in process with `run`",
+            case.name,
+            case.kinds()
+        )),
         Some(f) => Err(format!(
             "case {}: `{command}` carries one factor per trial over its link, and this case has a second ([case.second] factor {}); run it in process with `run` or `factors`",
-            s.scenario().case.name,
+            case.name,
             f.factor.name()
         )),
     }

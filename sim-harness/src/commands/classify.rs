@@ -5,7 +5,6 @@ use super::Failure;
 use causal_probe_core::calibrate::ResponseCurve;
 use causal_probe_core::classify::{Classification, classify};
 use causal_probe_core::rng;
-use causal_probe_sim::SimLearned;
 use causal_probe_sim::SimSeries;
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::calibration::CalibrationFile;
@@ -13,6 +12,7 @@ use causal_probe_sim::output;
 use causal_probe_sim::recorded::{self, RecordedSeries};
 use causal_probe_sim::report;
 use causal_probe_sim::scenario::RunConfig;
+use causal_probe_sim::{CLUSTERS, SimLearned};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::path::{Path, PathBuf};
@@ -152,7 +152,7 @@ fn curve_of(args: &ClassifyArgs, seed: u64) -> Result<Option<Curve>, Failure> {
 impl Reader<'_> {
     /// One verdict as words: the cluster, its class where known, the confidence, the distances,
     /// the value where there is a map.
-    fn verdict(&self, series: &SimSeries) -> Result<(Classification, String), String> {
+    fn verdict(&self, series: &SimSeries) -> Result<(Classification<CLUSTERS>, String), String> {
         let c = classify(self.learned, series).map_err(|e| e.to_string())?;
         let case = &self.s.scenario().case;
         let (name, unit) = (case.factor.name(), case.factor.unit());
@@ -164,9 +164,12 @@ impl Reader<'_> {
             Some(curve) => format!(", {name} read as {:.3}{unit}", curve.value(series).map_err(|e| e.to_string())?),
             None => String::new(),
         };
+        let distances: Vec<String> = c.distances[..self.learned.clusters].iter().map(|d| format!("{d:.4}")).collect();
         let words = format!(
-            "cluster {}{class}, confidence {:.2} (distances {:.4} / {:.4} m){value}",
-            c.cluster, c.confidence, c.distances[0], c.distances[1]
+            "cluster {}{class}, confidence {:.2} (distances {} m){value}",
+            c.cluster,
+            c.confidence,
+            distances.join(" / ")
         );
         Ok((c, words))
     }

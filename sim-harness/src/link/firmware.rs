@@ -11,10 +11,10 @@ use crate::bench::Environment;
 use crate::runner::{HeldOut, RunError, SeedResult, SeedStop};
 use crate::scenario::RunConfig;
 use crate::world::{ArmAsset, EnvParams, SimError};
-use crate::{SAMPLES, SimLearner, SimSeries};
+use crate::{ACTIONS, ENVIRONMENTS, ITERATIONS, SAMPLES, SimSeries, WAYPOINTS};
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::hal::ErrorKind;
-use causal_probe_core::learner::{IterationRecord, StopReason};
+use causal_probe_core::learner::{IterationRecord, Learned, Learner, StopReason};
 use causal_probe_core::reference;
 use causal_probe_link::LinkStats;
 use causal_probe_link::session::{Budget, Record, SESSION_VERSION, SessionConfig};
@@ -24,6 +24,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
+
+/// The firmware's learner: the core's default of 2 clusters (the case is refused otherwise).
+type FirmwareLearner = Learner<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, ITERATIONS>;
 
 /// How to run the firmware.
 #[derive(Clone, Debug)]
@@ -401,7 +404,7 @@ fn read_session(
     heldout.accuracy = crate::runner::class_accuracy(heldout.score, &heldout.labels, &heldout.environments);
     let (rollouts, link, budget) = finished.ok_or_else(|| failed("the firmware's report ends before the session did".into()))?;
     let ckpt = std::fs::read(dir.join("learner.ckpt")).map_err(|e| failed(format!("learner.ckpt: {e}")))?;
-    let learner = SimLearner::restore(&ckpt).map_err(|e| failed(format!("learner.ckpt: {e}")))?;
+    let learner = FirmwareLearner::restore(&ckpt).map_err(|e| failed(format!("learner.ckpt: {e}")))?;
     for r in learner.history() {
         on_iteration(r);
     }
@@ -419,8 +422,8 @@ fn read_session(
     let result = SeedResult {
         seed,
         history: learner.history().to_vec(),
-        final_best: learner.last_best().copied(),
-        best_ever: learner.best_ever().copied(),
+        final_best: learner.last_best().and_then(Learned::with_capacity),
+        best_ever: learner.best_ever().and_then(Learned::with_capacity),
         stop,
         heldout,
         rollouts,
@@ -450,52 +453,4 @@ fn parse_report(bytes: &[u8]) -> Result<Vec<Record<'_, SAMPLES>>, RunError> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scenario::{Factor, Scenario};
-
-    #[test]
-    fn regression_more_heldout_environments_than_the_board_holds_are_refused_before_the_emulator_starts() {
-        let mut s = Scenario::reference(Factor::Mass);
-        assert!(
-            s.learning.heldout_environments > reference::HELDOUT,
-            "the bench scores more than the board"
-        );
-        let e = fits_the_board(&s.clone().resolve().unwrap()).unwrap_err();
-        assert_eq!(
-            (e.field, e.value, e.limit),
-            ("learning.heldout_environments", 256, reference::HELDOUT)
-        );
-        s.learning.heldout_environments = reference::HELDOUT;
-        assert_eq!(fits_the_board(&s.resolve().unwrap()), Ok(()));
-    }
-
-    #[test]
-    fn regression_a_board_reset_by_checkpoint_waits_for_one_kept_in_this_session() {
-        let dir = std::env::temp_dir().join(format!("causal-probe-reset-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let nvm = dir.join("nvm.bin");
-        let _ = std::fs::remove_file(&nvm);
-        let started = SystemTime::now();
-        let due = || reset_due(ResetAt::FirstCheckpoint, &dir, Duration::ZERO, started);
-        assert!(!due(), "no checkpoint yet");
-        let f = std::fs::File::create(&nvm).unwrap();
-        f.set_modified(started - Duration::from_secs(60)).unwrap();
-        assert!(!due(), "a checkpoint of an earlier session");
-        f.set_modified(started + Duration::from_millis(1)).unwrap();
-        assert!(due(), "a checkpoint kept in this session");
-        assert!(!reset_due(
-            ResetAt::Elapsed(Duration::from_secs(2)),
-            &dir,
-            Duration::from_secs(1),
-            started
-        ));
-        assert!(reset_due(
-            ResetAt::Elapsed(Duration::from_secs(2)),
-            &dir,
-            Duration::from_secs(2),
-            started
-        ));
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-}
+mod tests;

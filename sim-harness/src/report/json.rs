@@ -143,6 +143,7 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             heldout_environments: r.heldout.count,
             heldout_scored: Some(r.heldout.scored),
             heldout_accuracy: r.heldout.accuracy,
+            heldout_kinds: r.heldout.kinds.clone(),
             stop: (&r.stop).into(),
             rollouts: r.rollouts,
             seconds: r.seconds,

@@ -30,17 +30,25 @@ pub enum LearnedError {
     /// A centroid is longer than this build's series.
     #[error("centroid {centroid} has {found} samples, this build holds {capacity}")]
     CentroidLength {
-        /// The centroid (0 or 1).
+        /// The centroid (from 0).
         centroid: usize,
         /// Samples stored.
         found: usize,
         /// Samples this build holds.
         capacity: usize,
     },
+    /// Fewer than 2 centroids, or more than this build's clusters.
+    #[error("{found} centroids: this build holds 2 to {capacity}")]
+    Clusters {
+        /// Centroids stored.
+        found: usize,
+        /// Clusters this build holds.
+        capacity: usize,
+    },
     /// A centroid sample is NaN or infinite.
     #[error("centroid {centroid} holds a non-finite value")]
     NonFiniteCentroid {
-        /// The centroid (0 or 1).
+        /// The centroid (from 0).
         centroid: usize,
     },
 }
@@ -140,7 +148,7 @@ impl From<&IterationRecord> for IterationJson {
     }
 }
 
-/// A learned action as stored: the action, its score, its two centroids (50 x 3 each).
+/// A learned action as stored: the action, its score, its centroids (2 to 4, 50 x 3 each).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnedJson {
     /// Displacements (m).
@@ -150,8 +158,8 @@ pub struct LearnedJson {
     pub lead: Option<f32>,
     /// Score when found.
     pub score: ScoreJson,
-    /// Centroid series of cluster 0 and 1.
-    pub centroids: [Vec<[f32; 3]>; 2],
+    /// Centroid series of cluster 0, 1, ...
+    pub centroids: Vec<Vec<[f32; 3]>>,
     /// Iteration that found it.
     pub iteration: u32,
 }
@@ -162,7 +170,7 @@ impl From<&SimLearned> for LearnedJson {
             action: l.action.steps.to_vec(),
             lead: l.action.is_compliant().then_some(l.action.lead),
             score: l.score.into(),
-            centroids: [l.centroids[0].samples().to_vec(), l.centroids[1].samples().to_vec()],
+            centroids: l.centroids().iter().map(|c| c.samples().to_vec()).collect(),
             iteration: l.iteration,
         }
     }
@@ -182,7 +190,14 @@ pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, LearnedError> {
         lead: j.lead.unwrap_or(NO_LEAD),
     };
     action.validate()?;
-    let mut centroids = [Series::new(); 2];
+    let clusters = j.centroids.len();
+    if !(2..=crate::CLUSTERS).contains(&clusters) {
+        return Err(LearnedError::Clusters {
+            found: clusters,
+            capacity: crate::CLUSTERS,
+        });
+    }
+    let mut centroids = [Series::new(); crate::CLUSTERS];
     for (k, c) in j.centroids.iter().enumerate() {
         let too_long = LearnedError::CentroidLength {
             centroid: k,
@@ -202,6 +217,7 @@ pub fn learned_from_json(j: &LearnedJson) -> Result<SimLearned, LearnedError> {
     Ok(Learned {
         action,
         score: j.score.into(),
+        clusters,
         centroids,
         iteration: j.iteration,
     })
@@ -312,6 +328,10 @@ pub struct SeedJson {
     /// held-out score; absent in files written before it).
     #[serde(default)]
     pub heldout_accuracy: Option<f64>,
+    /// The number of kinds each held-out batch's series show without labels (the k of 2 to 4
+    /// of the highest silhouette), one per scored batch (absent in files written before it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub heldout_kinds: Vec<usize>,
     /// Why learning stopped.
     pub stop: StopJson,
     /// Rollouts.
@@ -370,6 +390,7 @@ pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, SeedJsonError> {
             scored: j.heldout_scored.unwrap_or(j.heldout_environments),
             count: j.heldout_environments,
             accuracy: j.heldout_accuracy,
+            kinds: j.heldout_kinds.clone(),
             ..HeldOut::none()
         },
         rollouts: j.rollouts,

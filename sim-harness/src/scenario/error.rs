@@ -184,6 +184,9 @@ pub(super) fn locate(text: &str, offset: usize) -> Option<(String, String)> {
 /// The first array of the file whose length differs from the same field's in `shape` (the
 /// built-in scenario as JSON: every array of a scenario has a fixed length), as
 /// (field, value as written, expected, found).
+/// The lists whose length a file chooses (checked by `Scenario::validate`).
+const VARIABLE_LENGTH: [&str; 1] = ["case.peaks"];
+
 pub(super) fn wrong_length(text: &str, shape: &serde_json::Value) -> Option<(String, String, usize, usize)> {
     fn walk(text: &str, table: &DeTable<'_>, shape: &serde_json::Value, prefix: &str) -> Option<(String, String, usize, usize)> {
         for (key, value) in table.iter() {
@@ -196,7 +199,7 @@ pub(super) fn wrong_length(text: &str, shape: &serde_json::Value) -> Option<(Str
                         return Some(bad);
                     }
                 }
-                (DeValue::Array(a), serde_json::Value::Array(b)) if a.len() != b.len() => {
+                (DeValue::Array(a), serde_json::Value::Array(b)) if a.len() != b.len() && !VARIABLE_LENGTH.contains(&field.as_str()) => {
                     let written = text.get(value.span()).unwrap_or("").trim().to_string();
                     return Some((field, written, b.len(), a.len()));
                 }

@@ -174,7 +174,7 @@ impl Scenario {
             Factor::Friction => CaseConfig {
                 name: "friction".into(),
                 factor,
-                peaks: [0.4, 0.6],
+                peaks: vec![0.4, 0.6],
                 sigma: 0.2 / 3.0,
                 minimum: 0.05,
                 second: None,
@@ -182,7 +182,7 @@ impl Scenario {
             Factor::Gravity => CaseConfig {
                 name: "gravity".into(),
                 factor,
-                peaks: [1.625, 3.721],
+                peaks: vec![1.625, 3.721],
                 sigma: 0.01,
                 minimum: 0.1,
                 second: None,

@@ -30,12 +30,20 @@ fn error_of(dir: &Path, text: &str) -> ScenarioError {
 }
 
 #[test]
-fn regression_case_peaks_with_three_entries_are_refused_not_cut_to_two() {
+fn regression_case_peaks_beyond_the_kinds_this_build_learns_are_refused_not_cut() {
     let dir = folder("peaks");
-    let e = error_of(&dir, "[case]\npeaks = [25, 50, 75]\n");
+    let e = error_of(&dir, "[case]\npeaks = [25, 50, 75, 100, 125]\n");
     assert_eq!(e.field, "case.peaks", "{e}");
-    assert_eq!(e.value, "[25, 50, 75]", "{e}");
-    assert_eq!(e.kind, ErrorKind::Length { expected: 2, found: 3 }, "{e}");
+    assert_eq!(e.value, "[25.0, 50.0, 75.0, 100.0, 125.0]", "{e}");
+    assert!(matches!(e.kind, ErrorKind::Rule { .. }), "{e}");
+    assert!(matches!(error_of(&dir, "[case]\npeaks = [25]\n").kind, ErrorKind::Rule { .. }));
+    assert!(matches!(
+        error_of(&dir, "[case]\npeaks = [25, 50, 25]\n").kind,
+        ErrorKind::Rule { .. }
+    ));
+    let p = dir.join("three.toml");
+    std::fs::write(&p, "[case]\npeaks = [25, 50, 75]\n").unwrap();
+    assert_eq!(Scenario::load(&p).unwrap().case.kinds(), 3);
     // Every fixed-size array, the core's monitor section too.
     for (text, field, expected, found) in [
         ("[world]\ncube_start = [1.4, 0.0, 0.125, 9.0]\n", "world.cube_start", 3, 4),

@@ -55,6 +55,7 @@ impl Scenario {
             alpha: l.alpha as f32,
             target_reward: l.target_reward.map(|r| r as f32),
             kmeans: KMeansOptions {
+                clusters: self.case.kinds(),
                 restarts: l.kmeans_restarts,
                 max_iterations: l.kmeans_max_iterations,
                 tolerance: l.kmeans_tolerance as f32,

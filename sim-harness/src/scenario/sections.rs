@@ -7,7 +7,8 @@ use causal_probe_core::learner::LearnerOptions;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
-/// The test case: which factor, and its bimodal distribution.
+/// The test case: which factor, and its distribution: 2 peaks (bimodal), or up to
+/// [`crate::CLUSTERS`] (that many kinds of object, learned with as many clusters).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CaseConfig {
@@ -15,8 +16,8 @@ pub struct CaseConfig {
     pub name: String,
     /// The varied factor.
     pub factor: Factor,
-    /// Means of the two peaks: class 0, class 1.
-    pub peaks: [f64; 2],
+    /// Means of the peaks: class 0, class 1, ...
+    pub peaks: Vec<f64>,
     /// Standard deviation of each peak.
     pub sigma: f64,
     /// Smallest physical value; draws are clipped up to it.
@@ -32,7 +33,7 @@ impl Default for CaseConfig {
         Self {
             name: "mass".into(),
             factor: Factor::Mass,
-            peaks: [25.0, 50.0],
+            peaks: vec![25.0, 50.0],
             sigma: 25.0 / 3.0,
             minimum: 1.0,
             second: None,
@@ -60,18 +61,28 @@ impl CaseConfig {
         self.second.as_ref().map(|s| CaseConfig {
             name: format!("{}/{}", self.name, s.factor.name()),
             factor: s.factor,
-            peaks: s.peaks,
+            peaks: s.peaks.to_vec(),
             sigma: s.sigma,
             minimum: s.minimum,
             second: None,
         })
     }
 
-    /// One factor value from peak `class` (0 or 1) given a standard normal draw `z`, clipped up
-    /// to the physical minimum.
+    /// One factor value from peak `class` (the last for a class beyond them) given a standard
+    /// normal draw `z`, clipped up to the physical minimum.
     pub fn value(&self, class: u8, z: f64) -> f64 {
-        let peak = self.peaks[usize::from(class != 0)];
+        let peak = self
+            .peaks
+            .get(usize::from(class))
+            .or(self.peaks.last())
+            .copied()
+            .unwrap_or(self.minimum);
         (peak + self.sigma * z).max(self.minimum)
+    }
+
+    /// Kinds of object of the first factor: its peaks.
+    pub fn kinds(&self) -> usize {
+        self.peaks.len()
     }
 }
 

@@ -21,8 +21,19 @@ impl Scenario {
         let rule = |rule: String| ErrorKind::Rule { rule };
         self.physical_check()?;
         let c = &self.case;
-        if c.peaks[0] == c.peaks[1] {
-            return Err(self.err("case.peaks", c.peaks, rule("the two peaks must differ".into())));
+        if !(2..=crate::CLUSTERS).contains(&c.peaks.len()) {
+            let n = c.peaks.len();
+            return Err(self.err(
+                "case.peaks",
+                &c.peaks,
+                rule(format!("{n} peaks: this build learns 2 to {} kinds", crate::CLUSTERS)),
+            ));
+        }
+        if c.peaks.iter().enumerate().any(|(i, p)| c.peaks[..i].contains(p)) {
+            return Err(self.err("case.peaks", &c.peaks, rule("the peaks must differ".into())));
+        }
+        if c.second.is_some() && c.peaks.len() != 2 {
+            return Err(self.err("case.peaks", &c.peaks, rule("a two-factor case has 2 peaks per factor".into())));
         }
         if let Some(second) = &c.second {
             if second.peaks[0] == second.peaks[1] {

@@ -18,7 +18,7 @@ mod wire_impls;
 /// First bytes of every checkpoint.
 pub const CHECKPOINT_MAGIC: [u8; 4] = *b"CPLN";
 /// Version of the checkpoint layout; a checkpoint of another version is refused.
-pub const CHECKPOINT_VERSION: u32 = 2;
+pub const CHECKPOINT_VERSION: u32 = 3;
 /// Magic, version, capacities W, T, N, M, I, payload length.
 const HEADER: usize = 4 + 4 + 5 * 4 + 4;
 /// The bytewise table (1 KiB): the crate's faster slice-by-16 table leaves a panic path in the
@@ -84,22 +84,22 @@ impl core::fmt::Display for CheckpointError {
     }
 }
 
-impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize> Learner<W, T, N, M, I> {
+impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize> Learner<W, T, N, M, I, K> {
     #[allow(clippy::arithmetic_side_effects)]
     const PAYLOAD: usize = LearnerOptions::SIZE
         + crate::cem::Cem::<W>::SIZE
         + <[crate::trajectory::Action<W>; M]>::SIZE
         + <[f32; M]>::SIZE
         + <[Option<Score>; M]>::SIZE
-        + Evaluator::<T, N>::SIZE
+        + Evaluator::<T, N, K>::SIZE
         + <[IterationRecord; I]>::SIZE
         + usize::SIZE
-        + 2 * Option::<Learned<W, T>>::SIZE
+        + 2 * Option::<Learned<W, T, K>>::SIZE
         + Option::<StopReason>::SIZE
         + crate::fault::FaultCounts::SIZE
         + u32::SIZE
         + Stage::SIZE
-        + Pass::<W, T, M>::SIZE;
+        + Pass::<W, T, M, K>::SIZE;
 
     /// Bytes of a checkpoint of this learner (a compile-time constant).
     #[allow(clippy::arithmetic_side_effects)]
@@ -202,18 +202,18 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         <[crate::trajectory::Action<W>; M]>::check(r)?;
         <[f32; M]>::check(r)?;
         <[Option<Score>; M]>::check(r)?;
-        Evaluator::<T, N>::check(r)?;
+        Evaluator::<T, N, K>::check(r)?;
         <[IterationRecord; I]>::check(r)?;
         let history = usize::take(r)?;
         if history > I {
             return Err(WireError::Invalid { what: "history length" });
         }
-        <[Option<Learned<W, T>>; 2]>::check(r)?;
+        <[Option<Learned<W, T, K>>; 2]>::check(r)?;
         Option::<StopReason>::check(r)?;
         crate::fault::FaultCounts::check(r)?;
         u32::check(r)?;
         let stage = Stage::take(r)?;
-        let rescores = Pass::<W, T, M>::check_counting_rescores(r)?;
+        let rescores = Pass::<W, T, M, K>::check_counting_rescores(r)?;
         Ok(Invariants {
             options,
             stage,

@@ -33,34 +33,51 @@ wire_struct!(IterationRecord {
     faults
 });
 
-impl<const W: usize, const T: usize> Wire for Learned<W, T> {
+impl<const W: usize, const T: usize, const K: usize> Wire for Learned<W, T, K> {
     #[allow(clippy::arithmetic_side_effects)]
-    const SIZE: usize = crate::trajectory::Action::<W>::SIZE + Score::SIZE + <[crate::series::Series<T>; 2]>::SIZE + u32::SIZE;
+    const SIZE: usize =
+        crate::trajectory::Action::<W>::SIZE + Score::SIZE + usize::SIZE + <[crate::series::Series<T>; K]>::SIZE + u32::SIZE;
     fn put(&self, w: &mut Writer<'_>) {
         self.action.put(w);
         self.score.put(w);
+        self.clusters.put(w);
         self.centroids.put(w);
         self.iteration.put(w);
     }
     fn take(r: &mut Reader<'_>) -> Result<Self, WireError> {
-        Ok(Self {
+        let learned = Self {
             action: Wire::take(r)?,
             score: Wire::take(r)?,
+            clusters: Wire::take(r)?,
             centroids: Wire::take(r)?,
             iteration: Wire::take(r)?,
-        })
+        };
+        valid_clusters::<K>(learned.clusters)?;
+        Ok(learned)
     }
     fn take_into(&mut self, r: &mut Reader<'_>) -> Result<(), WireError> {
         self.action.take_into(r)?;
         self.score.take_into(r)?;
+        self.clusters.take_into(r)?;
+        valid_clusters::<K>(self.clusters)?;
         self.centroids.take_into(r)?;
         self.iteration.take_into(r)
     }
     fn check(r: &mut Reader<'_>) -> Result<(), WireError> {
         crate::trajectory::Action::<W>::check(r)?;
         Score::check(r)?;
-        <[crate::series::Series<T>; 2]>::check(r)?;
+        valid_clusters::<K>(usize::take(r)?)?;
+        <[crate::series::Series<T>; K]>::check(r)?;
         u32::check(r)
+    }
+}
+
+/// A learned action's clusters: 2 to the capacity `K`.
+fn valid_clusters<const K: usize>(clusters: usize) -> Result<(), WireError> {
+    if (2..=K).contains(&clusters) {
+        Ok(())
+    } else {
+        Err(WireError::Invalid { what: "learned clusters" })
     }
 }
 
@@ -113,9 +130,9 @@ impl Wire for Stage {
     }
 }
 
-impl<const W: usize, const T: usize, const M: usize> Wire for Pass<W, T, M> {
+impl<const W: usize, const T: usize, const M: usize, const K: usize> Wire for Pass<W, T, M, K> {
     #[allow(clippy::arithmetic_side_effects)]
-    const SIZE: usize = 2 * Option::<Learned<W, T>>::SIZE
+    const SIZE: usize = 2 * Option::<Learned<W, T, K>>::SIZE
         + 3 * f32::SIZE
         + 2 * u32::SIZE
         + bool::SIZE
@@ -165,11 +182,11 @@ impl<const W: usize, const T: usize, const M: usize> Wire for Pass<W, T, M> {
     }
 }
 
-impl<const W: usize, const T: usize, const M: usize> Pass<W, T, M> {
+impl<const W: usize, const T: usize, const M: usize, const K: usize> Pass<W, T, M, K> {
     /// [`Wire::check`], returning the stored count of re-scored actions (an invariant of the
     /// learner's stage).
     pub(super) fn check_counting_rescores(r: &mut Reader<'_>) -> Result<usize, WireError> {
-        <[Option<Learned<W, T>>; 2]>::check(r)?;
+        <[Option<Learned<W, T, K>>; 2]>::check(r)?;
         <[f32; 3]>::check(r)?;
         <[u32; 2]>::check(r)?;
         bool::check(r)?;
@@ -179,11 +196,11 @@ impl<const W: usize, const T: usize, const M: usize> Pass<W, T, M> {
     }
 }
 
-impl<const T: usize, const N: usize> Wire for Evaluator<T, N> {
+impl<const T: usize, const N: usize, const K: usize> Wire for Evaluator<T, N, K> {
     #[allow(clippy::arithmetic_side_effects)]
     const SIZE: usize = <[crate::series::Series<T>; N]>::SIZE
         + <[Option<u8>; N]>::SIZE
-        + crate::kmeans::Clustering::<N, 2, T>::SIZE
+        + crate::kmeans::Clustering::<N, K, T>::SIZE
         + <[crate::batch::TrialOutcome; N]>::SIZE;
     fn put(&self, w: &mut Writer<'_>) {
         self.series.put(w);
@@ -207,7 +224,7 @@ impl<const T: usize, const N: usize> Wire for Evaluator<T, N> {
     fn check(r: &mut Reader<'_>) -> Result<(), WireError> {
         <[crate::series::Series<T>; N]>::check(r)?;
         <[Option<u8>; N]>::check(r)?;
-        crate::kmeans::Clustering::<N, 2, T>::check(r)?;
+        crate::kmeans::Clustering::<N, K, T>::check(r)?;
         <[crate::batch::TrialOutcome; N]>::check(r)
     }
 }
