@@ -61,6 +61,8 @@ s_lloyd=$(count slice-lloyd 100 lloyd_slice_once)
 s_score=$(count slice-score 100 score_slice_once)
 ckpt=$(count checkpoint 20 checkpoint_once)
 draw=$(count draw 20 draw_once)
+value=$(count value 64 calibration_value_once)
+cal_load=$(count calibration-load 20 calibration_load_once)
 cross=$(scripts/cross_targets.sh --markdown)
 # The firmware on the emulated Cortex-M7: its sizes and the figures of a learning run there
 # (scripts/firmware.sh runs it; about 5 minutes).
@@ -107,6 +109,8 @@ firmware=$(python3 scripts/target_table.py target/firmware/thumbv7em-none-eabihf
              "slice: one Lloyd iteration (the costliest clustering slice; a restart's final update is one pass less)|$s_lloyd" \
              "slice: F1 + silhouette + reward, and the learner's bookkeeping|$s_score" \
              "\`submit_draw\` of a later iteration: the CEM sampling of 60 actions from normals|$draw" "\`checkpoint\` of the whole learner (CRC-32 included)|$ckpt" \
+             "\`ResponseCurve::value\`: the factor's value of one new object's series (16 knots; C: \`cp_calibration_value\`)|$value" \
+             "\`ResponseCurve::load_into\` of a stored calibration (CRC-32 and checks; C: \`cp_calibration_load\`)|$cal_load" \
              "one control tick (above)|$tick"; do
     awk -v name="${row%%|*}" -v ir="${row##*|}" 'BEGIN { printf "| %s | %d | %.0f us (%.1f%% of the 4.17 ms period) |\n", name, ir, ir / 200, 100 * ir / 200 / 4166.7 }'
   done

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The C API end to end (.ci/run): the no_std static library and its panic-free link proof,
 # the C flight app as C11 and C++17, the misuse probes under AddressSanitizer and UBSan, the
-# rate-group C++ component, and the same bytes on a big-endian CPU: the flight app built for
-# 32-bit PowerPC runs under user-mode QEMU and resumes a checkpoint written on x86-64, and the
-# other way round. Needs gcc, g++, gcc-powerpc-linux-gnu, libc6-dev-powerpc-cross, qemu-user
+# factor's value from a stored calibration, the rate-group C++ component, and the same bytes
+# on a big-endian CPU: the flight app built for 32-bit PowerPC runs under user-mode QEMU and
+# resumes a checkpoint written on x86-64, and the other way round; the stored calibration
+# reads the same values on both. Needs gcc, g++, gcc-powerpc-linux-gnu, libc6-dev-powerpc-cross, qemu-user
 # and the Rust target powerpc-unknown-linux-gnu (.ci/run installs them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -41,6 +42,15 @@ for cc in "gcc -std=c11" "g++ -std=c++17 -x c++"; do
   "$out/probes"
 done
 
+echo "-- the factor's value from a stored calibration (C11 under the sanitizers, C++17)"
+cal=core/ffi/tests/data/calibration.bin
+for cc in "gcc -std=c11" "g++ -std=c++17 -x c++"; do
+  $cc "${flags[@]/-O2/-O1}" -ffp-contract=off -g -fsanitize=address,undefined -fno-sanitize-recover=all \
+    -o "$out/calibration" core/ffi/tests/calibration.c "${link_tail[@]}" "$lib" -lm -lpthread
+  "$out/calibration" "$cal" > "$out/calibration.x86_64.txt"
+done
+cat "$out/calibration.x86_64.txt"
+
 echo "-- the rate-group component (C++17), from docs/integration.md"
 g++ -std=c++17 "${flags[@]}" -o "$out/rate_group" core/ffi/examples/rate_group.cpp "${link_tail[@]}" "$lib" -lm -Wl,--gc-sections
 (cd "$out" && ./rate_group)
@@ -55,3 +65,7 @@ qemu=(qemu-ppc -L /usr/powerpc-linux-gnu)
 "$out/flight_app" --resume "$out/powerpc.state"
 cmp "$out/x86_64.state" "$out/powerpc.state"
 echo "x86-64 and PowerPC wrote the same state file, byte for byte ($(stat -c %s "$out/x86_64.state") bytes)"
+powerpc-linux-gnu-gcc -std=c11 "${flags[@]}" -ffp-contract=off -o "$out/calibration.ppc" core/ffi/tests/calibration.c "${link_tail[@]}" "$ppc" -lm -lpthread -Wl,--gc-sections
+"${qemu[@]}" "$out/calibration.ppc" "$cal" > "$out/calibration.powerpc.txt"
+cmp "$out/calibration.x86_64.txt" "$out/calibration.powerpc.txt"
+echo "x86-64 and PowerPC read the same values from the same stored calibration, bit for bit"

@@ -5,7 +5,7 @@
 
 use crate::num::count_f32;
 use crate::series::Series;
-use crate::wire::{Reader, Wire, WireError, Writer};
+use crate::wire::{CRC, Reader, Wire, WireError, Writer};
 
 /// Knots of a response curve.
 pub const KNOTS: usize = 16;
@@ -102,6 +102,18 @@ fn check<const T: usize>(series: &[Series<T>], values: &[f32]) -> Result<usize, 
     Ok(len)
 }
 
+/// Checks knot `index` of a curve: a series of the first knot's length (`first_len`, set by the
+/// first), not empty, finite, with a finite value.
+fn check_knot<const T: usize>(index: usize, s: &Series<T>, v: f32, first_len: &mut Option<usize>) -> Result<(), CalibrationError> {
+    if s.is_empty() || *first_len.get_or_insert(s.len()) != s.len() {
+        return Err(CalibrationError::Length { index, len: s.len() });
+    }
+    if !s.is_finite() || !v.is_finite() {
+        return Err(CalibrationError::NonFinite { index });
+    }
+    Ok(())
+}
+
 /// Insertion sort by the first entry (bounded: at most [`MAX_FIT`]² steps; no panic path).
 fn sort_by_first(pairs: &mut [[f32; 2]]) {
     for i in 1..pairs.len() {
@@ -180,11 +192,7 @@ impl<const T: usize> ResponseCurve<T> {
     /// [`CalibrationError::Length`] for knots of mixed or no length;
     /// [`CalibrationError::NonFinite`].
     pub fn from_knots<'a>(knots: impl Iterator<Item = (&'a Series<T>, f32)>) -> Result<Self, CalibrationError> {
-        let mut c = Self {
-            knots: [Series::new(); KNOTS],
-            values: [0.0; KNOTS],
-            len: 0,
-        };
+        let mut c = Self::BLANK;
         let mut first_len = None;
         for (index, (s, v)) in knots.enumerate() {
             let (Some(slot), Some(value)) = (c.knots.get_mut(index), c.values.get_mut(index)) else {
@@ -193,12 +201,7 @@ impl<const T: usize> ResponseCurve<T> {
                     values: index.saturating_add(1),
                 });
             };
-            if s.is_empty() || *first_len.get_or_insert(s.len()) != s.len() {
-                return Err(CalibrationError::Length { index, len: s.len() });
-            }
-            if !s.is_finite() || !v.is_finite() {
-                return Err(CalibrationError::NonFinite { index });
-            }
+            check_knot(index, s, v, &mut first_len)?;
             (*slot, *value) = (*s, v);
             c.len = index.saturating_add(1);
         }
@@ -217,8 +220,11 @@ impl<const T: usize> ResponseCurve<T> {
     ///
     /// # Errors
     /// [`CalibrationError::Length`] for a series of another length than the fit's,
-    /// [`CalibrationError::NonFinite`].
+    /// [`CalibrationError::NonFinite`], [`CalibrationError::Empty`] for a curve without knots.
     pub fn value(&self, series: &Series<T>) -> Result<f32, CalibrationError> {
+        if self.len == 0 {
+            return Err(CalibrationError::Empty);
+        }
         let first = self.knots.first().map_or(0, Series::len);
         if series.len() != first {
             return Err(CalibrationError::Length {
@@ -270,47 +276,122 @@ impl<const T: usize> ResponseCurve<T> {
     }
 }
 
+/// First bytes of a stored calibration.
+pub const CALIBRATION_MAGIC: [u8; 4] = *b"CPCV";
+/// Version of the stored calibration's layout; another version is refused.
+pub const CALIBRATION_VERSION: u32 = 1;
+/// Magic, version, the samples capacity T (u32 little endian each).
+const HEADER: usize = 4 + 4 + 4;
+
 impl<const T: usize> ResponseCurve<T> {
-    /// Bytes of a stored curve: every knot's series at capacity, the values, the knot count
-    /// (little endian), for non-volatile memory beside the learner's checkpoint.
+    /// A curve without knots: storage to load a stored one into ([`ResponseCurve::load_into`]);
+    /// it reads no value.
+    pub const BLANK: Self = Self {
+        knots: [Series::new(); KNOTS],
+        values: [0.0; KNOTS],
+        len: 0,
+    };
+
+    /// Bytes of a stored curve: magic [`CALIBRATION_MAGIC`], [`CALIBRATION_VERSION`], the
+    /// capacity T, every knot's series at capacity, the values, the knot count (little endian),
+    /// then a CRC-32 (ISO-HDLC) of everything before it: a record for non-volatile memory or an
+    /// uplink, beside the learner's checkpoint, the same bytes on every target.
     #[allow(clippy::arithmetic_side_effects)]
-    pub const STORED_SIZE: usize = <[Series<T>; KNOTS]>::SIZE + <[f32; KNOTS]>::SIZE + usize::SIZE;
+    pub const STORED_SIZE: usize = HEADER + <[Series<T>; KNOTS]>::SIZE + <[f32; KNOTS]>::SIZE + usize::SIZE + 4;
 
     /// Writes the curve into `buf`; returns the bytes written ([`Self::STORED_SIZE`]).
     ///
     /// # Errors
     /// [`CalibrationError::Buffer`] when `buf` is shorter.
     pub fn store(&self, buf: &mut [u8]) -> Result<usize, CalibrationError> {
-        let given = buf.len();
-        let mut w = Writer::new(buf);
+        let too_small = CalibrationError::Buffer {
+            needed: Self::STORED_SIZE,
+            given: buf.len(),
+        };
+        let (body, _) = buf.split_at_mut_checked(Self::STORED_SIZE.saturating_sub(4)).ok_or(too_small)?;
+        let mut w = Writer::new(body);
+        w.bytes(&CALIBRATION_MAGIC);
+        CALIBRATION_VERSION.put(&mut w);
+        u32::try_from(T).unwrap_or(u32::MAX).put(&mut w);
         self.knots.put(&mut w);
         self.values.put(&mut w);
         self.len.put(&mut w);
-        w.finish().ok_or(CalibrationError::Buffer {
-            needed: Self::STORED_SIZE,
-            given,
-        })
+        let written = w.finish().ok_or(too_small)?;
+        let crc = CRC.checksum(buf.get(..written).ok_or(too_small)?);
+        let tail = buf.get_mut(written..Self::STORED_SIZE).ok_or(too_small)?;
+        for (d, s) in tail.iter_mut().zip(crc.to_le_bytes()) {
+            *d = s;
+        }
+        Ok(Self::STORED_SIZE)
     }
 
     /// Reads a stored curve, checking it as [`ResponseCurve::from_knots`] does.
     ///
     /// # Errors
-    /// [`CalibrationError::Stored`] for bytes that end early or hold a length beyond its
-    /// capacity; the errors of [`ResponseCurve::from_knots`].
+    /// As [`ResponseCurve::load_into`].
     pub fn load(buf: &[u8]) -> Result<Self, CalibrationError> {
-        let mut r = Reader::new(buf);
-        let mut c = Self {
-            knots: [Series::new(); KNOTS],
-            values: [0.0; KNOTS],
-            len: 0,
-        };
-        c.knots.take_into(&mut r)?;
-        c.values = Wire::take(&mut r)?;
+        let mut c = Self::BLANK;
+        c.load_into(buf)?;
+        Ok(c)
+    }
+
+    /// Reads a stored curve into this one, decoding in place (no copy of the curve on the
+    /// stack: for small stacks). On an error the curve has no knots and reads no value.
+    ///
+    /// # Errors
+    /// [`CalibrationError::Stored`] for bytes that end early, another magic, version or
+    /// capacity, a CRC mismatch or a knot count beyond [`KNOTS`]; the errors of
+    /// [`ResponseCurve::from_knots`] for knots it would refuse.
+    pub fn load_into(&mut self, buf: &[u8]) -> Result<(), CalibrationError> {
+        self.len = 0;
+        let mut r = Self::verified(buf)?;
+        self.knots.take_into(&mut r)?;
+        self.values.take_into(&mut r)?;
         let len = usize::take(&mut r)?;
         if len > KNOTS {
             return Err(CalibrationError::Stored { what: "knot count" });
         }
-        Self::from_knots(c.knots.iter().zip(c.values.iter().copied()).take(len))
+        if len == 0 {
+            return Err(CalibrationError::Count { series: 0, values: 0 });
+        }
+        let mut first_len = None;
+        for (index, (s, v)) in self.knots.iter().zip(self.values.iter()).take(len).enumerate() {
+            check_knot(index, s, *v, &mut first_len)?;
+        }
+        self.len = len;
+        Ok(())
+    }
+
+    /// A reader at the knots of a stored curve whose header and CRC are right.
+    fn verified(buf: &[u8]) -> Result<Reader<'_>, CalibrationError> {
+        let bytes = buf.get(..Self::STORED_SIZE).ok_or(CalibrationError::Stored {
+            what: "the bytes end early",
+        })?;
+        let mut r = Reader::new(bytes);
+        if r.bytes::<4>()? != CALIBRATION_MAGIC {
+            return Err(CalibrationError::Stored {
+                what: "not a stored calibration (magic)",
+            });
+        }
+        if u32::take(&mut r)? != CALIBRATION_VERSION {
+            return Err(CalibrationError::Stored { what: "layout version" });
+        }
+        if usize::try_from(u32::take(&mut r)?).ok() != Some(T) {
+            return Err(CalibrationError::Stored { what: "samples capacity" });
+        }
+        let (body, tail) = bytes
+            .split_at_checked(Self::STORED_SIZE.saturating_sub(4))
+            .ok_or(CalibrationError::Stored { what: "CRC" })?;
+        let stored = tail
+            .try_into()
+            .map(u32::from_le_bytes)
+            .map_err(|_| CalibrationError::Stored { what: "CRC" })?;
+        if stored != CRC.checksum(body) {
+            return Err(CalibrationError::Stored {
+                what: "CRC mismatch (corrupted)",
+            });
+        }
+        Ok(r)
     }
 }
 

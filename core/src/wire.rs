@@ -12,6 +12,11 @@ use crate::score::Score;
 use crate::series::Series;
 use crate::trajectory::Action;
 
+/// CRC-32 (ISO-HDLC) of stored records (checkpoints, calibrations), with the bytewise table
+/// (1 KiB): the crate's faster slice-by-16 table leaves a panic path in the linked code (the
+/// link proof refuses it).
+pub(crate) const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+
 /// Why bytes could not be decoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WireError {

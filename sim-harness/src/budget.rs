@@ -48,6 +48,10 @@ pub fn sizes() -> Vec<(&'static str, usize)> {
             "ResponseCurve<T50> (the factor's value: 16 knots, docs/classify.md)",
             size_of::<causal_probe_core::calibrate::ResponseCurve<SAMPLES>>(),
         ),
+        (
+            "Stored calibration (ResponseCurve::STORED_SIZE, with its CRC-32: calibration-seed-N.bin)",
+            causal_probe_core::calibrate::ResponseCurve::<SAMPLES>::STORED_SIZE,
+        ),
         ("Series<T50>", size_of::<Series<SAMPLES>>()),
         ("Action<W3>", size_of::<Action<WAYPOINTS>>()),
         ("ArmModel", size_of::<ArmModel>()),
@@ -211,12 +215,7 @@ pub mod workload {
     /// `reps` times.
     #[inline(never)]
     pub fn kmeans_cap(reps: u32) -> f32 {
-        let mut batch = SyntheticBatch::<64>::new(1);
-        let _ = batch.draw(64);
-        let action = Action::stiff([[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]]);
-        let mut series = [Series::<SAMPLES>::new(); 64];
-        let mut outcomes = [causal_probe_core::batch::TrialOutcome::default(); 64];
-        let _ = batch.run(&action, &mut series, &mut [None; 64], &mut outcomes);
+        let (series, _) = synthetic::<64>(1);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         let mut cl = Clustering::<64, CLUSTERS, SAMPLES>::default();
         let mut total = 0.0;
@@ -277,12 +276,17 @@ pub mod workload {
 
     /// 16 series of 50 x 3 from the synthetic batch, for the slice workloads.
     fn reference_series() -> ([Series<SAMPLES>; ENVIRONMENTS], [Option<u8>; ENVIRONMENTS]) {
-        let mut batch = SyntheticBatch::<ENVIRONMENTS>::new(1);
-        let _ = batch.draw(ENVIRONMENTS);
+        synthetic::<ENVIRONMENTS>(1)
+    }
+
+    /// `B` series of 50 x 3 and their classes: one action on the synthetic batch of `seed`.
+    fn synthetic<const B: usize>(seed: u64) -> ([Series<SAMPLES>; B], [Option<u8>; B]) {
+        let mut batch = SyntheticBatch::<B>::new(seed);
+        let _ = batch.draw(B);
         let action = Action::stiff([[0.4, 0.0, -0.4], [0.0, 0.3, 0.0], [0.0; 3]]);
-        let mut series = [Series::<SAMPLES>::new(); ENVIRONMENTS];
-        let mut classes = [None; ENVIRONMENTS];
-        let mut outcomes = [causal_probe_core::batch::TrialOutcome::default(); ENVIRONMENTS];
+        let mut series = [Series::<SAMPLES>::new(); B];
+        let mut classes = [None; B];
+        let mut outcomes = [causal_probe_core::batch::TrialOutcome::default(); B];
         let _ = batch.run(&action, &mut series, &mut classes, &mut outcomes);
         (series, classes)
     }
@@ -389,6 +393,41 @@ pub mod workload {
     #[inline(never)]
     pub fn checkpoint_once(learner: &ReferenceLearner, buf: &mut [u8]) -> f32 {
         learner.checkpoint(buf).map_or(0.0, |n| n as f32)
+    }
+
+    /// `reps` value readings (`value`) or loads of the stored curve (`load`) of a response
+    /// curve of 16 knots fitted on 64 synthetic series of 50 x 3.
+    #[inline(never)]
+    pub fn calibration(what: &str, reps: u32) -> f32 {
+        use causal_probe_core::calibrate::ResponseCurve;
+        let (series, _) = synthetic::<64>(4);
+        let values: Vec<f32> = (0..64).map(|i| i as f32).collect();
+        let Ok(curve) = ResponseCurve::fit(&series, &values) else {
+            return 0.0;
+        };
+        let mut stored = vec![0u8; ResponseCurve::<SAMPLES>::STORED_SIZE];
+        let _ = curve.store(&mut stored);
+        let mut into = Box::new(ResponseCurve::<SAMPLES>::BLANK);
+        let mut total = 0.0;
+        for rep in 0..reps {
+            total += match what {
+                "load" => calibration_load_once(&mut into, &stored),
+                _ => calibration_value_once(&curve, &series[rep as usize % 64]),
+            };
+        }
+        total
+    }
+
+    /// The measured unit: one value read off the curve.
+    #[inline(never)]
+    pub fn calibration_value_once(curve: &causal_probe_core::calibrate::ResponseCurve<SAMPLES>, series: &Series<SAMPLES>) -> f32 {
+        curve.value(series).unwrap_or(0.0)
+    }
+
+    /// The measured unit: one load of a stored curve, in place (CRC-32 and checks included).
+    #[inline(never)]
+    pub fn calibration_load_once(into: &mut causal_probe_core::calibrate::ResponseCurve<SAMPLES>, stored: &[u8]) -> f32 {
+        f32::from(u8::from(into.load_into(stored).is_ok()))
     }
 
     /// The measured unit: one draw's result, with the CEM sampling of the iteration's actions.

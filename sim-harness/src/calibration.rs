@@ -16,7 +16,7 @@ use causal_probe_core::rng;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The neighbour counts the regressor chooses among.
 const NEIGHBOURS: [usize; 5] = [1, 3, 5, 9, 17];
@@ -126,6 +126,16 @@ impl CalibrationJson {
             series.push(s);
         }
         ResponseCurve::from_knots(series.iter().zip(self.knots.iter().map(|k| k.value)))
+    }
+
+    /// The curve in the core's stored form ([`ResponseCurve::store`]).
+    ///
+    /// # Errors
+    /// As [`CalibrationJson::curve`].
+    pub fn stored(&self) -> Result<Vec<u8>, CalibrationError> {
+        let mut bytes = vec![0u8; ResponseCurve::<{ crate::SAMPLES }>::STORED_SIZE];
+        self.curve()?.store(&mut bytes)?;
+        Ok(bytes)
     }
 }
 
@@ -304,13 +314,33 @@ impl CalibrationFile {
         }
     }
 
-    /// Writes it atomically.
+    /// Writes it atomically to `path`, and beside it each seed's curve in the core's stored
+    /// form ([`stored_path`]: what a flight computer loads, `cp_calibration_load` in the C
+    /// API); returns the stored files' paths.
     ///
     /// # Errors
     /// [`OutputError`].
-    pub fn write(&self, path: &Path) -> Result<(), OutputError> {
-        output::write_atomic(path, output::to_json(path, self)?.as_bytes())
+    pub fn write(&self, path: &Path) -> Result<Vec<PathBuf>, OutputError> {
+        let mut stored = Vec::with_capacity(self.seeds.len());
+        for v in &self.seeds {
+            let at = stored_path(path, v.seed);
+            let bytes = v.calibration.stored().map_err(|e| OutputError {
+                path: at.clone(),
+                op: output::Op::Write,
+                source: std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()),
+            })?;
+            output::write_atomic(&at, &bytes)?;
+            stored.push(at);
+        }
+        output::write_atomic(path, output::to_json(path, self)?.as_bytes())?;
+        Ok(stored)
     }
+}
+
+/// Where [`CalibrationFile::write`] puts seed `seed`'s stored curve, beside the JSON file at
+/// `json`: `calibration-seed-N.bin`.
+pub fn stored_path(json: &Path, seed: u64) -> PathBuf {
+    json.with_file_name(format!("calibration-seed-{seed}.bin"))
 }
 
 #[cfg(test)]

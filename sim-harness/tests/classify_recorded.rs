@@ -143,6 +143,13 @@ fn calibrate_fits_a_curve_per_seed_and_classify_reads_values_with_it() {
         16,
         "32 objects: 16 knots of 2"
     );
+    // The same curve in the core's stored form beside it (what cp_calibration_load reads).
+    let parsed: causal_probe_sim::calibration::CalibrationFile = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    for v in &parsed.seeds {
+        let bytes = std::fs::read(causal_probe_sim::calibration::stored_path(&file, v.seed)).unwrap();
+        let stored = causal_probe_core::calibrate::ResponseCurve::<{ causal_probe_sim::SAMPLES }>::load(&bytes);
+        assert_eq!(stored, v.calibration.curve(), "seed {}", v.seed);
+    }
     let rho = seed["curve"]["spearman"].as_f64().unwrap();
     assert!((-1.0..=1.0).contains(&rho), "{rho}");
     let (ok, _, err) = run(&args);

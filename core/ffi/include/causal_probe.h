@@ -2,7 +2,7 @@
 
    The integrator's guide is docs/integration.md. In short:
    - Memory: every object lives in memory the caller provides (static storage of
-     CP_LEARNER_SIZE / CP_TRIAL_SIZE bytes aligned to CP_LEARNER_ALIGN / CP_TRIAL_ALIGN); the
+     CP_LEARNER_SIZE / CP_TRIAL_SIZE / CP_CALIBRATION_SIZE bytes aligned to 8); the
      library has no globals and never allocates. A handle carries a validity marker that every
      call checks: memory that holds no live handle is CP_BAD_MEMORY.
    - Pointers: each function says which pointers are required (null: CP_NULL_POINTER) and
@@ -25,6 +25,9 @@
 // CP_TRIAL_ALIGN).
 typedef struct CpLearner CpLearner;
 typedef struct CpTrial CpTrial;
+// A loaded calibration, built by cp_calibration_load in memory the caller provides
+// (CP_CALIBRATION_SIZE bytes, aligned to CP_CALIBRATION_ALIGN).
+typedef struct CpCalibration CpCalibration;
 
 // Times a trial that failed by a fault may be started again (`cp_trial_retry`), as the
 // core's executor does.
@@ -34,13 +37,13 @@ typedef struct CpTrial CpTrial;
 #define CP_VERSION_MAJOR 3
 
 // Minor version: additions that keep compatibility.
-#define CP_VERSION_MINOR 0
+#define CP_VERSION_MINOR 1
 
 // Patch version: fixes only.
 #define CP_VERSION_PATCH 0
 
 // `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-#define CP_VERSION 196608
+#define CP_VERSION 196864
 
 // Displacement vectors per action (W).
 #define CP_WAYPOINTS 3
@@ -70,6 +73,16 @@ typedef struct CpTrial CpTrial;
 
 // Alignment of a trial's storage (`cp_trial_align()` is at most this).
 #define CP_TRIAL_ALIGN 8
+
+// Bytes of static storage that hold a loaded calibration on every supported target
+// (`cp_calibration_size()` is at most this; equal on 64-bit targets).
+#define CP_CALIBRATION_SIZE 9808
+
+// Alignment of a loaded calibration's storage (`cp_calibration_align()` is at most this).
+#define CP_CALIBRATION_ALIGN 8
+
+// Bytes of a stored calibration, the same on every target (what `cp_calibration_load` reads).
+#define CP_CALIBRATION_STORED_SIZE 9816
 
 // Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
 #define CP_CHECKPOINT_SIZE 22325
@@ -116,6 +129,9 @@ typedef enum CpStatus {
   CP_BUFFER_TOO_SMALL = 16,
   // The checkpoint was made with other options than the ones expected; nothing was changed.
   CP_OPTIONS_MISMATCH = 17,
+  // A stored calibration is corrupted, truncated, of another version or capacity, or its
+  // knots do not hold; nothing was loaded.
+  CP_BAD_CALIBRATION = 18,
 } CpStatus;
 
 // The kind of a request.
@@ -356,6 +372,30 @@ enum CpStatus cp_classify_detail(const struct CpLearned *learned,
                                  const float *series,
                                  uint32_t samples,
                                  struct CpClassification *out_);
+
+// Bytes of memory a loaded calibration needs on this target (at most `CP_CALIBRATION_SIZE`).
+size_t cp_calibration_size(void);
+
+// Alignment a loaded calibration's memory needs (at most `CP_CALIBRATION_ALIGN`).
+size_t cp_calibration_align(void);
+
+// Loads the stored calibration at `bytes` (required, `len` bytes, at least
+// `CP_CALIBRATION_STORED_SIZE`: what `causal-probe calibrate` writes as `calibration-seed-N.bin`)
+// into `mem` (required; `size` bytes, at least `cp_calibration_size()`, aligned to
+// `cp_calibration_align()`). `CP_BAD_CALIBRATION` for bytes that are truncated, corrupted
+// (CRC), of another layout version or samples capacity, or whose knots do not hold (none,
+// mixed lengths, non-finite); then `mem` holds no live calibration.
+enum CpStatus cp_calibration_load(void *mem, size_t size, const uint8_t *bytes, size_t len);
+
+// The factor's value (in its unit: kg, the friction coefficient, m/s^2) of the object whose
+// series after the learned action is `samples` samples of (x, y, z) at `series` (required, as
+// many as the calibration's knots have), read on calibration `c` (required, from
+// `cp_calibration_load`), into `value_out` (required). `CP_INVALID_ARGUMENT` for a series of
+// another length or with a non-finite sample; nothing is written then.
+enum CpStatus cp_calibration_value(const CpCalibration *c,
+                                   const float *series,
+                                   uint32_t samples,
+                                   float *value_out);
 
 // Bytes of a learner checkpoint (`CP_CHECKPOINT_SIZE`).
 size_t cp_checkpoint_size(void);

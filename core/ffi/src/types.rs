@@ -10,11 +10,11 @@ use causal_probe_core::learner::{Learner, LearnerError, LearnerOptions};
 /// Major version of the C API: a change that breaks source or binary compatibility.
 pub const CP_VERSION_MAJOR: u32 = 3;
 /// Minor version: additions that keep compatibility.
-pub const CP_VERSION_MINOR: u32 = 0;
+pub const CP_VERSION_MINOR: u32 = 1;
 /// Patch version: fixes only.
 pub const CP_VERSION_PATCH: u32 = 0;
 /// `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-pub const CP_VERSION: u32 = 0x0003_0000;
+pub const CP_VERSION: u32 = 0x0003_0100;
 const _: () = assert!(CP_VERSION == (CP_VERSION_MAJOR << 16) | (CP_VERSION_MINOR << 8) | CP_VERSION_PATCH);
 
 /// Displacement vectors per action (W).
@@ -38,6 +38,13 @@ pub const CP_LEARNER_ALIGN: usize = 8;
 pub const CP_TRIAL_SIZE: usize = 1240;
 /// Alignment of a trial's storage (`cp_trial_align()` is at most this).
 pub const CP_TRIAL_ALIGN: usize = 8;
+/// Bytes of static storage that hold a loaded calibration on every supported target
+/// (`cp_calibration_size()` is at most this; equal on 64-bit targets).
+pub const CP_CALIBRATION_SIZE: usize = 9808;
+/// Alignment of a loaded calibration's storage (`cp_calibration_align()` is at most this).
+pub const CP_CALIBRATION_ALIGN: usize = 8;
+/// Bytes of a stored calibration, the same on every target (what `cp_calibration_load` reads).
+pub const CP_CALIBRATION_STORED_SIZE: usize = 9816;
 /// Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
 pub const CP_CHECKPOINT_SIZE: usize = 22325;
 
@@ -87,11 +94,14 @@ pub enum CpStatus {
     CpBufferTooSmall = 16,
     /// The checkpoint was made with other options than the ones expected; nothing was changed.
     CpOptionsMismatch = 17,
+    /// A stored calibration is corrupted, truncated, of another version or capacity, or its
+    /// knots do not hold; nothing was loaded.
+    CpBadCalibration = 18,
 }
 
 impl CpStatus {
     /// Every status, in code order.
-    pub(crate) const ALL: [Self; 18] = [
+    pub(crate) const ALL: [Self; 19] = [
         Self::CpOk,
         Self::CpSensorLost,
         Self::CpActuatorFault,
@@ -110,6 +120,7 @@ impl CpStatus {
         Self::CpInvalidArgument,
         Self::CpBufferTooSmall,
         Self::CpOptionsMismatch,
+        Self::CpBadCalibration,
     ];
 
     /// The status of a fault kind: codes 1-7 are `ErrorKind::ALL` in its order.
@@ -163,6 +174,7 @@ impl CpStatus {
             Self::CpInvalidArgument => c"CP_INVALID_ARGUMENT: an argument is outside its documented values",
             Self::CpBufferTooSmall => c"CP_BUFFER_TOO_SMALL: an output buffer is too small; nothing was written",
             Self::CpOptionsMismatch => c"CP_OPTIONS_MISMATCH: the checkpoint was made with other options",
+            Self::CpBadCalibration => c"CP_BAD_CALIBRATION: corrupted, truncated, or of another version or capacity",
         }
     }
 }

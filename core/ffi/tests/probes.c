@@ -321,8 +321,8 @@ static void regression_series_mid_trial_or_into_a_short_buffer(void) {
 }
 
 static void status_strings_name_every_code(void) {
-  for (uint32_t c = 0; c <= CP_OPTIONS_MISMATCH; c++) CHECK(strncmp(cp_status_str(c), "CP_", 3) == 0);
-  CHECK(strcmp(cp_status_str(CP_OPTIONS_MISMATCH + 1), "unknown status code") == 0);
+  for (uint32_t c = 0; c <= CP_BAD_CALIBRATION; c++) CHECK(strncmp(cp_status_str(c), "CP_", 3) == 0);
+  CHECK(strcmp(cp_status_str(CP_BAD_CALIBRATION + 1), "unknown status code") == 0);
   CHECK(strcmp(cp_status_str(0xFFFFFFFFu), "unknown status code") == 0);
   CHECK(cp_version() == CP_VERSION);
 }

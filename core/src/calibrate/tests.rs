@@ -83,6 +83,13 @@ fn bad_input_to_a_fit_is_an_error_naming_what_is_wrong() {
     assert_eq!(order.map(|q| q[0]), [0.0, 1.0, 2.0, 3.0]);
 }
 
+/// `buf` with its CRC recomputed (to reach the checks behind it).
+fn resealed<const N: usize>(mut buf: [u8; N]) -> [u8; N] {
+    let crc = crate::wire::CRC.checksum(&buf[..N - 4]);
+    buf[N - 4..].copy_from_slice(&crc.to_le_bytes());
+    buf
+}
+
 #[test]
 fn a_stored_curve_loads_back_the_same_and_bad_bytes_are_refused() {
     let (mut ss, mut vs) = ([Series::<10>::new(); 12], [0.0f32; 12]);
@@ -91,28 +98,52 @@ fn a_stored_curve_loads_back_the_same_and_bad_bytes_are_refused() {
         ss[i] = bent(vs[i]);
     }
     let c = ResponseCurve::fit(&ss, &vs).unwrap();
-    let mut buf = [0u8; ResponseCurve::<10>::STORED_SIZE];
-    assert_eq!(c.store(&mut buf), Ok(ResponseCurve::<10>::STORED_SIZE));
+    const SIZE: usize = ResponseCurve::<10>::STORED_SIZE;
+    let mut buf = [0u8; SIZE];
+    assert_eq!(c.store(&mut buf), Ok(SIZE));
     assert_eq!(ResponseCurve::<10>::load(&buf), Ok(c));
-    let needed = ResponseCurve::<10>::STORED_SIZE;
-    assert_eq!(c.store(&mut buf[..100]), Err(CalibrationError::Buffer { needed, given: 100 }));
-    assert!(matches!(
-        ResponseCurve::<10>::load(&buf[..100]),
-        Err(CalibrationError::Stored {
-            what: "the bytes end early"
-        })
-    ));
-    // The knot count is the last word: 17 knots, or none, are refused.
-    let at = needed - core::mem::size_of::<u64>();
+    assert_eq!(c.store(&mut buf[..100]), Err(CalibrationError::Buffer { needed: SIZE, given: 100 }));
+    let stored = |what| Err(CalibrationError::Stored { what });
+    assert_eq!(ResponseCurve::<10>::load(&buf[..100]), stored("the bytes end early"));
+    // One flipped bit anywhere is a CRC mismatch.
+    for at in [0, 12, SIZE / 2, SIZE - 13, SIZE - 1] {
+        let mut bad = buf;
+        bad[at] ^= 0x10;
+        assert!(ResponseCurve::<10>::load(&bad).is_err(), "bit flipped at {at}");
+    }
+    let mut bad = buf;
+    bad[SIZE / 2] ^= 1;
+    assert_eq!(ResponseCurve::<10>::load(&bad), stored("CRC mismatch (corrupted)"));
+    // Behind a right CRC: another magic, version, capacity, knot count.
+    let mut bad = buf;
+    bad[0] = b'X';
+    assert_eq!(
+        ResponseCurve::<10>::load(&resealed(bad)),
+        stored("not a stored calibration (magic)")
+    );
+    let mut bad = buf;
+    bad[4] = 2;
+    assert_eq!(ResponseCurve::<10>::load(&resealed(bad)), stored("layout version"));
+    let mut bad = buf;
+    bad[8] = 11;
+    assert_eq!(ResponseCurve::<10>::load(&resealed(bad)), stored("samples capacity"));
+    // The knot count is the last word before the CRC: 17 knots, or none, are refused.
+    let at = SIZE - 4 - core::mem::size_of::<u64>();
     let mut bad = buf;
     bad[at] = 17;
-    assert!(matches!(
-        ResponseCurve::<10>::load(&bad),
-        Err(CalibrationError::Stored { what: "knot count" })
-    ));
+    assert_eq!(ResponseCurve::<10>::load(&resealed(bad)), stored("knot count"));
     bad[at] = 0;
     assert_eq!(
-        ResponseCurve::<10>::load(&bad),
+        ResponseCurve::<10>::load(&resealed(bad)),
         Err(CalibrationError::Count { series: 0, values: 0 })
     );
+    // A non-finite knot value behind a right CRC; the curve it was loaded into reads nothing.
+    let mut bad = buf;
+    let value_at = 12 + <[Series<10>; KNOTS]>::SIZE;
+    bad[value_at..value_at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let mut into = c;
+    assert_eq!(into.load_into(&resealed(bad)), Err(CalibrationError::NonFinite { index: 0 }));
+    assert_eq!(into.value(&ss[0]), Err(CalibrationError::Empty));
+    assert_eq!(into.load_into(&buf), Ok(()));
+    assert_eq!(into.value(&ss[3]), c.value(&ss[3]));
 }

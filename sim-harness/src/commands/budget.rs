@@ -19,7 +19,9 @@ pub struct WorkloadArgs {
     /// `score` (one scored action), `trial` (one 600-tick trial on the kinematic rig),
     /// `kmeans-cap` (one k-means fit at its work cap), `slice-check`, `slice-seed`,
     /// `slice-lloyd`, `slice-score` (one slice of an action's scoring of each kind),
-    /// `checkpoint` (one learner checkpoint) or `draw` (a draw's result: the CEM sampling).
+    /// `checkpoint` (one learner checkpoint), `draw` (a draw's result: the CEM sampling),
+    /// `value` (one value read off a calibration) or `calibration-load` (one stored calibration
+    /// loaded).
     pub what: String,
     /// Repetitions.
     #[arg(long, default_value_t = 100)]
@@ -38,9 +40,11 @@ pub fn workload(args: &WorkloadArgs) -> Result<(), Failure> {
         "kmeans-cap" => budget::workload::kmeans_cap(reps),
         "slice-check" | "slice-seed" | "slice-lloyd" | "slice-score" => budget::workload::slices(&args.what[6..], reps),
         "checkpoint" | "draw" => budget::workload::learner_calls(&args.what, reps),
+        "value" => budget::workload::calibration("value", reps),
+        "calibration-load" => budget::workload::calibration("load", reps),
         other => {
             return Err(format!(
-                "workload `{other}`: expected `score`, `trial`, `kmeans-cap`, `slice-check`, `slice-seed`, `slice-lloyd`, `slice-score`, `checkpoint` or `draw`"
+                "workload `{other}`: expected `score`, `trial`, `kmeans-cap`, `slice-check`, `slice-seed`, `slice-lloyd`, `slice-score`, `checkpoint`, `draw`, `value` or `calibration-load`"
             )
             .into());
         }

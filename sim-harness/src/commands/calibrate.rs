@@ -76,7 +76,10 @@ pub fn execute(args: &CalibrateArgs) -> Result<(), Failure> {
         println!("{name}: Spearman {}, MAE {} {unit}", cell(&m.spearman), cell(&m.mae));
     }
     let out = args.out.clone().unwrap_or_else(|| path.with_file_name("calibration.json"));
-    file.write(&out)?;
+    let stored = file.write(&out)?;
     println!("wrote {}", out.display());
+    for p in stored {
+        println!("wrote {} (the core's stored form: cp_calibration_load)", p.display());
+    }
     Ok(())
 }

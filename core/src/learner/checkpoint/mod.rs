@@ -9,8 +9,7 @@ use super::requests::{Pass, Stage};
 use super::{IterationRecord, Learned, Learner, LearnerOptions, StopReason};
 use crate::learner::evaluator::Evaluator;
 use crate::score::Score;
-use crate::wire::{Reader, Wire, WireError, Writer};
-use crc::{CRC_32_ISO_HDLC, Crc};
+use crate::wire::{CRC, Reader, Wire, WireError, Writer};
 use wire_impls::{put_history, take_history_into};
 
 mod wire_impls;
@@ -21,9 +20,6 @@ pub const CHECKPOINT_MAGIC: [u8; 4] = *b"CPLN";
 pub const CHECKPOINT_VERSION: u32 = 3;
 /// Magic, version, capacities W, T, N, M, I, payload length.
 const HEADER: usize = 4 + 4 + 5 * 4 + 4;
-/// The bytewise table (1 KiB): the crate's faster slice-by-16 table leaves a panic path in the
-/// linked code (the link proof refuses it).
-const CRC: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 
 /// Why a checkpoint could not be written or restored.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
