@@ -4,7 +4,8 @@
 # the same core, ROUNDS times; ratios within a round (the machine is shared and noisy).
 #   causal-probe: `bench --rollouts 64`, with `--physics accurate` (rapier's 4 solver iterations) and `--physics fast` (the default) (random actions, about 25% touch the cube) and the
 #   same bench's `--learned` figure: full rollouts of learned actions (they touch the cube), in
-#   16 environments each, one thread.
+#   16 environments each, one thread. Give MuJoCo's version beside every ratio (4.1 runs this
+#   scene x1.22 faster than 4.0, 4.2 x1.35-1.42: docs/performance.md).
 #   MuJoCo: the yardstick's `bench.py bench --xml scene_pairs.xml` (Newton, elliptic cones,
 #   1/240 s, closed-form IK, controls precomputed, `mujoco.rollout`, one thread).
 # Usage: MUJOCO_ANCHOR=DIR scripts/speed_side_by_side.sh [ROUNDS] [path/to/causal-probe]
@@ -23,15 +24,19 @@ if [ -n "${MUJOCO_ANCHOR:-}" ] && [ -x "$MUJOCO_ANCHOR/.venv/bin/python" ]; then
 else
   echo "MuJoCo half skipped (set MUJOCO_ANCHOR to the yardstick's folder, with its .venv)"
 fi
-# Learned actions to time: one short learning run (mass, 10 actions x 4 iterations, 2 seeds).
-"$bin" run --case mass --actions 10 --iterations 4 --seeds 2 --out "$tmp/learned" > /dev/null
+# Learned actions to time: two short learning runs (mass and friction, 10 actions x 4
+# iterations, 16 seeds each: 32 actions, 512 rollouts; 2 seeds, 32 rollouts, moved the rate by
+# 30% from one learning run to the next).
+for c in mass friction; do
+  "$bin" run --case "$c" --actions 10 --iterations 4 --seeds 16 --out "$tmp/learned/$c" > /dev/null 2>&1
+done
 rate() { sed -E 's/.*, ([0-9.]+) rollouts\/s.*/\1/'; }
 ratio() { python3 -c "print(f'x{$1 / $2:.2f}')"; }
 declare -A random_rate learned_rate
 for r in $(seq "$rounds"); do
   line="round $r:"
   for physics in accurate fast; do
-    ours=$(taskset -c "$cpu" "$bin" bench --physics "$physics" --rollouts 64 --learned "$tmp/learned/results.json")
+    ours=$(taskset -c "$cpu" "$bin" bench --physics "$physics" --rollouts 64 --learned "$tmp/learned/mass/results.json" "$tmp/learned/friction/results.json")
     random=$(grep 'single thread' <<<"$ours" | awk '{print $3}')
     learned=$(grep 'learned actions' <<<"$ours" | rate)
     random_rate[$physics]=$random; learned_rate[$physics]=$learned
