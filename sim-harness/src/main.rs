@@ -74,6 +74,10 @@ fn exit_cleanly_on_signals(resumable: bool) {
 }
 
 fn main() -> ExitCode {
+    // A closed stdout (`causal-probe ... | head`) ends the program as it ends any Unix tool,
+    // instead of a panic at the next print; every output file is written atomically, so what
+    // was written is whole (and `--resume` goes on with a run).
+    sigpipe::reset();
     // Exit codes: 0 done, 1 any error (bad flag, bad scenario, failed run), 3 outputs written
     // but some seed is not a result (stopped on faults, or no held-out score), 130 interrupted.
     let cli = match Cli::try_parse() {

@@ -189,3 +189,23 @@ fn killed_reproductions_resume_to_the_results_of_an_uninterrupted_one() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A closed stdout (`causal-probe ... | head`) ends the program as SIGPIPE ends any Unix tool
+/// (files already written are complete: every output is written atomically), never in a panic.
+#[cfg(unix)]
+#[test]
+fn regression_output_into_a_closed_pipe_ends_quietly_not_in_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_causal-probe"))
+        .args(["workload", "score", "--reps", "2000"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.signal(), Some(13), "ended by SIGPIPE: {:?}", out.status);
+}
