@@ -74,10 +74,6 @@ fn exit_cleanly_on_signals(resumable: bool) {
 }
 
 fn main() -> ExitCode {
-    // A closed stdout (`causal-probe ... | head`) ends the program as it ends any Unix tool,
-    // instead of a panic at the next print; every output file is written atomically, so what
-    // was written is whole (and `--resume` goes on with a run).
-    sigpipe::reset();
     // Exit codes: 0 done, 1 any error (bad flag, bad scenario, failed run), 3 outputs written
     // but some seed is not a result (stopped on faults, or no held-out score), 130 interrupted.
     let cli = match Cli::try_parse() {
@@ -87,6 +83,14 @@ fn main() -> ExitCode {
             return if e.use_stderr() { ExitCode::FAILURE } else { ExitCode::SUCCESS };
         }
     };
+    // A closed stdout (`causal-probe ... | head`) ends the program as it ends any Unix tool,
+    // instead of a panic at the next print; every output file is written atomically, so what
+    // was written is whole (and `--resume` goes on with a run). Not for the HIL commands: a
+    // write to a Unix socket whose peer is gone would then kill them too, where it is a link
+    // error with a bounded response (docs/hil.md).
+    if !matches!(cli.command, Command::Plant(_) | Command::Flight(_) | Command::Target(_)) {
+        sigpipe::reset();
+    }
     exit_cleanly_on_signals(matches!(cli.command, Command::Run(_) | Command::Reproduce(_) | Command::Flight(_)));
     let result = match cli.command {
         Command::Run(a) => run::execute(&a),
