@@ -5,7 +5,7 @@
 
 use crate::num::count_f32;
 use crate::series::Series;
-use crate::wire::{CRC, Reader, Wire, WireError, Writer};
+use crate::wire::{self, Reader, Wire, WireError, Writer};
 
 /// Knots of a response curve.
 pub const KNOTS: usize = 16;
@@ -317,12 +317,7 @@ impl<const T: usize> ResponseCurve<T> {
         self.values.put(&mut w);
         self.len.put(&mut w);
         let written = w.finish().ok_or(too_small)?;
-        let crc = CRC.checksum(buf.get(..written).ok_or(too_small)?);
-        let tail = buf.get_mut(written..Self::STORED_SIZE).ok_or(too_small)?;
-        for (d, s) in tail.iter_mut().zip(crc.to_le_bytes()) {
-            *d = s;
-        }
-        Ok(Self::STORED_SIZE)
+        wire::seal(buf, written).ok_or(too_small)
     }
 
     /// Reads a stored curve, checking it as [`ResponseCurve::from_knots`] does.
@@ -379,14 +374,8 @@ impl<const T: usize> ResponseCurve<T> {
         if usize::try_from(u32::take(&mut r)?).ok() != Some(T) {
             return Err(CalibrationError::Stored { what: "samples capacity" });
         }
-        let (body, tail) = bytes
-            .split_at_checked(Self::STORED_SIZE.saturating_sub(4))
-            .ok_or(CalibrationError::Stored { what: "CRC" })?;
-        let stored = tail
-            .try_into()
-            .map(u32::from_le_bytes)
-            .map_err(|_| CalibrationError::Stored { what: "CRC" })?;
-        if stored != CRC.checksum(body) {
+        let (stored, computed) = wire::crcs(bytes).ok_or(CalibrationError::Stored { what: "CRC" })?;
+        if stored != computed {
             return Err(CalibrationError::Stored {
                 what: "CRC mismatch (corrupted)",
             });

@@ -17,6 +17,24 @@ use crate::trajectory::Action;
 /// link proof refuses it).
 pub(crate) const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 
+/// Writes the CRC-32 of `buf[..written]` into the 4 bytes after it (little endian); the bytes
+/// then used, or `None` when `buf` is shorter.
+pub(crate) fn seal(buf: &mut [u8], written: usize) -> Option<usize> {
+    let crc = CRC.checksum(buf.get(..written)?);
+    let end = written.checked_add(4)?;
+    for (d, s) in buf.get_mut(written..end)?.iter_mut().zip(crc.to_le_bytes()) {
+        *d = s;
+    }
+    Some(end)
+}
+
+/// The CRC-32 stored in the last 4 bytes of a sealed record and the one computed over the bytes
+/// before them (`None` for fewer than 4 bytes).
+pub(crate) fn crcs(record: &[u8]) -> Option<(u32, u32)> {
+    let (body, tail) = record.split_at_checked(record.len().checked_sub(4)?)?;
+    Some((u32::from_le_bytes(tail.try_into().ok()?), CRC.checksum(body)))
+}
+
 /// Why bytes could not be decoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WireError {

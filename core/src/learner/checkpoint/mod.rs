@@ -9,7 +9,7 @@ use super::requests::{Pass, Stage};
 use super::{IterationRecord, Learned, Learner, LearnerOptions, StopReason};
 use crate::learner::evaluator::Evaluator;
 use crate::score::Score;
-use crate::wire::{CRC, Reader, Wire, WireError, Writer};
+use crate::wire::{self, Reader, Wire, WireError, Writer};
 use wire_impls::{put_history, take_history_into};
 
 mod wire_impls;
@@ -138,12 +138,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         self.stage.put(&mut w);
         self.pass.put(&mut w);
         let written = w.finish().ok_or(too_small)?;
-        let crc = CRC.checksum(buf.get(..written).ok_or(too_small)?);
-        let tail = buf.get_mut(written..written.saturating_add(4)).ok_or(too_small)?;
-        for (d, s) in tail.iter_mut().zip(crc.to_le_bytes()) {
-            *d = s;
-        }
-        Ok(written.saturating_add(4))
+        wire::seal(buf, written).ok_or(too_small)
     }
 
     /// A learner restored exactly from a checkpoint (continue with [`Learner::next_request`]
@@ -235,11 +230,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         if <[u32; 5]>::take(&mut r)? != Self::capacities() || usize::try_from(u32::take(&mut r)?).ok() != Some(Self::PAYLOAD) {
             return Err(CheckpointError::Capacities);
         }
-        let (body, tail) = bytes
-            .split_at_checked(needed.saturating_sub(4))
-            .ok_or(CheckpointError::Invalid { what: "CRC" })?;
-        let stored = u32::from_le_bytes(tail.try_into().map_err(|_| CheckpointError::Invalid { what: "CRC" })?);
-        let computed = CRC.checksum(body);
+        let (stored, computed) = wire::crcs(bytes).ok_or(CheckpointError::Invalid { what: "CRC" })?;
         if stored != computed {
             return Err(CheckpointError::Crc { stored, computed });
         }

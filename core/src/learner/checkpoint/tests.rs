@@ -7,6 +7,7 @@ use crate::hal::ErrorKind;
 use crate::learner::{LearnerError, Request};
 use crate::series::Series;
 use crate::synthetic::SyntheticBatch;
+use crate::wire::CRC;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
