@@ -1,12 +1,13 @@
 //! Requirement B-1 (docs/requirements.md): a two-factor case draws its four kinds of object
 //! stratified, reports no classes to the learner (its reward is then label-free), and the
 //! hierarchy (action A on every kind, action B on the objects A sorts into one cluster) is
-//! deterministic and scores both actions against both factors.
+//! deterministic and scores both actions against both factors; the labelled oracle (each action
+//! learned with one factor's labels) likewise.
 
 use causal_probe_core::batch::{Environments, TrialOutcome};
 use causal_probe_core::trajectory::Action;
 use causal_probe_sim::bench::SimBench;
-use causal_probe_sim::hierarchy::learn_two_factors;
+use causal_probe_sim::hierarchy::{Method, learn_labelled, learn_two_factors};
 use causal_probe_sim::runner::{RunError, load_asset};
 use causal_probe_sim::scenario::{Factor, Scenario};
 use causal_probe_sim::world::SimError;
@@ -33,6 +34,20 @@ fn draws_are_four_kinds_a_quarter_each_with_both_factors_set_and_no_classes_repo
     let (mut series, mut classes, mut outcomes) = ([SimSeries::new(); 16], [Some(9); 16], [TrialOutcome::default(); 16]);
     bench.run(&action, &mut series, &mut classes, &mut outcomes).unwrap();
     assert_eq!(classes, [None; 16], "a two-factor case is learned without labels");
+    // The labelled oracle's bench reports the chosen factor's classes, the draw unchanged.
+    for factor in 0..2 {
+        let mut labelled = SimBench::new(&config, 7).unwrap();
+        labelled.label_by(factor);
+        labelled.draw(16).unwrap();
+        assert_eq!(labelled.environments(), bench.environments());
+        labelled.run(&action, &mut series, &mut classes, &mut outcomes).unwrap();
+        let want: Vec<Option<u8>> = labelled
+            .environments()
+            .iter()
+            .map(|e| Some(if factor == 0 { e.class } else { e.second.unwrap().class }))
+            .collect();
+        assert_eq!(classes.to_vec(), want, "factor {factor}");
+    }
     // A one-factor case still reports its classes.
     let mut one = SimBench::new(&causal_probe_tests::config(&causal_probe_tests::scenario(Factor::Mass)), 7).unwrap();
     one.draw(16).unwrap();
@@ -63,6 +78,12 @@ fn the_hierarchy_is_deterministic_and_scores_both_actions_on_both_factors() {
         }
     }
     assert!(a.reading().is_some());
+    // The labelled oracle: deterministic too, A read as the first factor by construction.
+    let o = learn_labelled(&config, &asset, 3).unwrap();
+    assert_eq!(bits(&o), bits(&learn_labelled(&config, &asset, 3).unwrap()));
+    assert_eq!(o.method, Method::Labelled);
+    assert_eq!(o.cluster, None);
+    assert_eq!(o.reading().map(|r| r.first_factor), Some(0));
     // A one-factor case is refused by name.
     let one = causal_probe_tests::config(&causal_probe_tests::scenario(Factor::Mass));
     let e = learn_two_factors(&one, &asset, 3).unwrap_err();

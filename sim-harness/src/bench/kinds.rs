@@ -40,11 +40,27 @@ impl SimBench {
         }
     }
 
-    /// True in a two-factor case, which is learned without labels: the batch reports no
-    /// classes, so the reward is the core's label-free one (the silhouette weighted by the
-    /// clusters' balance).
-    pub(super) fn label_free(&self) -> bool {
+    /// True in a two-factor case (four kinds drawn, a quarter each).
+    pub(super) fn two_factors(&self) -> bool {
         self.spec.scenario.scenario().case.second.is_some()
+    }
+
+    /// Makes a two-factor case's batches report `factor`'s classes (0: `case.factor`, 1: the
+    /// second), so the learner's reward is the labelled one: the oracle a label-free learner is
+    /// measured against. Without it a two-factor batch reports no classes.
+    pub fn label_by(&mut self, factor: usize) {
+        self.labels = Some(factor.min(1));
+    }
+
+    /// The class a batch reports for `env`: its class in a one-factor case; in a two-factor
+    /// case none (the label-free reward: the silhouette weighted by the clusters' balance),
+    /// or the labelled factor's.
+    pub(super) fn reported_class(&self, env: &Environment) -> Option<u8> {
+        match (self.two_factors(), self.labels) {
+            (false, _) | (true, Some(0)) => Some(env.class),
+            (true, Some(_)) => env.second.map(|d| d.class),
+            (true, None) => None,
+        }
     }
 }
 

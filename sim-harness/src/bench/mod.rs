@@ -102,6 +102,9 @@ pub struct SimBench {
     last_failure: Option<BenchError>,
     /// Faults injected so far (the ground truth of injection; zero when it is off).
     injected: Arc<Mutex<Injected>>,
+    /// In a two-factor case, the factor whose classes batches report (the labelled oracle);
+    /// `None`: no classes, the label-free reward.
+    labels: Option<usize>,
 }
 
 impl SimBench {
@@ -139,6 +142,7 @@ impl SimBench {
             shared: Arc::new(AtomicU64::new(0)),
             last_failure: None,
             injected: Arc::new(Mutex::new(Injected::default())),
+            labels: None,
         })
     }
 
@@ -451,7 +455,7 @@ pub(crate) fn check_draw(count: usize) -> Result<(), BenchError> {
 impl Environments for SimBench {
     fn draw(&mut self, count: usize) -> Result<(), BenchError> {
         check_draw(count)?;
-        let envs = if self.label_free() {
+        let envs = if self.two_factors() {
             // Stratified over the four kinds: a quarter of the environments each.
             (0..count).map(|i| self.draw_kind(kinds::kind_of(i, count))).collect()
         } else {
@@ -472,9 +476,8 @@ impl Environments for SimBench {
         check_batch(self.envs.len(), series.len(), classes.len(), outcomes.len())?;
         self.runs += 1;
         let run = self.runs;
-        let label_free = self.label_free();
         for (c, env) in classes.iter_mut().zip(self.envs.iter()) {
-            *c = (!label_free).then_some(env.class);
+            *c = self.reported_class(env);
         }
         let results = self.run_all(action, series, run);
         for (i, ((r, _, faults), o)) in results.into_iter().zip(outcomes.iter_mut()).enumerate() {

@@ -4,7 +4,7 @@
 
 use super::Failure;
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
-use causal_probe_sim::hierarchy::{FactorsJson, MeanCi, learn_two_factors};
+use causal_probe_sim::hierarchy::{FactorsJson, MeanCi, Method, learn_labelled, learn_two_factors};
 use causal_probe_sim::output;
 use causal_probe_sim::runner::load_asset;
 use std::path::PathBuf;
@@ -22,6 +22,10 @@ pub struct FactorsArgs {
     /// Seeds 0..S.
     #[arg(long, default_value_t = 4)]
     pub seeds: u64,
+    /// The labelled oracle instead: A learned with the first factor's labels, B with the
+    /// second's, both on every kind (what the actions reach when labels are given).
+    #[arg(long)]
+    pub labelled: bool,
     /// Output folder (factors.json).
     #[arg(long, default_value = "out/factors")]
     pub out: PathBuf,
@@ -49,8 +53,13 @@ pub fn execute(args: &FactorsArgs) -> Result<(), Failure> {
     };
     output::prepare_dir(&args.out)?;
     let asset = load_asset(s.scenario()).map_err(|e| e.to_string())?;
+    let (method, how) = if args.labelled {
+        (Method::Labelled, "the labelled oracle")
+    } else {
+        (Method::Hierarchy, "no labels")
+    };
     println!(
-        "causal-probe factors: case {} ({} and {}, four kinds, no labels), {} actions x {} iterations x {} environments, {}",
+        "causal-probe factors: case {} ({} and {}, four kinds, {how}), {} actions x {} iterations x {} environments, {}",
         s.scenario().case.name,
         s.scenario().case.factor.name(),
         second.factor.name(),
@@ -62,7 +71,8 @@ pub fn execute(args: &FactorsArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let mut seeds = Vec::new();
     for seed in 0..args.seeds {
-        let r = learn_two_factors(&s, &asset, seed).map_err(|e| format!("seed {seed}: {e}"))?;
+        let learn = if args.labelled { learn_labelled } else { learn_two_factors };
+        let r = learn(&s, &asset, seed).map_err(|e| format!("seed {seed}: {e}"))?;
         match r.reading() {
             Some(x) => println!(
                 "seed {seed}: A recovers {} (F1 {:.3}, MI {:.3} bits; on the other {:.3} bits), B F1 {:.3} (MI {:.3}; on the other {:.3}), {:.0} s",
@@ -83,7 +93,7 @@ pub fn execute(args: &FactorsArgs) -> Result<(), Failure> {
         }
         seeds.push(r);
     }
-    let json = FactorsJson::new(&s, &seeds);
+    let json = FactorsJson::new(&s, method, &seeds);
     println!("| factor | first action in | held-out F1 | accuracy (Bayes) | MI (bits) | other action's F1 | other action's MI |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     for (f, c) in json.summary.iter().zip(&json.ceilings) {

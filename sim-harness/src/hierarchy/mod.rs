@@ -9,6 +9,7 @@
 pub mod metrics;
 pub mod sorted;
 
+use crate::SimLearned;
 use crate::bench::SimBench;
 use crate::report::{CeilingJson, Provenance};
 use crate::runner::{Bench, RunError, SeedResult, heldout_batches, learn_seed, run_seed};
@@ -29,17 +30,31 @@ const SECOND_SALT: u64 = 0x5EC0_4D00_0000_0000;
 /// Salt of the held-out evaluation's seed.
 const HELDOUT_SALT: u64 = 0x4E1D_0007_0000_0000;
 
-/// One seed of the two-factor hierarchy.
+/// How a two-factor seed's two actions are learned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Without labels, hierarchically: A on every kind, B on the objects A sorts into one
+    /// cluster; A's factor is the one its clusters carry more information about.
+    Hierarchy,
+    /// The labelled oracle: A learned with the first factor's classes as its reward's labels,
+    /// B with the second's, both on objects of every kind (the other factor varying as a
+    /// nuisance). What the actions can reach when labels are given; not label-free.
+    Labelled,
+}
+
+/// One seed of a two-factor case.
 #[derive(Clone, Debug)]
 pub struct TwoFactorSeed {
     /// The seed.
     pub seed: u64,
+    /// How the actions were learned.
+    pub method: Method,
     /// Action A's learning run (objects of all kinds).
     pub first: SeedResult,
-    /// Action B's learning run (objects A sorts into its kept cluster); `None` when A was not
-    /// learned.
+    /// Action B's learning run; `None` when the hierarchy's A was not learned.
     pub second: Option<SeedResult>,
-    /// The cluster of A whose objects B learned on.
+    /// The cluster of A whose objects B learned on (the hierarchy only).
     pub cluster: Option<usize>,
     /// A's and B's held-out clusters against both factors.
     pub on_factors: [Option<OnFactors>; 2],
@@ -49,22 +64,34 @@ pub struct TwoFactorSeed {
     pub seconds: f64,
 }
 
-/// Learns and scores one seed of a two-factor case.
-///
-/// # Errors
-/// [`RunError`] for a case without a second factor, or when a learner cannot run or a bench
-/// fails fatally.
-pub fn learn_two_factors(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64) -> Result<TwoFactorSeed, RunError> {
+/// A two-factor case, or a [`RunError`] naming the case.
+fn check_two_factors(scenario: &RunConfig) -> Result<(), RunError> {
     if scenario.scenario().case.second.is_none() {
         return Err(RunError::Sim(SimError::Request(format!(
             "case {} has one factor: a two-factor case needs [case.second]",
             scenario.scenario().case.name
         ))));
     }
+    Ok(())
+}
+
+/// The learned action of a run that finished.
+fn finished(run: &SeedResult) -> Option<SimLearned> {
+    run.final_best.filter(|_| run.stop.finished())
+}
+
+/// Learns and scores one seed of a two-factor case without labels, hierarchically.
+///
+/// # Errors
+/// [`RunError`] for a case without a second factor, or when a learner cannot run or a bench
+/// fails fatally.
+pub fn learn_two_factors(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64) -> Result<TwoFactorSeed, RunError> {
+    check_two_factors(scenario)?;
     let started = Instant::now();
     let first = run_seed(scenario, asset, seed, |_| {})?;
     let mut out = TwoFactorSeed {
         seed,
+        method: Method::Hierarchy,
         rollouts: first.rollouts,
         first,
         second: None,
@@ -72,26 +99,65 @@ pub fn learn_two_factors(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64)
         on_factors: [None, None],
         seconds: 0.0,
     };
-    if let Some(a) = out.first.final_best.filter(|_| out.first.stop.finished()) {
+    if let Some(a) = finished(&out.first) {
         let inner = SimBench::with_asset(scenario, Arc::clone(asset), seed ^ SECOND_SALT).map_err(RunError::Sim)?;
         let mut sorted = Sorted::new(inner, a);
         let second = learn_seed(&mut sorted, scenario, seed ^ SECOND_SALT, |_| {}, Instant::now())?;
         out.cluster = sorted.cluster();
         out.rollouts += second.rollouts;
-        let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed ^ HELDOUT_SALT).map_err(RunError::Sim)?;
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ HELDOUT_SALT);
-        let mut faults = FaultCounts::ZERO;
-        let finished = second.final_best.filter(|_| second.stop.finished());
-        for (slot, learned) in out.on_factors.iter_mut().zip([Some(a), finished]) {
-            if let Some(l) = learned {
-                *slot = on_factors(&heldout_batches(&mut bench, &l, scenario, &mut rng, &mut faults)?);
-            }
-        }
-        out.rollouts += Bench::rollouts(&bench);
         out.second = Some(second);
+        score(&mut out, scenario, asset)?;
     }
     out.seconds = started.elapsed().as_secs_f64();
     Ok(out)
+}
+
+/// Learns and scores one seed of a two-factor case with labels: the oracle of [`Method::Labelled`].
+/// A's run draws its objects as the hierarchy's A does (the same seed), B's as its B.
+///
+/// # Errors
+/// As [`learn_two_factors`].
+pub fn learn_labelled(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64) -> Result<TwoFactorSeed, RunError> {
+    check_two_factors(scenario)?;
+    let started = Instant::now();
+    let mut runs = Vec::with_capacity(2);
+    for (factor, salt) in [(0, 0), (1, SECOND_SALT)] {
+        let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed ^ salt).map_err(RunError::Sim)?;
+        bench.label_by(factor);
+        runs.push(learn_seed(&mut bench, scenario, seed ^ salt, |_| {}, Instant::now())?);
+    }
+    let second = runs.pop();
+    let first = runs.pop().ok_or_else(|| RunError::Sim(SimError::Request("no first run".into())))?;
+    let mut out = TwoFactorSeed {
+        seed,
+        method: Method::Labelled,
+        rollouts: first.rollouts + second.as_ref().map_or(0, |r| r.rollouts),
+        first,
+        second,
+        cluster: None,
+        on_factors: [None, None],
+        seconds: 0.0,
+    };
+    score(&mut out, scenario, asset)?;
+    out.seconds = started.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// Scores a seed's learned actions on the same fresh held-out objects of all four kinds
+/// against both factors' classes.
+fn score(out: &mut TwoFactorSeed, scenario: &RunConfig, asset: &Arc<ArmAsset>) -> Result<(), RunError> {
+    let seed = out.seed;
+    let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed ^ HELDOUT_SALT).map_err(RunError::Sim)?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ HELDOUT_SALT);
+    let mut faults = FaultCounts::ZERO;
+    let learned = [finished(&out.first), out.second.as_ref().and_then(finished)];
+    for (slot, l) in out.on_factors.iter_mut().zip(learned) {
+        if let Some(l) = l {
+            *slot = on_factors(&heldout_batches(&mut bench, &l, scenario, &mut rng, &mut faults)?);
+        }
+    }
+    out.rollouts += Bench::rollouts(&bench);
+    Ok(())
 }
 
 /// One seed read as factors: A's factor is the one its clusters carry more information about,
@@ -116,7 +182,10 @@ impl TwoFactorSeed {
     /// The seed's reading, when both actions were learned and scored.
     pub fn reading(&self) -> Option<Reading> {
         let [Some(a), Some(b)] = self.on_factors else { return None };
-        let fa = usize::from(a.mutual_information[1] > a.mutual_information[0]);
+        let fa = match self.method {
+            Method::Labelled => 0,
+            Method::Hierarchy => usize::from(a.mutual_information[1] > a.mutual_information[0]),
+        };
         let by = |f: usize| if f == fa { (a, b) } else { (b, a) };
         let pick = |get: &dyn Fn(&OnFactors, usize) -> f64, own: bool| {
             [0, 1].map(|f| {
@@ -201,6 +270,8 @@ pub struct FactorsJson {
     pub provenance: Provenance,
     /// The case's name.
     pub case: String,
+    /// How the actions were learned: `hierarchy` (without labels) or `labelled` (the oracle).
+    pub method: Method,
     /// Per factor: the Bayes accuracy and F1 ceiling on a held-out batch.
     pub ceilings: Vec<CeilingJson>,
     /// Per factor, over the seeds with a reading.
@@ -210,8 +281,8 @@ pub struct FactorsJson {
 }
 
 impl FactorsJson {
-    /// The file's content for `seeds` of `scenario`.
-    pub fn new(scenario: &RunConfig, seeds: &[TwoFactorSeed]) -> Self {
+    /// The file's content for `seeds` of `scenario`, learned by `method`.
+    pub fn new(scenario: &RunConfig, method: Method, seeds: &[TwoFactorSeed]) -> Self {
         let s = scenario.scenario();
         let cases: Vec<_> = std::iter::once(s.case.clone()).chain(s.case.second_case()).collect();
         let names = [s.case.factor.name(), s.case.second.as_ref().map_or("-", |f| f.factor.name())];
@@ -220,6 +291,7 @@ impl FactorsJson {
             version: env!("CARGO_PKG_VERSION").into(),
             provenance: Provenance::now(),
             case: s.case.name.clone(),
+            method,
             ceilings: cases
                 .iter()
                 .map(|c| crate::ceiling::heldout_ceiling(c, batch, s.learning.alpha).into())
