@@ -8,8 +8,9 @@ With --except-faults the fault counters are left out too (results.json's `faults
 history.csv's fault columns): for a run with faults injected against one without. With
 --except-failure-text a stopped seed's `last` (the latest failed trial's reason, in the
 harness's words) is left out: the firmware reports a failure's kind, not that text. With
---except-kinds each seed's `heldout_kinds` is left out: the harness counts the kinds of its
-held-out series, the firmware's report carries labels only (`target` writes none).
+--except-kinds each seed's `heldout_kinds` and `heldout_gap_kinds` are left out: the harness
+counts the kinds of its held-out series, the firmware's report carries labels only (`target`
+writes none).
 
     python3 scripts/same_results.py [--except-faults] [--except-failure-text] [--except-kinds] OUT_A OUT_B
 """
@@ -75,6 +76,7 @@ def main():
         for run in doc.get("runs", []):
             if except_kinds:
                 run.pop("heldout_kinds", None)
+                run.pop("heldout_gap_kinds", None)
             for stop in run["stop"].values() if except_text and isinstance(run.get("stop"), dict) else []:
                 stop.pop("last", None)
         return strip(doc, ignored)

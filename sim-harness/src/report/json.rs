@@ -144,6 +144,7 @@ pub fn results_json(scenario: &Scenario, results: &[SeedResult]) -> ResultsJson 
             heldout_scored: Some(r.heldout.scored),
             heldout_accuracy: r.heldout.accuracy,
             heldout_kinds: r.heldout.kinds.clone(),
+            heldout_gap_kinds: r.heldout.gap_kinds.clone(),
             stop: (&r.stop).into(),
             rollouts: r.rollouts,
             seconds: r.seconds,

@@ -332,6 +332,10 @@ pub struct SeedJson {
     /// of the highest silhouette), one per scored batch (absent in files written before it).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub heldout_kinds: Vec<usize>,
+    /// The same by the gap statistic (k of 2 to 4), one per scored batch (absent in files
+    /// written before it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub heldout_gap_kinds: Vec<usize>,
     /// Why learning stopped.
     pub stop: StopJson,
     /// Rollouts.
@@ -391,6 +395,7 @@ pub fn seed_from_json(j: &SeedJson) -> Result<SeedResult, SeedJsonError> {
             count: j.heldout_environments,
             accuracy: j.heldout_accuracy,
             kinds: j.heldout_kinds.clone(),
+            gap_kinds: j.heldout_gap_kinds.clone(),
             ..HeldOut::none()
         },
         rollouts: j.rollouts,

@@ -37,6 +37,9 @@ pub struct HeldOut {
     /// The number of kinds each scored batch's series show without labels: the k of 2 to
     /// [`CLUSTERS`] whose clustering has the highest silhouette ([`kinds::choose`]).
     pub kinds: Vec<usize>,
+    /// The same batches' number of kinds by the gap statistic (k of 2 to [`CLUSTERS`],
+    /// [`super::gap`]).
+    pub gap_kinds: Vec<usize>,
 }
 
 /// The fraction of `environments` whose label (cluster), read as a class under `score`'s
@@ -87,6 +90,7 @@ impl HeldOut {
             all.environments.extend_from_slice(&b.environments);
             all.series.extend_from_slice(&b.series);
             all.kinds.extend_from_slice(&b.kinds);
+            all.gap_kinds.extend_from_slice(&b.gap_kinds);
         }
         Self {
             score,
@@ -108,6 +112,7 @@ impl HeldOut {
             count: 0,
             accuracy: None,
             kinds: Vec::new(),
+            gap_kinds: Vec::new(),
         }
     }
 }
@@ -189,14 +194,19 @@ fn heldout_batch<B: Bench>(
         }
     }
     let series = &eval.series[..h.trials];
-    let kinds = match score {
-        // On a copy of the stream: the choice moves no other draw.
+    let (kinds, gap_kinds) = match score {
+        // On copies of the stream: the choices move no other draw.
         Some(_) => {
             let mut scratch: Box<Clustering<HELDOUT_BATCH, CLUSTERS, SAMPLES>> = Box::default();
-            let choice = kinds::choose(series, &scenario.learner().kmeans, CLUSTERS, &mut rng.clone(), &mut scratch);
-            vec![choice.map_err(LearnerError::KMeans)?.clusters]
+            let options = &scenario.learner().kmeans;
+            let choice = kinds::choose(series, options, CLUSTERS, &mut rng.clone(), &mut scratch);
+            let gap = super::gap::choose_gap(series, options, CLUSTERS, &mut rng.clone(), &mut scratch);
+            (
+                vec![choice.map_err(LearnerError::KMeans)?.clusters],
+                vec![gap.map_err(LearnerError::KMeans)?.clusters],
+            )
         }
-        None => Vec::new(),
+        None => (Vec::new(), Vec::new()),
     };
     Ok(HeldOut {
         score,
@@ -207,6 +217,7 @@ fn heldout_batch<B: Bench>(
         labels,
         count: n,
         kinds,
+        gap_kinds,
     })
 }
 
@@ -248,6 +259,7 @@ mod tests {
             count: classes.len(),
             environments,
             kinds: vec![2],
+            gap_kinds: vec![2],
         }
     }
 

@@ -1,6 +1,7 @@
 //! Runs of the learner on the simulated bench: one run = one seed = the whole CEM loop, then
 //! the final best action scored on fresh held-out environments it never saw.
 
+pub mod gap;
 mod heldout;
 mod stop;
 
