@@ -53,10 +53,10 @@ pub fn execute(args: &FactorsArgs) -> Result<(), Failure> {
     };
     output::prepare_dir(&args.out)?;
     let asset = load_asset(s.scenario()).map_err(|e| e.to_string())?;
-    let (method, how) = if args.labelled {
-        (Method::Labelled, "the labelled oracle")
+    let (method, how, learn): (_, _, fn(_, _, _) -> _) = if args.labelled {
+        (Method::Labelled, "the labelled oracle", learn_labelled)
     } else {
-        (Method::Hierarchy, "no labels")
+        (Method::Hierarchy, "no labels", learn_two_factors)
     };
     println!(
         "causal-probe factors: case {} ({} and {}, four kinds, {how}), {} actions x {} iterations x {} environments, {}",
@@ -71,7 +71,6 @@ pub fn execute(args: &FactorsArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let mut seeds = Vec::new();
     for seed in 0..args.seeds {
-        let learn = if args.labelled { learn_labelled } else { learn_two_factors };
         let r = learn(&s, &asset, seed).map_err(|e| format!("seed {seed}: {e}"))?;
         match r.reading() {
             Some(x) => println!(

@@ -120,20 +120,19 @@ pub fn learn_two_factors(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64)
 pub fn learn_labelled(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64) -> Result<TwoFactorSeed, RunError> {
     check_two_factors(scenario)?;
     let started = Instant::now();
-    let mut runs = Vec::with_capacity(2);
-    for (factor, salt) in [(0, 0), (1, SECOND_SALT)] {
+    let learn = |factor: usize, salt: u64| {
         let mut bench = SimBench::with_asset(scenario, Arc::clone(asset), seed ^ salt).map_err(RunError::Sim)?;
         bench.label_by(factor);
-        runs.push(learn_seed(&mut bench, scenario, seed ^ salt, |_| {}, Instant::now())?);
-    }
-    let second = runs.pop();
-    let first = runs.pop().ok_or_else(|| RunError::Sim(SimError::Request("no first run".into())))?;
+        learn_seed(&mut bench, scenario, seed ^ salt, |_| {}, Instant::now())
+    };
+    let first = learn(0, 0)?;
+    let second = learn(1, SECOND_SALT)?;
     let mut out = TwoFactorSeed {
         seed,
         method: Method::Labelled,
-        rollouts: first.rollouts + second.as_ref().map_or(0, |r| r.rollouts),
+        rollouts: first.rollouts + second.rollouts,
         first,
-        second,
+        second: Some(second),
         cluster: None,
         on_factors: [None, None],
         seconds: 0.0,

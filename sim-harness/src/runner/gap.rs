@@ -5,8 +5,9 @@
 //! one direction, where a box in the raw coordinates would favour ever more clusters). The
 //! chosen k is the smallest of 2..=most with Gap(k) >= Gap(k + 1) - s(k + 1), as the silhouette
 //! chooses among 2..=most (from k = 1, the rule takes three evenly spaced kinds along one
-//! direction for one: their spread along it exceeds the uniform reference's). Measured beside the silhouette's choice ([`causal_probe_core::kinds::choose`]);
-//! a harness statistic (it needs an SVD), not in the core.
+//! direction for one: their spread along it exceeds the uniform reference's). Measured beside
+//! the silhouette's choice ([`causal_probe_core::kinds::choose`]); a harness statistic (it
+//! needs an SVD), not in the core.
 
 use crate::SimSeries;
 use causal_probe_core::kmeans::{self, Clustering, KMeansError, KMeansOptions};
@@ -45,9 +46,9 @@ fn log_dispersions<R: Rng + ?Sized, const N: usize, const K: usize>(
         .collect()
 }
 
-/// Chooses the number of kinds of `series` (k of 2..=most, `most` at most the capacity `K`;
-/// no k beyond the number of series)
-/// by the gap statistic over [`REFERENCES`] reference sets drawn from `rng`.
+/// Chooses the number of kinds of `series` (k of 2..=most, `most` at most the capacity `K`; no
+/// k beyond the number of series) by the gap statistic over [`REFERENCES`] reference sets
+/// drawn from `rng`.
 ///
 /// # Errors
 /// [`KMeansError`] as [`kmeans::fit`]: fewer than two series, bad options, unequal lengths.
