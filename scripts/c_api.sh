@@ -39,7 +39,7 @@ echo "-- misuse probes under AddressSanitizer and UBSan (C11, C++17)"
 for cc in "gcc -std=c11" "g++ -std=c++17 -x c++"; do
   $cc "${flags[@]/-O2/-O1}" -g -fsanitize=address,undefined -fno-sanitize-recover=all -o "$out/probes" \
     core/ffi/tests/probes.c "${link_tail[@]}" "$lib" -lm -lpthread
-  "$out/probes"
+  "$out/probes" core/ffi/tests/data/calibration.bin
 done
 
 echo "-- the factor's value from a stored calibration (C11 under the sanitizers, C++17)"

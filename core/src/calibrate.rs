@@ -7,6 +7,9 @@ use crate::num::count_f32;
 use crate::series::Series;
 use crate::wire::{self, Reader, Wire, WireError, Writer};
 
+mod calibrated;
+pub use calibrated::{CALIBRATED_MAGIC, CALIBRATED_VERSION, CalibratedCheckpoint, CalibratedError};
+
 /// Knots of a response curve.
 pub const KNOTS: usize = 16;
 /// Most objects one fit takes.
@@ -295,7 +298,7 @@ impl<const T: usize> ResponseCurve<T> {
     /// Bytes of a stored curve: magic [`CALIBRATION_MAGIC`], [`CALIBRATION_VERSION`], the
     /// capacity T, every knot's series at capacity, the values, the knot count (little endian),
     /// then a CRC-32 (ISO-HDLC) of everything before it: a record for non-volatile memory or an
-    /// uplink, beside the learner's checkpoint, the same bytes on every target.
+    /// uplink, the same bytes on every target ([`CalibratedCheckpoint`] carries it inside the learner's).
     #[allow(clippy::arithmetic_side_effects)]
     pub const STORED_SIZE: usize = HEADER + <[Series<T>; KNOTS]>::SIZE + <[f32; KNOTS]>::SIZE + usize::SIZE + 4;
 

@@ -26,7 +26,7 @@
 //! | [`learner`] | the loop: plan, roll out, cluster, score, update (a whole iteration, or trial by trial); its [`learner::Evaluator`] scores one action in the batch's environments (and the held-out set) |
 //! | [`sequential`] | the batch interface on one real rig: the environments one after the other |
 //! | [`classify`] | use a learned action and its centroids on a new object |
-//! | [`calibrate`] | the factor's value from one trial: a projection and a monotone map fitted in simulation |
+//! | [`calibrate`] | the factor's value from one trial: the response curve fitted in simulation, and the checkpoint that carries it with the learner |
 //! | [`rng`] | uniform and normal samplers on any `rand_core` generator |
 //! | `synthetic` | an analytic stand-in for physics, to test the learner without a simulator (feature `testing`) |
 //! | `testing` | `KinematicRig`, a rig test double (feature `testing`) |

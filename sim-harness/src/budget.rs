@@ -52,6 +52,10 @@ pub fn sizes() -> Vec<(&'static str, usize)> {
             "Stored calibration (ResponseCurve::STORED_SIZE, with its CRC-32: calibration-seed-N.bin)",
             causal_probe_core::calibrate::ResponseCurve::<SAMPLES>::STORED_SIZE,
         ),
+        (
+            "Calibrated checkpoint buffer (CalibratedCheckpoint::SIZE: the learner's checkpoint and its calibration in one record)",
+            causal_probe_core::calibrate::CalibratedCheckpoint::<WAYPOINTS, SAMPLES, ENVIRONMENTS, ACTIONS, ITERATIONS>::SIZE,
+        ),
         ("Series<T50>", size_of::<Series<SAMPLES>>()),
         ("Action<W3>", size_of::<Action<WAYPOINTS>>()),
         ("ArmModel", size_of::<ArmModel>()),

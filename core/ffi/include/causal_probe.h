@@ -87,6 +87,10 @@ typedef struct CpCalibration CpCalibration;
 // Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
 #define CP_CHECKPOINT_SIZE 22325
 
+// Bytes of a calibrated checkpoint (a learner with its calibration), the same on every target
+// (`cp_calibrated_checkpoint_size()`).
+#define CP_CALIBRATED_CHECKPOINT_SIZE 32153
+
 // What a call did. Codes 1-6 are the fault kinds of the hardware; they are also what a host
 // passes in to say why a reading, a draw or a trial failed.
 typedef enum CpStatus {
@@ -372,6 +376,37 @@ enum CpStatus cp_classify_detail(const struct CpLearned *learned,
                                  const float *series,
                                  uint32_t samples,
                                  struct CpClassification *out_);
+
+// Bytes of a calibrated checkpoint (`CP_CALIBRATED_CHECKPOINT_SIZE`).
+size_t cp_calibrated_checkpoint_size(void);
+
+// Writes learner `l` (required; it has finished learning) and calibration `c` (required, from
+// `cp_calibration_load`: the calibration of `l`'s final action) into `buf` (required, `len`
+// bytes); `CP_CALIBRATED_CHECKPOINT_SIZE` bytes go to `written` (optional).
+// `CP_BUFFER_TOO_SMALL` when `len` is smaller, `CP_OUT_OF_ORDER` for a learner that has not
+// finished, `CP_BAD_CALIBRATION` for a calibration whose series have another number of samples
+// than the learned action's; nothing is written then.
+enum CpStatus cp_learner_checkpoint_calibrated(const CpLearner *l,
+                                               const CpCalibration *c,
+                                               uint8_t *buf,
+                                               size_t len,
+                                               size_t *written);
+
+// Restores a learner into `mem` (required; as `cp_learner_init`) and its calibration into
+// `cal_mem` (required; as `cp_calibration_load`) from the calibrated checkpoint at `buf`
+// (required, `len` bytes). With `expected` (optional) a checkpoint made with other options is
+// `CP_OPTIONS_MISMATCH`. The record's envelope, the learner's checkpoint, the generator and
+// the calibration's CRC are checked before either memory is touched (`CP_BAD_CHECKPOINT`,
+// `CP_BAD_CALIBRATION`): on those errors whatever lived there is left as it was. Knots that do
+// not hold or series of another length than the learned action's are found while decoding:
+// `CP_BAD_CALIBRATION`, and then neither memory holds a live handle.
+enum CpStatus cp_learner_restore_calibrated(void *mem,
+                                            size_t size,
+                                            void *cal_mem,
+                                            size_t cal_size,
+                                            const uint8_t *buf,
+                                            size_t len,
+                                            const struct CpLearnerOptions *expected);
 
 // Bytes of memory a loaded calibration needs on this target (at most `CP_CALIBRATION_SIZE`).
 size_t cp_calibration_size(void);

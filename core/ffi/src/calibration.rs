@@ -39,6 +39,30 @@ pub extern "C" fn cp_calibration_align() -> usize {
     align_of::<CpCalibration>()
 }
 
+/// `mem` as a place for a calibration, holding the blank curve (its marker cleared): the curve
+/// to decode a stored one into, in place.
+pub(crate) fn place_blank<'a>(
+    mem: *mut core::ffi::c_void,
+    size: usize,
+) -> Result<(*mut CpCalibration, &'a mut ResponseCurve<CP_SAMPLES>), CpStatus> {
+    let place = handle::place::<CpCalibration>(mem, size)?;
+    // SAFETY: `place` is non-null, aligned, large enough and writable (`handle::place`), its
+    // marker cleared; `BLANK` does not overlap the caller's memory. After the copy the curve
+    // field is a valid curve, exclusively ours until the marker is written.
+    let curve = unsafe {
+        core::ptr::copy_nonoverlapping(&raw const BLANK, &raw mut (*place).curve, 1);
+        &mut (*place).curve
+    };
+    Ok((place, curve))
+}
+
+impl CpCalibration {
+    /// The loaded curve.
+    pub(crate) fn curve(&self) -> &ResponseCurve<CP_SAMPLES> {
+        &self.curve
+    }
+}
+
 /// Loads the stored calibration at `bytes` (required, `len` bytes, at least
 /// `CP_CALIBRATION_STORED_SIZE`: what `causal-probe calibrate` writes as `calibration-seed-N.bin`)
 /// into `mem` (required; `size` bytes, at least `cp_calibration_size()`, aligned to
@@ -51,17 +75,10 @@ pub unsafe extern "C" fn cp_calibration_load(mem: *mut core::ffi::c_void, size: 
         if bytes.is_null() {
             return Err(CpStatus::CpNullPointer);
         }
-        let place = handle::place::<CpCalibration>(mem, size)?;
         // SAFETY: `bytes` is non-null and readable for `len` bytes (caller's contract).
         let stored = unsafe { core::slice::from_raw_parts(bytes, len) };
-        // SAFETY: `place` is non-null, aligned, large enough and writable (`handle::place`),
-        // its marker cleared; `BLANK` does not overlap the caller's memory. After the copy the
-        // curve field is a valid curve, decoded in place below; the marker is written only
-        // when it loaded.
-        let curve = unsafe {
-            core::ptr::copy_nonoverlapping(&raw const BLANK, &raw mut (*place).curve, 1);
-            &mut (*place).curve
-        };
+        // Decoded in place; the marker is written only when it loaded.
+        let (place, curve) = place_blank(mem, size)?;
         curve.load_into(stored).map_err(|_| CpStatus::CpBadCalibration)?;
         handle::seal(place);
         Ok(())

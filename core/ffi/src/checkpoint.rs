@@ -9,7 +9,7 @@ use crate::types::{CP_CHECKPOINT_SIZE, CoreLearner, CpLearnerOptions, CpStatus};
 use causal_probe_core::learner::{CheckpointError, LearnerOptions};
 
 /// The generator's state and its CRC-32.
-const RNG_PART: usize = 36;
+pub(crate) const RNG_PART: usize = 36;
 
 const _: () = assert!(CoreLearner::CHECKPOINT_SIZE + RNG_PART == CP_CHECKPOINT_SIZE);
 
@@ -30,35 +30,57 @@ pub extern "C" fn cp_checkpoint_size() -> usize {
 pub unsafe extern "C" fn cp_learner_checkpoint(l: *const CpLearner, buf: *mut u8, len: usize, written: *mut usize) -> CpStatus {
     status((|| {
         let l = handle::get(l)?;
-        if buf.is_null() {
-            return Err(CpStatus::CpNullPointer);
-        }
-        let written = optional_out(written)?;
-        if len < CP_CHECKPOINT_SIZE {
-            return Err(CpStatus::CpBufferTooSmall);
-        }
-        // SAFETY: `buf` is non-null and writable for `len` bytes (caller's contract).
-        let bytes = unsafe { core::slice::from_raw_parts_mut(buf, len) };
-        let (core_part, rest) = bytes
-            .split_at_mut_checked(CoreLearner::CHECKPOINT_SIZE)
-            .ok_or(CpStatus::CpBufferTooSmall)?;
-        l.learner.checkpoint(core_part).map_err(|e| match e {
-            CheckpointError::WorkPending => CpStatus::CpOutOfOrder,
-            _ => CpStatus::CpBufferTooSmall,
-        })?;
-        let state = l.rng.to_bytes();
-        let tail = rest.get_mut(..RNG_PART).ok_or(CpStatus::CpBufferTooSmall)?;
-        for (d, s) in tail
-            .iter_mut()
-            .zip(state.iter().chain(RNG_CRC.checksum(&state).to_le_bytes().iter()))
-        {
-            *d = *s;
-        }
-        if let Some(w) = written {
-            *w = CP_CHECKPOINT_SIZE;
-        }
-        Ok(())
+        write_record(buf, len, written, CP_CHECKPOINT_SIZE, &l.rng, |core_part| {
+            l.learner.checkpoint(core_part).map(|_| ()).map_err(|e| match e {
+                CheckpointError::WorkPending => CpStatus::CpOutOfOrder,
+                _ => CpStatus::CpBufferTooSmall,
+            })
+        })
     })())
+}
+
+/// Writes a record of `size` bytes into `buf` (required, `len` bytes): `core` writes all but
+/// its last `RNG_PART` bytes, the generator `rng` those; `size` goes to `written` (optional).
+/// `CP_BUFFER_TOO_SMALL` (nothing written) when `len` is smaller.
+pub(crate) fn write_record(
+    buf: *mut u8,
+    len: usize,
+    written: *mut usize,
+    size: usize,
+    rng: &HostRng,
+    core: impl FnOnce(&mut [u8]) -> Result<(), CpStatus>,
+) -> Result<(), CpStatus> {
+    if buf.is_null() {
+        return Err(CpStatus::CpNullPointer);
+    }
+    let written = optional_out(written)?;
+    if len < size {
+        return Err(CpStatus::CpBufferTooSmall);
+    }
+    // SAFETY: `buf` is non-null and writable for `len` bytes (caller's contract).
+    let bytes = unsafe { core::slice::from_raw_parts_mut(buf, len) };
+    let (core_part, rest) = bytes
+        .split_at_mut_checked(size.saturating_sub(RNG_PART))
+        .ok_or(CpStatus::CpBufferTooSmall)?;
+    core(core_part)?;
+    put_rng(rng, rest)?;
+    if let Some(w) = written {
+        *w = size;
+    }
+    Ok(())
+}
+
+/// Writes the generator's state and its CRC-32 at the start of `tail`.
+fn put_rng(rng: &HostRng, tail: &mut [u8]) -> Result<(), CpStatus> {
+    let state = rng.to_bytes();
+    let tail = tail.get_mut(..RNG_PART).ok_or(CpStatus::CpBufferTooSmall)?;
+    for (d, s) in tail
+        .iter_mut()
+        .zip(state.iter().chain(RNG_CRC.checksum(&state).to_le_bytes().iter()))
+    {
+        *d = *s;
+    }
+    Ok(())
 }
 
 /// The generator of a checkpoint's tail, if its CRC is right.
@@ -72,16 +94,28 @@ fn rng_of(tail: &[u8]) -> Option<HostRng> {
 /// The checkpoint at `buf` (required, `len` bytes) checked whole: its core part, its
 /// generator and the options it was made with.
 fn verified<'a>(buf: *const u8, len: usize) -> Result<(&'a [u8], HostRng, LearnerOptions), CpStatus> {
+    verified_record(buf, len, CoreLearner::CHECKPOINT_SIZE, |core_part| {
+        CoreLearner::verify_checkpoint(core_part).map_err(|_| CpStatus::CpBadCheckpoint)
+    })
+}
+
+/// A record at `buf` (required, `len` bytes) of a core part of `core_size` bytes, which
+/// `verify` checks whole and reads the options of, then the generator: the core part, the
+/// generator and the options, or why not (`CP_BAD_CHECKPOINT` for a truncated record).
+pub(crate) fn verified_record<'a>(
+    buf: *const u8,
+    len: usize,
+    core_size: usize,
+    verify: impl FnOnce(&[u8]) -> Result<LearnerOptions, CpStatus>,
+) -> Result<(&'a [u8], HostRng, LearnerOptions), CpStatus> {
     if buf.is_null() {
         return Err(CpStatus::CpNullPointer);
     }
     // SAFETY: `buf` is non-null and readable for `len` bytes (caller's contract).
     let bytes = unsafe { core::slice::from_raw_parts(buf, len) };
-    let (core_part, rest) = bytes
-        .split_at_checked(CoreLearner::CHECKPOINT_SIZE)
-        .ok_or(CpStatus::CpBadCheckpoint)?;
+    let (core_part, rest) = bytes.split_at_checked(core_size).ok_or(CpStatus::CpBadCheckpoint)?;
     let rng = rng_of(rest).ok_or(CpStatus::CpBadCheckpoint)?;
-    let options = CoreLearner::verify_checkpoint(core_part).map_err(|_| CpStatus::CpBadCheckpoint)?;
+    let options = verify(core_part)?;
     Ok((core_part, rng, options))
 }
 
@@ -99,12 +133,7 @@ pub unsafe extern "C" fn cp_learner_restore(
     expected: *const CpLearnerOptions,
 ) -> CpStatus {
     status((|| {
-        if mem.is_null() {
-            return Err(CpStatus::CpNullPointer);
-        }
-        if size < core::mem::size_of::<CpLearner>() || mem.addr() % core::mem::align_of::<CpLearner>() != 0 {
-            return Err(CpStatus::CpBadMemory);
-        }
+        handle::fits::<CpLearner>(mem, size)?;
         let expected: Option<LearnerOptions> = optional_input(expected)?.map(CpLearnerOptions::core).transpose()?;
         let (core_part, rng, options) = verified(buf, len)?;
         if expected.is_some_and(|e| e != options) {

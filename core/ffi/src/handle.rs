@@ -50,15 +50,22 @@ pub(crate) fn get_mut<'a, T: Marked>(p: *mut T) -> Result<&'a mut T, CpStatus> {
     Ok(unsafe { &mut *p })
 }
 
-/// `mem` as a place to build a `T`: non-null, at least `size_of::<T>()` bytes, aligned. Any
-/// marker there is cleared first, so that a build that fails half-way leaves no live handle.
-pub(crate) fn place<T: Marked>(mem: *mut core::ffi::c_void, size: usize) -> Result<*mut T, CpStatus> {
+/// Whether `mem` could hold a `T` (non-null, at least `size_of::<T>()` bytes, aligned),
+/// without touching it.
+pub(crate) fn fits<T>(mem: *const core::ffi::c_void, size: usize) -> Result<(), CpStatus> {
     if mem.is_null() {
         return Err(CpStatus::CpNullPointer);
     }
     if size < size_of::<T>() || mem.addr() % align_of::<T>() != 0 {
         return Err(CpStatus::CpBadMemory);
     }
+    Ok(())
+}
+
+/// `mem` as a place to build a `T`: non-null, at least `size_of::<T>()` bytes, aligned. Any
+/// marker there is cleared first, so that a build that fails half-way leaves no live handle.
+pub(crate) fn place<T: Marked>(mem: *mut core::ffi::c_void, size: usize) -> Result<*mut T, CpStatus> {
+    fits::<T>(mem, size)?;
     let p = mem.cast::<T>();
     // SAFETY: `p` is non-null, aligned and `size_of::<T>()` bytes are writable (checked,
     // with the caller's contract that `size` bytes at `mem` are writable).

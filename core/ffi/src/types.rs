@@ -47,6 +47,9 @@ pub const CP_CALIBRATION_ALIGN: usize = 8;
 pub const CP_CALIBRATION_STORED_SIZE: usize = 9816;
 /// Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
 pub const CP_CHECKPOINT_SIZE: usize = 22325;
+/// Bytes of a calibrated checkpoint (a learner with its calibration), the same on every target
+/// (`cp_calibrated_checkpoint_size()`).
+pub const CP_CALIBRATED_CHECKPOINT_SIZE: usize = 32153;
 
 pub(crate) type CoreLearner = Learner<CP_WAYPOINTS, CP_SAMPLES, CP_ENVIRONMENTS, CP_ACTIONS, CP_ITERATIONS>;
 

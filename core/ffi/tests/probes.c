@@ -1,5 +1,6 @@
 /* Misuse probes of the C API, in C, as an integrator's review ran them: each regression test
-   is named after the defect it pins down. .ci/run builds this with AddressSanitizer and
+   is named after the defect it pins down. The one argument is a stored calibration
+   (core/ffi/tests/data/calibration.bin) for the calibrated checkpoint's test. .ci/run builds this with AddressSanitizer and
    UBSan (-fsanitize=address,undefined -fno-sanitize-recover=all) and runs it; it prints one
    line per test and "N passed, M failed", and exits non-zero on any failure. */
 #include "causal_probe.h"
@@ -19,6 +20,9 @@ ALIGNED(16) static unsigned char trial_mem[CP_TRIAL_SIZE + 16];
 ALIGNED(16) static unsigned char other_mem[CP_LEARNER_SIZE + 16];
 ALIGNED(16) static unsigned char other_trial[CP_TRIAL_SIZE];
 static uint8_t ck[CP_CHECKPOINT_SIZE], ck2[CP_CHECKPOINT_SIZE];
+ALIGNED(16) static unsigned char cal_mem[CP_CALIBRATION_SIZE], cal_mem2[CP_CALIBRATION_SIZE];
+static uint8_t stored[CP_CALIBRATION_STORED_SIZE], calibrated[CP_CALIBRATED_CHECKPOINT_SIZE];
+static const char *calibration_path;
 
 static int passed, failed, test_ok;
 
@@ -137,6 +141,39 @@ static void regression_the_documented_host_loop_learns(void) {
   CHECK(cp_learner_progress(l, &p) == CP_OK && p.stopped && p.iterations == 2 && p.faults.failed_trials == 0);
   CpLearned best;
   CHECK(cp_learner_best(l, &best) == CP_OK && best.samples == CP_SAMPLES);
+}
+
+/* A learner and the calibration of its action in one checkpoint: refused before learning
+   ends, restored together, and a damaged record leaves the live handles as they were. */
+static void a_learner_and_its_calibration_restore_together(void) {
+  FILE *f = fopen(calibration_path, "rb");
+  CHECK(f != NULL);
+  if (f == NULL) return;
+  size_t len = fread(stored, 1, sizeof stored, f);
+  fclose(f);
+  CHECK(cp_calibration_load(cal_mem, sizeof cal_mem, stored, len) == CP_OK);
+  const CpCalibration *c = (const CpCalibration *)(const void *)cal_mem;
+  CpLearner *l = init_learner();
+  size_t w = 0;
+  CHECK(cp_learner_checkpoint_calibrated(l, c, calibrated, sizeof calibrated, &w) == CP_OUT_OF_ORDER);
+  CHECK(learn(l, 100000) == CP_FINISHED);
+  CHECK(cp_learner_checkpoint_calibrated(l, c, calibrated, sizeof calibrated - 1, &w) == CP_BUFFER_TOO_SMALL);
+  CHECK(cp_learner_checkpoint_calibrated(l, c, calibrated, sizeof calibrated, &w) == CP_OK && w == CP_CALIBRATED_CHECKPOINT_SIZE);
+  CHECK(cp_learner_restore_calibrated(other_mem, CP_LEARNER_SIZE, cal_mem2, sizeof cal_mem2, calibrated, w, NULL) == CP_OK);
+  const CpLearner *l2 = (const CpLearner *)(const void *)other_mem;
+  const CpCalibration *c2 = (const CpCalibration *)(const void *)cal_mem2;
+  float series[CP_SAMPLES][3];
+  for (int i = 0; i < CP_SAMPLES; i++) series[i][0] = 0.3f + 0.0005f * (float)i, series[i][1] = 0.0f, series[i][2] = 0.025f;
+  float a = 0.0f, b = 1.0f;
+  CHECK(cp_calibration_value(c, &series[0][0], CP_SAMPLES, &a) == CP_OK);
+  CHECK(cp_calibration_value(c2, &series[0][0], CP_SAMPLES, &b) == CP_OK && a == b);
+  CHECK(cp_learner_checkpoint(l, ck, sizeof ck, NULL) == CP_OK && cp_learner_checkpoint(l2, ck2, sizeof ck2, NULL) == CP_OK);
+  CHECK(memcmp(ck, ck2, sizeof ck) == 0);
+  calibrated[w / 2] ^= 1;
+  CHECK(cp_learner_restore_calibrated(other_mem, CP_LEARNER_SIZE, cal_mem2, sizeof cal_mem2, calibrated, w, NULL) == CP_BAD_CHECKPOINT);
+  CHECK(cp_calibration_value(c2, &series[0][0], CP_SAMPLES, &b) == CP_OK && a == b);
+  CHECK(cp_learner_checkpoint(l2, ck2, sizeof ck2, NULL) == CP_OK && memcmp(ck, ck2, sizeof ck) == 0);
+  CHECK(cp_learner_restore_calibrated(other_mem, CP_LEARNER_SIZE, NULL, sizeof cal_mem2, calibrated, w, NULL) == CP_NULL_POINTER);
 }
 
 /* Every call that takes a handle must answer CP_BAD_MEMORY for memory that holds none. */
@@ -327,7 +364,12 @@ static void status_strings_name_every_code(void) {
   CHECK(cp_version() == CP_VERSION);
 }
 
-int main(void) {
+int main(int argc, char **argv) {
+  if (argc != 2) {
+    fprintf(stderr, "usage: probes CALIBRATION.bin\n");
+    return 2;
+  }
+  calibration_path = argv[1];
   run("regression_wants_object_is_answered_before_the_tick", regression_wants_object_is_answered_before_the_tick);
   run("regression_the_documented_host_loop_learns", regression_the_documented_host_loop_learns);
   run("regression_never_initialised_zeroed_or_garbage_memory_is_bad_memory", regression_never_initialised_zeroed_or_garbage_memory_is_bad_memory);
@@ -337,6 +379,7 @@ int main(void) {
   run("regression_one_misuse_one_code", regression_one_misuse_one_code);
   run("regression_series_mid_trial_or_into_a_short_buffer", regression_series_mid_trial_or_into_a_short_buffer);
   run("status_strings_name_every_code", status_strings_name_every_code);
+  run("a_learner_and_its_calibration_restore_together", a_learner_and_its_calibration_restore_together);
   printf("probes: %d passed, %d failed\n", passed, failed);
   return failed == 0 ? 0 : 1;
 }

@@ -6,7 +6,7 @@ use causal_probe_core::series::Series;
 
 /// What `calibration.c` reads: the series of an object of factor value `v`, moving
 /// `0.001 * v * i / 50` m along x at sample `i` (the same float operations as the C program's).
-fn series_at(v: f32) -> Series<CP_SAMPLES> {
+pub(super) fn series_at(v: f32) -> Series<CP_SAMPLES> {
     let mut s = Series::<CP_SAMPLES>::new();
     for i in 0..CP_SAMPLES {
         s.push([0.3 + 0.001 * v * i as f32 / 50.0, 0.0, 0.025]).unwrap();
@@ -15,7 +15,7 @@ fn series_at(v: f32) -> Series<CP_SAMPLES> {
 }
 
 /// A curve fitted on 40 such objects of values 10 to 49.
-fn fixture_curve() -> ResponseCurve<CP_SAMPLES> {
+pub(super) fn fixture_curve() -> ResponseCurve<CP_SAMPLES> {
     let values: Vec<f32> = (0..40).map(|i| 10.0 + i as f32).collect();
     let fit: Vec<_> = values.iter().map(|v| series_at(*v)).collect();
     ResponseCurve::fit(&fit, &values).unwrap()

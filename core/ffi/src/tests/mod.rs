@@ -8,6 +8,7 @@ use core::ffi::c_void;
 use std::boxed::Box;
 use std::vec::Vec;
 
+mod calibrated;
 mod calibration;
 mod calls;
 mod handles;

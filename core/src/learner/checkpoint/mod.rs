@@ -80,6 +80,8 @@ impl core::fmt::Display for CheckpointError {
     }
 }
 
+impl core::error::Error for CheckpointError {}
+
 impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize> Learner<W, T, N, M, I, K> {
     #[allow(clippy::arithmetic_side_effects)]
     const PAYLOAD: usize = LearnerOptions::SIZE
