@@ -136,10 +136,11 @@ mod tests {
         // for two: Gap(2) is within s(3) of Gap(3), the rule's known weakness.)
         let s = batch(48, |i| ((i % 2) as f32 * 0.3, (i / 2 % 2) as f32 * 0.3), &mut rng);
         assert_eq!(choose_gap(&s, &o, 4, &mut rng, &mut scratch).unwrap().clusters, 4);
-        // One kind: its own Gap(1) tops the reference's, k = 1 is reported but not chosen.
+        // One kind: the 1-SE rule would stop at k = 1 (Gap(1) >= Gap(2) - s(2)), which is
+        // reported in `gap` but not among the choices.
         let s = batch(48, |_| (0.3, 0.0), &mut rng);
         let c = choose_gap(&s, &o, 4, &mut rng, &mut scratch).unwrap();
-        assert!((2..=4).contains(&c.clusters), "{c:?}");
+        assert!(c.gap[0] >= c.gap[1] - c.spread[1], "{c:?}");
     }
 
     #[test]
