@@ -1,28 +1,38 @@
 #!/usr/bin/env bash
-# Ablation of the learner options beyond the paper, on held-out scores (docs/results.md).
-# Usage: scripts/ablation.sh [case] [actions] [seeds]   (default: mass 10 8)
+# Ablation of the learner options beyond the paper, on held-out scores (docs/results.md): each
+# option alone on the paper's method and removed from the default profile, the default sensor
+# (0.5 mm noise, 1 mm rounding) and 256 held-out objects throughout.
+# Usage: scripts/ablation.sh [case] [actions] [seeds] [variant ...]   (default: mass 10 16, all)
 # BIN=path uses an already built program instead of building target/release/causal-probe.
+# Re-running resumes: the seeds a variant's folder already holds are kept (--resume).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-case=${1:-mass}; actions=${2:-10}; seeds=${3:-8}
+case=${1:-mass}; actions=${2:-10}; seeds=${3:-16}; shift $(( $# < 3 ? $# : 3 ))
 if [ -z "${BIN:-}" ]; then
   cargo build --release -q -p causal-probe-sim
   BIN=target/release/causal-probe
 fi
-# Every run starts from the paper's method (1 mm sensor) and switches options on.
-run() {
-  local name=$1; shift
-  echo "== $name"
-  local kb=--no-keep-best hu=--no-hold-uninformative
-  [ "${KB:-false}" = true ] && kb=--keep-best
-  [ "${HU:-false}" = true ] && hu=--hold-uninformative
-  "$BIN" run --case "$case" --actions "$actions" --seeds "$seeds" --out "out/ablation/$case-$actions-$name" \
-    "$kb" "$hu" --first-actions "${FA:-0}" --rescore "${RS:-0}" | grep -E "^mean|rollouts in"
-}
-[ "${SKIP_PAPER:-0}" = 1 ] || run paper
-KB=true run keep-best
-HU=true run hold
-FA=40 run first-40
-RS=2 run rescore-2
-KB=true HU=true FA=40 run all
-KB=true HU=true FA=40 RS=2 run all-rescore-2
+# The paper's method: every option beyond it off (the scenario file's sensor kept).
+PAPER=(--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --stiff)
+declare -A FLAGS=(
+  [paper]="${PAPER[*]}"
+  [keep-best]="--keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --stiff"
+  [hold]="--no-keep-best --hold-uninformative --first-actions 0 --rescore 0 --stiff"
+  [first-40]="--no-keep-best --no-hold-uninformative --first-actions 40 --rescore 0 --stiff"
+  [lead]="--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --search-lead"
+  [rescore-2]="--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 2 --stiff"
+  [default]=""
+  [no-keep-best]="--no-keep-best"
+  [no-hold]="--no-hold-uninformative"
+  [no-first-40]="--first-actions 0"
+  [no-lead]="--stiff"
+)
+ORDER=(paper keep-best hold first-40 lead rescore-2 default no-keep-best no-hold no-first-40 no-lead)
+[ $# -gt 0 ] && ORDER=("$@")
+for name in "${ORDER[@]}"; do
+  [ -n "${FLAGS[$name]+x}" ] || { echo "scripts/ablation.sh: no variant '$name' (${!FLAGS[*]})" >&2; exit 2; }
+  echo "== $case $actions $name"
+  # shellcheck disable=SC2086  # the flags are words
+  "$BIN" run --case "$case" --actions "$actions" --seeds "$seeds" --resume \
+    --out "out/ablation/$case-$actions-$name" ${FLAGS[$name]} | grep -E "^mean|rollouts in"
+done

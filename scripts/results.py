@@ -35,15 +35,17 @@ PROFILES = {
     "paper": "paper-faithful profile (exact positions, the paper's method)",
 }
 VARIANTS = {
-    "paper": "paper's method",
-    "keep-best": "+ keep the best action so far (`keep_best`)",
-    "hold": "+ no CEM update when every action tied (`hold_when_uninformative`)",
-    "first-40": "+ 40 actions in the uniform first iteration (`first_actions`)",
-    "rescore-2": "+ the best 2 actions of each iteration scored again on fresh environments (`rescore`)",
-    "all": "keep-best + hold + first-40 (the default profile before the contact lead)",
-    "all-rescore-2": "keep-best + hold + first-40 + rescore 2 (not the default)",
-    "stiff-16": "keep-best + hold + first-40, stiff arm (`--stiff`; 0.5 mm sensor noise, 256 held-out objects)",
-    "lead-16": "+ a searched contact lead (`search_lead`: the default profile; same sensor)",
+    "paper": "the paper's method (every option below off; stiff arm)",
+    "keep-best": "+ keep the best action so far (`keep_best`) alone",
+    "hold": "+ no CEM update when every action tied (`hold_when_uninformative`) alone",
+    "first-40": "+ 40 actions in the uniform first iteration (`first_actions`) alone",
+    "lead": "+ a searched contact lead (`search_lead`) alone",
+    "rescore-2": "+ the best 2 actions of each iteration scored again (`rescore`) alone",
+    "default": "the default profile (keep-best + hold + first-40 + lead)",
+    "no-keep-best": "default - keep-best",
+    "no-hold": "default - hold",
+    "no-first-40": "default - first-40",
+    "no-lead": "default - lead (stiff arm)",
 }
 # A trials-study budget: environments per action, actions in the first iteration, iterations.
 BUDGET = re.compile(r"e(\d+)f(\d+)i(\d+)")
