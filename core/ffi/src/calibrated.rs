@@ -5,13 +5,14 @@
 
 use crate::api::{CpLearner, optional_input, status};
 use crate::calibration::{self, CpCalibration};
-use crate::checkpoint::{RNG_PART, verified_record, write_record};
+use crate::checkpoint::{RNG_PART, live, verified_record, write_record};
 use crate::handle;
 use crate::types::{
     CP_ACTIONS, CP_CALIBRATED_CHECKPOINT_SIZE, CP_ENVIRONMENTS, CP_ITERATIONS, CP_SAMPLES, CP_WAYPOINTS, CpLearnerOptions, CpStatus,
 };
 use causal_probe_core::calibrate::{CalibratedCheckpoint, CalibratedError};
 use causal_probe_core::learner::CheckpointError;
+use core::mem::size_of;
 
 type CoreCalibrated = CalibratedCheckpoint<CP_WAYPOINTS, CP_SAMPLES, CP_ENVIRONMENTS, CP_ACTIONS, CP_ITERATIONS>;
 
@@ -57,9 +58,15 @@ pub unsafe extern "C" fn cp_learner_checkpoint_calibrated(
 ) -> CpStatus {
     status((|| {
         let (l, c) = (handle::get(l)?, handle::get(c)?);
-        write_record(buf, len, written, CP_CALIBRATED_CHECKPOINT_SIZE, &l.rng, |core_part| {
-            CoreCalibrated::write(&l.learner, c.curve(), core_part).map(|_| ()).map_err(code)
-        })
+        write_record(
+            buf,
+            len,
+            written,
+            CP_CALIBRATED_CHECKPOINT_SIZE,
+            &[live(l), live(c)],
+            &l.rng,
+            |core_part| CoreCalibrated::write(&l.learner, c.curve(), core_part).map(|_| ()).map_err(code),
+        )
     })())
 }
 
@@ -84,8 +91,13 @@ pub unsafe extern "C" fn cp_learner_restore_calibrated(
     status((|| {
         handle::fits::<CpLearner>(mem, size)?;
         handle::fits::<CpCalibration>(cal_mem, cal_size)?;
+        let places = [
+            (mem.cast_const(), size_of::<CpLearner>()),
+            (cal_mem.cast_const(), size_of::<CpCalibration>()),
+        ];
+        handle::disjoint(places[0].0, places[0].1, places[1].0, places[1].1)?;
         let expected = optional_input(expected)?.map(CpLearnerOptions::core).transpose()?;
-        let (core_part, rng, options) = verified_record(buf, len, CoreCalibrated::SIZE, |core_part| {
+        let (core_part, rng, options) = verified_record(buf, len, &places, CoreCalibrated::SIZE, |core_part| {
             CoreCalibrated::verify(core_part).map_err(restore_code)
         })?;
         if expected.is_some_and(|e| e != options) {

@@ -75,6 +75,7 @@ pub unsafe extern "C" fn cp_calibration_load(mem: *mut core::ffi::c_void, size: 
         if bytes.is_null() {
             return Err(CpStatus::CpNullPointer);
         }
+        handle::disjoint(bytes.cast(), len, mem.cast_const(), size_of::<CpCalibration>())?;
         // SAFETY: `bytes` is non-null and readable for `len` bytes (caller's contract).
         let stored = unsafe { core::slice::from_raw_parts(bytes, len) };
         // Decoded in place; the marker is written only when it loaded.

@@ -30,7 +30,7 @@ pub extern "C" fn cp_checkpoint_size() -> usize {
 pub unsafe extern "C" fn cp_learner_checkpoint(l: *const CpLearner, buf: *mut u8, len: usize, written: *mut usize) -> CpStatus {
     status((|| {
         let l = handle::get(l)?;
-        write_record(buf, len, written, CP_CHECKPOINT_SIZE, &l.rng, |core_part| {
+        write_record(buf, len, written, CP_CHECKPOINT_SIZE, &[live(l)], &l.rng, |core_part| {
             l.learner.checkpoint(core_part).map(|_| ()).map_err(|e| match e {
                 CheckpointError::WorkPending => CpStatus::CpOutOfOrder,
                 _ => CpStatus::CpBufferTooSmall,
@@ -39,19 +39,29 @@ pub unsafe extern "C" fn cp_learner_checkpoint(l: *const CpLearner, buf: *mut u8
     })())
 }
 
-/// Writes a record of `size` bytes into `buf` (required, `len` bytes): `core` writes all but
-/// its last `RNG_PART` bytes, the generator `rng` those; `size` goes to `written` (optional).
-/// `CP_BUFFER_TOO_SMALL` (nothing written) when `len` is smaller.
+/// The bytes of a live handle, for [`handle::disjoint`].
+pub(crate) fn live<T>(h: &T) -> (*const core::ffi::c_void, usize) {
+    (core::ptr::from_ref(h).cast(), core::mem::size_of::<T>())
+}
+
+/// Writes a record of `size` bytes into `buf` (required, `len` bytes, apart from the `handles`
+/// it is made from): `core` writes all but its last `RNG_PART` bytes, the generator `rng`
+/// those; `size` goes to `written` (optional). `CP_BUFFER_TOO_SMALL` (nothing written) when
+/// `len` is smaller.
 pub(crate) fn write_record(
     buf: *mut u8,
     len: usize,
     written: *mut usize,
     size: usize,
+    handles: &[(*const core::ffi::c_void, usize)],
     rng: &HostRng,
     core: impl FnOnce(&mut [u8]) -> Result<(), CpStatus>,
 ) -> Result<(), CpStatus> {
     if buf.is_null() {
         return Err(CpStatus::CpNullPointer);
+    }
+    for &(h, n) in handles {
+        handle::disjoint(buf.cast_const().cast(), len, h, n)?;
     }
     let written = optional_out(written)?;
     if len < size {
@@ -93,23 +103,32 @@ fn rng_of(tail: &[u8]) -> Option<HostRng> {
 
 /// The checkpoint at `buf` (required, `len` bytes) checked whole: its core part, its
 /// generator and the options it was made with.
-fn verified<'a>(buf: *const u8, len: usize) -> Result<(&'a [u8], HostRng, LearnerOptions), CpStatus> {
-    verified_record(buf, len, CoreLearner::CHECKPOINT_SIZE, |core_part| {
+fn verified<'a>(
+    buf: *const u8,
+    len: usize,
+    places: &[(*const core::ffi::c_void, usize)],
+) -> Result<(&'a [u8], HostRng, LearnerOptions), CpStatus> {
+    verified_record(buf, len, places, CoreLearner::CHECKPOINT_SIZE, |core_part| {
         CoreLearner::verify_checkpoint(core_part).map_err(|_| CpStatus::CpBadCheckpoint)
     })
 }
 
-/// A record at `buf` (required, `len` bytes) of a core part of `core_size` bytes, which
-/// `verify` checks whole and reads the options of, then the generator: the core part, the
-/// generator and the options, or why not (`CP_BAD_CHECKPOINT` for a truncated record).
+/// A record at `buf` (required, `len` bytes, apart from the memories in `places` that it will
+/// be decoded into) of a core part of `core_size` bytes, which `verify` checks whole and reads
+/// the options of, then the generator: the core part, the generator and the options, or why
+/// not (`CP_BAD_CHECKPOINT` for a truncated record).
 pub(crate) fn verified_record<'a>(
     buf: *const u8,
     len: usize,
+    places: &[(*const core::ffi::c_void, usize)],
     core_size: usize,
     verify: impl FnOnce(&[u8]) -> Result<LearnerOptions, CpStatus>,
 ) -> Result<(&'a [u8], HostRng, LearnerOptions), CpStatus> {
     if buf.is_null() {
         return Err(CpStatus::CpNullPointer);
+    }
+    for &(p, n) in places {
+        handle::disjoint(buf.cast(), len, p, n)?;
     }
     // SAFETY: `buf` is non-null and readable for `len` bytes (caller's contract).
     let bytes = unsafe { core::slice::from_raw_parts(buf, len) };
@@ -135,7 +154,7 @@ pub unsafe extern "C" fn cp_learner_restore(
     status((|| {
         handle::fits::<CpLearner>(mem, size)?;
         let expected: Option<LearnerOptions> = optional_input(expected)?.map(CpLearnerOptions::core).transpose()?;
-        let (core_part, rng, options) = verified(buf, len)?;
+        let (core_part, rng, options) = verified(buf, len, &[(mem.cast_const(), core::mem::size_of::<CpLearner>())])?;
         if expected.is_some_and(|e| e != options) {
             return Err(CpStatus::CpOptionsMismatch);
         }
@@ -154,7 +173,7 @@ pub unsafe extern "C" fn cp_learner_restore(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cp_checkpoint_options(buf: *const u8, len: usize, out: *mut CpLearnerOptions) -> CpStatus {
     status((|| {
-        let (_, _, options) = verified(buf, len)?;
+        let (_, _, options) = verified(buf, len, &[])?;
         *self::out(out)? = CpLearnerOptions::of(&options);
         Ok(())
     })())

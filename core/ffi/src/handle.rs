@@ -50,6 +50,18 @@ pub(crate) fn get_mut<'a, T: Marked>(p: *mut T) -> Result<&'a mut T, CpStatus> {
     Ok(unsafe { &mut *p })
 }
 
+/// `CP_BAD_MEMORY` unless the `a` bytes at `p` and the `b` bytes at `q` share none: a buffer
+/// read or written beside a live handle, or two handles built by one call, must not overlap.
+pub(crate) fn disjoint(p: *const core::ffi::c_void, a: usize, q: *const core::ffi::c_void, b: usize) -> Result<(), CpStatus> {
+    let (p, q) = (p.addr(), q.addr());
+    let apart = p.checked_add(a).is_some_and(|end| end <= q) || q.checked_add(b).is_some_and(|end| end <= p);
+    if apart || a == 0 || b == 0 {
+        Ok(())
+    } else {
+        Err(CpStatus::CpBadMemory)
+    }
+}
+
 /// Whether `mem` could hold a `T` (non-null, at least `size_of::<T>()` bytes, aligned),
 /// without touching it.
 pub(crate) fn fits<T>(mem: *const core::ffi::c_void, size: usize) -> Result<(), CpStatus> {

@@ -77,7 +77,9 @@ pub enum CpStatus {
     /// A required pointer was null.
     CpNullPointer = 8,
     /// Memory given to an init call is too small or misaligned, or a handle is not one this
-    /// library initialised (never initialised, zeroed, overwritten, moved or misaligned).
+    /// library initialised (never initialised, zeroed, overwritten, moved or misaligned), or
+    /// memories that must be apart overlap (a checkpoint or stored calibration and the handle
+    /// it is written from or read into, or the two handles of a calibrated restore).
     CpBadMemory = 9,
     /// Learning has finished, or the trial is over.
     CpFinished = 10,

@@ -115,3 +115,49 @@ fn a_learner_and_its_calibration_come_back_together_from_one_checkpoint() {
         assert_eq!(s, CpStatus::CpNullPointer);
     }
 }
+
+#[test]
+fn regression_overlapping_memories_are_bad_memory_not_undefined_behaviour() {
+    let (mut lm, mut tm, mut cm) = (mem::<CP_LEARNER_SIZE>(0), mem::<CP_TRIAL_SIZE>(0), mem::<CP_CALIBRATION_SIZE>(0));
+    let l = learner(&mut lm, &small_options());
+    let c = loaded(&mut cm, &fixture_curve());
+    learn(l, &mut tm, usize::MAX);
+    let buf = calibrated(l, c).unwrap();
+    let plain = checkpoint(l);
+    let (p, q): (*mut c_void, *mut c_void) = (lm.0.as_mut_ptr().cast(), cm.0.as_mut_ptr().cast());
+    // SAFETY: every range passed lies inside memory this test owns; the calls must refuse it.
+    unsafe {
+        // A checkpoint written over the handle it is made from.
+        let inside: *mut u8 = p.cast::<u8>().byte_add(64);
+        assert_eq!(cp_learner_checkpoint(l, inside, 1024, core::ptr::null_mut()), CpStatus::CpBadMemory);
+        assert_eq!(
+            cp_learner_checkpoint_calibrated(l, c, q.cast(), 4096, core::ptr::null_mut()),
+            CpStatus::CpBadMemory
+        );
+        // The two handles of a calibrated restore in one place, and a record read from inside
+        // the memory it is decoded into.
+        let s = cp_learner_restore_calibrated(
+            p,
+            CP_LEARNER_SIZE,
+            p.byte_add(64),
+            CP_CALIBRATION_SIZE,
+            buf.as_ptr(),
+            buf.len(),
+            core::ptr::null(),
+        );
+        assert_eq!(s, CpStatus::CpBadMemory);
+        let s = cp_learner_restore_calibrated(p, CP_LEARNER_SIZE, q, CP_CALIBRATION_SIZE, q.cast(), 1024, core::ptr::null());
+        assert_eq!(s, CpStatus::CpBadMemory);
+        assert_eq!(
+            cp_learner_restore(p, CP_LEARNER_SIZE, p.cast(), 1024, core::ptr::null()),
+            CpStatus::CpBadMemory
+        );
+        assert_eq!(cp_calibration_load(q, CP_CALIBRATION_SIZE, q.cast(), 1024), CpStatus::CpBadMemory);
+    }
+    // Nothing was changed by the refusals.
+    assert_eq!(checkpoint(l), plain);
+    assert_eq!(
+        value(c, 31.0),
+        value(loaded(&mut mem::<CP_CALIBRATION_SIZE>(0), &fixture_curve()), 31.0)
+    );
+}
