@@ -26,8 +26,10 @@ declare -A FLAGS=(
   [no-hold]="--no-hold-uninformative"
   [no-first-40]="--first-actions 0"
   [no-lead]="--stiff"
+  [face]="${PAPER[*]} --face-pushes"
+  [default-face]="--face-pushes"
 )
-ORDER=(paper keep-best hold first-40 lead rescore-2 default no-keep-best no-hold no-first-40 no-lead)
+ORDER=(paper keep-best hold first-40 lead rescore-2 face default no-keep-best no-hold no-first-40 no-lead default-face)
 [ $# -gt 0 ] && ORDER=("$@")
 for name in "${ORDER[@]}"; do
   [ -n "${FLAGS[$name]+x}" ] || { echo "scripts/ablation.sh: no variant '$name' (${!FLAGS[*]})" >&2; exit 2; }

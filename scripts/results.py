@@ -41,14 +41,16 @@ VARIANTS = {
     "first-40": "+ 40 actions in the uniform first iteration (`first_actions`) alone",
     "lead": "+ a searched contact lead (`search_lead`) alone",
     "rescore-2": "+ the best 2 actions of each iteration scored again (`rescore`) alone",
+    "face": "+ face pushes proposed for the first iteration (`face_pushes`, stiff: 4 pushes) alone",
     "default": "the default profile (keep-best + hold + first-40 + lead)",
     "no-keep-best": "default - keep-best",
     "no-hold": "default - hold",
     "no-first-40": "default - first-40",
     "no-lead": "default - lead (stiff arm)",
+    "default-face": "default + face pushes (`face_pushes`: 20 of the first 40 actions)",
 }
 # A trials-study budget: environments per action, actions in the first iteration, iterations.
-BUDGET = re.compile(r"e(\d+)f(\d+)i(\d+)")
+BUDGET = re.compile(r"e(\d+)f(\d+)i(\d+)(-face)?")
 # Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
         2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
@@ -286,20 +288,21 @@ def ablation_md(groups):
 def learning_trials(budget, actions):
     """(environments, first actions, iterations, trials of one learning run) of a trials-study
     budget label: every action of every iteration on every environment, held-out trials apart."""
-    envs, first, iters = map(int, BUDGET.fullmatch(budget).groups())
+    m = BUDGET.fullmatch(budget)
+    envs, first, iters = map(int, m.groups()[:3])
     first = max(first, actions)
-    return envs, first, iters, envs * (first + (iters - 1) * actions)
+    return envs, first, iters, envs * (first + (iters - 1) * actions), m.group(4) is not None
 
 
 def trials_rows(groups, case):
-    """(trials, environments, actions, first, iterations, seeds' rows) of a case's study, fewest
-    trials first."""
+    """(trials, environments, actions, first, iterations, seeds' rows, face pushes) of a case's
+    study, fewest trials first."""
     rows = []
     for k, rs in groups.items():
         if k[:2] == ("trials", case):
-            envs, first, iters, n = learning_trials(k[2], k[3])
-            rows.append((n, envs, k[3], first, iters, rs))
-    return sorted(rows, key=lambda r: r[:5])
+            envs, first, iters, n, face = learning_trials(k[2], k[3])
+            rows.append((n, envs, k[3], first, iters, rs, face))
+    return sorted(rows, key=lambda r: (r[6], *r[:5]))
 
 
 def trials_md(groups):
@@ -309,11 +312,12 @@ def trials_md(groups):
         if not rows:
             continue
         lines += [f"**{case}**\n",
-                  "| trials per run | environments | actions | first actions | iterations | seeds | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | build |",
-                  "|" + " --- |" * 13]
-        for n, envs, actions, first, iters, rs in rows:
+                  "| trials per run | environments | actions | first actions | iterations | face pushes | seeds | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | build |",
+                  "|" + " --- |" * 14]
+        for n, envs, actions, first, iters, rs, face in rows:
             lines.append("| " + " | ".join([
-                f"{n:,}", str(envs), str(actions), str(first), str(iters), seed_list(int(r["seed"]) for r in rs),
+                f"{n:,}", str(envs), str(actions), str(first), str(iters), "yes" if face else "-",
+                seed_list(int(r["seed"]) for r in rs),
                 *heldout_cells(case, rs)[2], builds(rs)]) + " |")
         lines.append("")
     return lines
@@ -350,11 +354,11 @@ def trials_figure(groups):
         rows = trials_rows(groups, case)
         families = {}
         for r in rows:
-            families.setdefault(r[1:4], []).append(r)
-        for i, ((envs, actions, first), fam) in enumerate(sorted(families.items(), reverse=True)):
+            families.setdefault((r[6], *r[1:4]), []).append(r)
+        for i, ((face, envs, actions, first), fam) in enumerate(sorted(families.items(), reverse=True)):
             xs = [r[0] for r in fam]
             ms = [stats([float(x["heldout_r"]) for x in r[5]]) for r in fam]
-            label = f"{envs} env. x {actions} actions, {first} first, {'-'.join(str(r[4]) for r in fam)} it."
+            label = f"{envs} env. x {actions} actions, {first} first{', face pushes' if face else ''}, {'-'.join(str(r[4]) for r in fam)} it."
             color = f"C{i}"
             if len(fam) > 1:
                 ax.plot(xs, [m for m, _ in ms], color=color, marker=".", label=label)

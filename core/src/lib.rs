@@ -52,6 +52,7 @@ pub mod batch;
 pub mod calibrate;
 pub mod cem;
 pub mod classify;
+pub mod face;
 pub mod fault;
 pub mod hal;
 pub mod ik;

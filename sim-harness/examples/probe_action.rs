@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release -p causal-probe-sim --example probe_action -- CASE|SCENARIO.toml dx1 dy1 dz1 dx2 dy2 dz2 dx3 dy3 dz3 lead ...`
 //! (any number of 10-number actions after the case: 9 displacements, m, and the contact lead,
-//! rad, `inf` for a stiff arm).
+//! rad, `inf` for a stiff arm). `PROBE_DUMP=1` prints every object's factor, class and end position.
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::runner::evaluate_heldout;
@@ -59,6 +59,11 @@ fn main() {
         );
         if let Some(why) = bench.last_failure() {
             println!("  last failed trial: {why}");
+        }
+        if std::env::var_os("PROBE_DUMP").is_some() {
+            for (f, c, x, z) in &ends {
+                println!("  end {f:.3} {c} {x:.4} {z:.4}");
+            }
         }
         if ends.is_empty() {
             continue;

@@ -62,7 +62,7 @@ typedef struct CpCalibration CpCalibration;
 
 // Bytes of static storage that hold a learner on every supported target (`cp_learner_size()`
 // is at most this; equal on 64-bit targets).
-#define CP_LEARNER_SIZE 24176
+#define CP_LEARNER_SIZE 24184
 
 // Alignment of a learner's storage (`cp_learner_align()` is at most this).
 #define CP_LEARNER_ALIGN 8
@@ -85,11 +85,11 @@ typedef struct CpCalibration CpCalibration;
 #define CP_CALIBRATION_STORED_SIZE 9816
 
 // Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-#define CP_CHECKPOINT_SIZE 22325
+#define CP_CHECKPOINT_SIZE 22333
 
 // Bytes of a calibrated checkpoint (a learner with its calibration), the same on every target
 // (`cp_calibrated_checkpoint_size()`).
-#define CP_CALIBRATED_CHECKPOINT_SIZE 32153
+#define CP_CALIBRATED_CHECKPOINT_SIZE 32161
 
 // What a call did. Codes 1-6 are the fault kinds of the hardware; they are also what a host
 // passes in to say why a reading, a draw or a trial failed.

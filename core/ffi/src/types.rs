@@ -30,7 +30,7 @@ pub const CP_ITERATIONS: usize = 20;
 
 /// Bytes of static storage that hold a learner on every supported target (`cp_learner_size()`
 /// is at most this; equal on 64-bit targets).
-pub const CP_LEARNER_SIZE: usize = 24176;
+pub const CP_LEARNER_SIZE: usize = 24184;
 /// Alignment of a learner's storage (`cp_learner_align()` is at most this).
 pub const CP_LEARNER_ALIGN: usize = 8;
 /// Bytes of static storage that hold a trial on every supported target (`cp_trial_size()`
@@ -46,10 +46,10 @@ pub const CP_CALIBRATION_ALIGN: usize = 8;
 /// Bytes of a stored calibration, the same on every target (what `cp_calibration_load` reads).
 pub const CP_CALIBRATION_STORED_SIZE: usize = 9816;
 /// Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-pub const CP_CHECKPOINT_SIZE: usize = 22325;
+pub const CP_CHECKPOINT_SIZE: usize = 22333;
 /// Bytes of a calibrated checkpoint (a learner with its calibration), the same on every target
 /// (`cp_calibrated_checkpoint_size()`).
-pub const CP_CALIBRATED_CHECKPOINT_SIZE: usize = 32153;
+pub const CP_CALIBRATED_CHECKPOINT_SIZE: usize = 32161;
 
 pub(crate) type CoreLearner = Learner<CP_WAYPOINTS, CP_SAMPLES, CP_ENVIRONMENTS, CP_ACTIONS, CP_ITERATIONS>;
 

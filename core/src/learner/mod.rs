@@ -12,10 +12,12 @@
 
 mod checkpoint;
 mod options;
+mod propose;
 mod requests;
 
 pub use checkpoint::{CHECKPOINT_MAGIC, CHECKPOINT_VERSION, CheckpointError};
 pub use options::{LearnerOptions, MAX_CONSECUTIVE_FAILURES};
+pub use propose::ProposeError;
 use requests::{Pass, Stage};
 pub use requests::{Request, Submitted, Worked};
 
@@ -254,6 +256,7 @@ pub struct Learner<const W: usize, const T: usize, const N: usize, const M: usiz
     consecutive: u32,
     stage: Stage,
     pass: Pass<W, T, M, K>,
+    proposed: usize,
 }
 
 impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize> Learner<W, T, N, M, I, K> {
@@ -284,6 +287,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             consecutive: 0,
             stage: Stage::Draw { failed: 0 },
             pass: Pass::NEW,
+            proposed: 0,
         })
     }
 
@@ -305,6 +309,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         consecutive: 0,
         stage: Stage::Draw { failed: 0 },
         pass: Pass::NEW,
+        proposed: 0,
     };
 
     /// Sets the learner up afresh with `options`, in place: the state of [`Learner::new`].
@@ -326,6 +331,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         self.best_ever = None;
         self.faults = FaultCounts::ZERO;
         self.consecutive = 0;
+        self.proposed = 0;
         self.restart_iteration();
         self.stopped = None;
         Ok(())

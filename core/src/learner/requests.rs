@@ -299,8 +299,9 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             return self.next_rescore();
         }
         let m = self.actions_now();
+        let p = if self.history.is_empty() { self.proposed.min(m) } else { 0 };
         let actions = self.actions.get_mut(..m).unwrap_or(&mut []);
-        self.cem.sample(rng, actions);
+        self.cem.sample(rng, actions.get_mut(p..).unwrap_or(&mut []));
         if let (true, Some(best), Some(last)) = (self.options.keep_best, self.best_ever.as_ref(), actions.last_mut()) {
             *last = best.action;
         }

@@ -63,6 +63,12 @@ pub struct LearningArgs {
     /// Stiff actions only (the paper's arm).
     #[arg(long)]
     pub stiff: bool,
+    /// Propose face pushes for the first iteration (docs/results.md, "Face pushes").
+    #[arg(long, overrides_with = "no_face_pushes")]
+    pub face_pushes: bool,
+    /// No face pushes: the first iteration drawn uniformly.
+    #[arg(long)]
+    pub no_face_pushes: bool,
     /// Actions in the first iteration (the larger of this and --actions; 0 = --actions).
     #[arg(long)]
     pub first_actions: Option<usize>,
@@ -101,6 +107,7 @@ pub fn load_scenario(a: &ScenarioArgs, l: &LearningArgs, faults: &FaultArgs) -> 
         keep_best: switch(l.keep_best, l.no_keep_best),
         hold_when_uninformative: switch(l.hold_uninformative, l.no_hold_uninformative),
         search_lead: switch(l.search_lead, l.stiff),
+        face_pushes: switch(l.face_pushes, l.no_face_pushes),
         first_actions: l.first_actions,
         rescore: l.rescore,
         heldout_environments: l.heldout,

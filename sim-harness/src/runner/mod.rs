@@ -109,6 +109,7 @@ pub fn learn_seed_watched<B: Bench>(
 ) -> Result<SeedResult, RunError> {
     let options = scenario.learner();
     let mut learner: Box<SimLearner> = Box::new(SimLearner::new(options).map_err(LearnerError::widen)?);
+    learner.propose(scenario.proposals()).map_err(RunError::Propose)?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let last_failure = |bench: &B| bench.last_failure().map(ToString::to_string);
     let mut stop = loop {

@@ -5,7 +5,7 @@ use crate::inject::Injected;
 use crate::world::SimError;
 use causal_probe_core::batch::Environments;
 use causal_probe_core::hal::ErrorKind;
-use causal_probe_core::learner::{LearnerError, StopReason};
+use causal_probe_core::learner::{LearnerError, ProposeError, StopReason};
 use std::fmt;
 
 /// Why a run failed.
@@ -15,6 +15,8 @@ pub enum RunError {
     Sim(SimError),
     /// The learner failed (bad options, a fatal bench error, or too many faults).
     Learner(LearnerError<BenchError>),
+    /// The learner refused the scenario's proposed actions.
+    Propose(ProposeError),
 }
 
 impl fmt::Display for RunError {
@@ -23,6 +25,7 @@ impl fmt::Display for RunError {
             Self::Sim(e) => write!(f, "{e}"),
             Self::Learner(LearnerError::Batch(e)) => write!(f, "bench failed: {e}"),
             Self::Learner(e) => write!(f, "{e}"),
+            Self::Propose(e) => write!(f, "learning.face_pushes: {e}"),
         }
     }
 }

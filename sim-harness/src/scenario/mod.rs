@@ -287,6 +287,7 @@ impl Scenario {
                 self.learning.hold_when_uninformative = false;
                 self.learning.rescore = 0;
                 self.learning.search_lead = false;
+                self.learning.face_pushes = false;
             }
         }
     }

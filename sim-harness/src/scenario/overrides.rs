@@ -30,6 +30,8 @@ pub struct Overrides {
     pub hold_when_uninformative: Option<bool>,
     /// `learning.search_lead`.
     pub search_lead: Option<bool>,
+    /// `learning.face_pushes`.
+    pub face_pushes: Option<bool>,
     /// `learning.first_actions`.
     pub first_actions: Option<usize>,
     /// `learning.rescore`.
@@ -103,6 +105,9 @@ impl Overrides {
         }
         if let Some(v) = self.search_lead {
             l.search_lead = v;
+        }
+        if let Some(v) = self.face_pushes {
+            l.face_pushes = v;
         }
         if self.no_shortcuts {
             s.world.share_untouched = false;

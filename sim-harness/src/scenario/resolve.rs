@@ -2,8 +2,10 @@
 //! the record and the harness's own sections) and the core's own option structs.
 
 use super::Scenario;
+use crate::SimAction;
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::cem::CemOptions;
+use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES, face_pushes};
 use causal_probe_core::fault::FaultPolicy;
 use causal_probe_core::kmeans::KMeansOptions;
 use causal_probe_core::learner::LearnerOptions;
@@ -98,6 +100,7 @@ pub struct RunConfig {
     plan: TrialPlan,
     exec: ExecOptions,
     learner: LearnerOptions,
+    proposals: Vec<SimAction>,
 }
 
 impl Scenario {
@@ -110,12 +113,34 @@ impl Scenario {
     pub fn resolve(mut self) -> Result<RunConfig, super::ScenarioError> {
         self.apply_profile();
         self.validate()?;
+        let learner = self.learner_options();
         Ok(RunConfig {
             plan: self.plan(),
             exec: self.exec_options(),
-            learner: self.learner_options(),
+            proposals: self.proposals(&learner)?,
+            learner,
             scenario: self,
         })
+    }
+
+    /// The first iteration's proposed actions: the face pushes of the cube where it starts, as
+    /// many as the first iteration holds, when `learning.face_pushes` is on.
+    fn proposals(&self, learner: &LearnerOptions) -> Result<Vec<SimAction>, super::ScenarioError> {
+        if !self.learning.face_pushes {
+            return Ok(Vec::new());
+        }
+        let geometry = FaceGeometry {
+            start: self.trial.start.map(|v| v as f32),
+            object: self.world.cube_start.map(|v| v as f32),
+            half_extent: (self.world.cube_side / 2.0) as f32,
+        };
+        let mut pushes = vec![SimAction::default(); MAX_FACE_PUSHES.min(learner.actions_in(1))];
+        let n = face_pushes(&geometry, &learner.cem, &mut pushes).map_err(|e| {
+            let message = format!("{e} (world.cube_start, trial.start)");
+            self.err("learning.face_pushes", true, super::ErrorKind::Core { message })
+        })?;
+        pushes.truncate(n);
+        Ok(pushes)
     }
 }
 
@@ -138,6 +163,11 @@ impl RunConfig {
     /// Learner options.
     pub fn learner(&self) -> LearnerOptions {
         self.learner
+    }
+
+    /// The actions proposed for the first iteration (`learning.face_pushes`; empty when off).
+    pub fn proposals(&self) -> &[SimAction] {
+        &self.proposals
     }
 
     /// An arm model read from the URDF with the scenario's end-effector speed limit.

@@ -280,6 +280,10 @@ pub struct LearningConfig {
     /// (stiff, the paper's arm), so a `results.json` written before it reads back as made.
     #[serde(default)]
     pub search_lead: bool,
+    /// Propose face pushes for the first iteration: come down behind the cube's near face, push
+    /// it, hold (`causal_probe_core::face`; not in the paper). Absent from a file, it is false.
+    #[serde(default)]
+    pub face_pushes: bool,
     /// Lower bound of the searched contact lead (rad).
     #[serde(default = "default_lead_low")]
     pub lead_low: f64,
@@ -321,6 +325,7 @@ impl Default for LearningConfig {
             hold_when_uninformative: true,
             rescore: 0,
             search_lead: true,
+            face_pushes: false,
             lead_low: default_lead_low(),
             lead_high: default_lead_high(),
         }

@@ -17,7 +17,7 @@ mod wire_impls;
 /// First bytes of every checkpoint.
 pub const CHECKPOINT_MAGIC: [u8; 4] = *b"CPLN";
 /// Version of the checkpoint layout; a checkpoint of another version is refused.
-pub const CHECKPOINT_VERSION: u32 = 3;
+pub const CHECKPOINT_VERSION: u32 = 4;
 /// Magic, version, capacities W, T, N, M, I, payload length.
 const HEADER: usize = 4 + 4 + 5 * 4 + 4;
 
@@ -97,7 +97,8 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         + crate::fault::FaultCounts::SIZE
         + u32::SIZE
         + Stage::SIZE
-        + Pass::<W, T, M, K>::SIZE;
+        + Pass::<W, T, M, K>::SIZE
+        + usize::SIZE;
 
     /// Bytes of a checkpoint of this learner (a compile-time constant).
     #[allow(clippy::arithmetic_side_effects)]
@@ -139,6 +140,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         self.consecutive.put(&mut w);
         self.stage.put(&mut w);
         self.pass.put(&mut w);
+        self.proposed.put(&mut w);
         let written = w.finish().ok_or(too_small)?;
         wire::seal(buf, written).ok_or(too_small)
     }
@@ -207,11 +209,13 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         u32::check(r)?;
         let stage = Stage::take(r)?;
         let rescores = Pass::<W, T, M, K>::check_counting_rescores(r)?;
+        let proposed = usize::take(r)?;
         Ok(Invariants {
             options,
             stage,
             history,
             rescores,
+            proposed,
         })
     }
 
@@ -253,7 +257,8 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         self.faults.take_into(r)?;
         self.consecutive.take_into(r)?;
         self.stage.take_into(r)?;
-        self.pass.take_into(r)
+        self.pass.take_into(r)?;
+        self.proposed.take_into(r)
     }
 
     /// The invariants a restored learner must hold beyond what decoding checked.
@@ -263,6 +268,7 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
             stage: self.stage,
             history: self.history.len(),
             rescores: self.pass.rescores,
+            proposed: self.proposed,
         }
         .check::<T, N, M, I>()
     }
@@ -274,6 +280,7 @@ struct Invariants {
     stage: Stage,
     history: usize,
     rescores: usize,
+    proposed: usize,
 }
 
 impl Invariants {
@@ -288,6 +295,9 @@ impl Invariants {
         };
         if !stage_ok || self.history > o.iterations || self.rescores > m {
             return Err(CheckpointError::Invalid { what: "learner stage" });
+        }
+        if self.proposed > o.actions_in(1) {
+            return Err(CheckpointError::Invalid { what: "proposed actions" });
         }
         Ok(())
     }

@@ -1,0 +1,220 @@
+//! Proposed actions: candidates the host expects to be informative (for example
+//! [`crate::face::face_pushes`]), scored in the first iteration in place of its first uniform
+//! draws, then kept or dropped by the CEM like any other.
+
+use super::Learner;
+use super::requests::Stage;
+use crate::trajectory::{Action, NO_LEAD};
+
+/// Why a proposal was refused (the learner is unchanged).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ProposeError {
+    /// The first iteration's actions are drawn already (or learning has stopped).
+    Started,
+    /// More actions than the first iteration has.
+    TooMany {
+        /// Actions proposed.
+        given: usize,
+        /// Actions of the first iteration.
+        limit: usize,
+    },
+    /// Entry `entry` of action `action` (displacements first, `3 W` the lead) is outside the
+    /// action box, or the lead outside the lead box (or not stiff when the lead is not
+    /// searched).
+    OutOfBox {
+        /// Which proposed action.
+        action: usize,
+        /// Which entry.
+        entry: usize,
+        /// Its value.
+        value: f32,
+    },
+}
+
+impl core::fmt::Display for ProposeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Started => write!(f, "actions can be proposed only before the first iteration's are drawn"),
+            Self::TooMany { given, limit } => write!(f, "{given} actions proposed, the first iteration has {limit}"),
+            Self::OutOfBox { action, entry, value } => {
+                write!(f, "proposed action {action}: entry {entry} = {value} is outside its box")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ProposeError {}
+
+impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize> Learner<W, T, N, M, I, K> {
+    /// Proposes `actions` for the first iteration: they are its first actions, the rest are
+    /// drawn uniformly as usual. A later call replaces the proposal; an empty one withdraws it.
+    /// Returns how many are proposed.
+    ///
+    /// # Errors
+    /// [`ProposeError`]: once the first iteration's actions are drawn, more actions than it
+    /// has, or an entry outside its box.
+    pub fn propose(&mut self, actions: &[Action<W>]) -> Result<usize, ProposeError> {
+        if self.stopped.is_some() || !self.history.is_empty() || !matches!(self.stage, Stage::Draw { .. }) {
+            return Err(ProposeError::Started);
+        }
+        let limit = self.options.actions_in(1).min(M);
+        if actions.len() > limit {
+            return Err(ProposeError::TooMany {
+                given: actions.len(),
+                limit,
+            });
+        }
+        for (i, a) in actions.iter().enumerate() {
+            self.check_proposed(i, a)?;
+        }
+        for (slot, a) in self.actions.iter_mut().zip(actions) {
+            *slot = *a;
+        }
+        self.proposed = actions.len();
+        Ok(self.proposed)
+    }
+
+    /// Actions proposed for the first iteration ([`Learner::propose`]).
+    pub fn proposed(&self) -> usize {
+        self.proposed
+    }
+
+    /// `a` inside the CEM's boxes: every displacement in the action box, the lead in the lead
+    /// box when it is searched, stiff when it is not.
+    fn check_proposed(&self, action: usize, a: &Action<W>) -> Result<(), ProposeError> {
+        let o = self.options.cem;
+        let outside = |entry, value| ProposeError::OutOfBox { action, entry, value };
+        for (entry, &v) in a.steps.iter().flatten().enumerate() {
+            if !(v >= o.low && v <= o.high) {
+                return Err(outside(entry, v));
+            }
+        }
+        let lead_ok = if o.search_lead {
+            a.lead >= o.lead_low && a.lead <= o.lead_high
+        } else {
+            a.lead == NO_LEAD
+        };
+        if lead_ok {
+            Ok(())
+        } else {
+            Err(outside(W.saturating_mul(3), a.lead))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learner::LearnerOptions;
+    use crate::synthetic::SyntheticBatch;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    type L = Learner<3, 50, 16, 20, 20>;
+
+    fn options() -> LearnerOptions {
+        let mut o = LearnerOptions {
+            iterations: 3,
+            actions: 10,
+            first_actions: 20,
+            keep_best: true,
+            ..LearnerOptions::default()
+        };
+        o.cem.search_lead = true;
+        o
+    }
+
+    fn push(x: f32) -> Action<3> {
+        Action {
+            steps: [[x, 0.0, -0.1], [0.05, 0.0, 0.0], [0.0; 3]],
+            lead: 0.005,
+        }
+    }
+
+    #[test]
+    fn proposed_actions_are_the_first_iterations_first() {
+        let proposal = [push(0.1), push(0.2), push(0.3)];
+        let mut l = L::new(options()).unwrap();
+        assert_eq!(l.propose(&proposal), Ok(3));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        l.step(&mut SyntheticBatch::<16>::new(3), &mut rng).unwrap();
+        let (actions, rewards) = l.last_iteration();
+        assert_eq!((actions.len(), rewards.len()), (20, 20));
+        assert_eq!(&actions[..3], &proposal, "scored first, unchanged");
+        assert!(actions[3..].iter().all(|a| !proposal.contains(a)), "the rest drawn as usual");
+        assert_eq!(l.propose(&proposal), Err(ProposeError::Started), "only before the first draw");
+    }
+
+    #[test]
+    fn an_empty_proposal_changes_nothing() {
+        let run = |propose: bool| {
+            let mut l = L::new(options()).unwrap();
+            if propose {
+                l.propose(&[push(0.1)]).unwrap();
+                assert_eq!(l.propose(&[]), Ok(0), "withdrawn");
+            }
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+            l.run(&mut SyntheticBatch::<16>::new(5), &mut rng).unwrap();
+            (l.history().to_vec(), *l.last_best().unwrap())
+        };
+        assert_eq!(run(true), run(false));
+    }
+
+    #[test]
+    fn refused_proposals_are_typed_and_change_nothing() {
+        let mut l = L::new(options()).unwrap();
+        let many = [push(0.1); 21];
+        assert_eq!(l.propose(&many), Err(ProposeError::TooMany { given: 21, limit: 20 }));
+        let wide = [push(0.1), push(0.6)];
+        assert_eq!(
+            l.propose(&wide),
+            Err(ProposeError::OutOfBox {
+                action: 1,
+                entry: 0,
+                value: 0.6
+            })
+        );
+        let lead = Action { lead: 0.02, ..push(0.1) };
+        assert_eq!(
+            l.propose(&[lead]),
+            Err(ProposeError::OutOfBox {
+                action: 0,
+                entry: 9,
+                value: 0.02
+            })
+        );
+        let nan = Action {
+            lead: f32::NAN,
+            ..push(0.1)
+        };
+        assert!(matches!(l.propose(&[nan]), Err(ProposeError::OutOfBox { entry: 9, .. })));
+        assert_eq!(l.proposed(), 0);
+        let mut stiff_only = L::new(LearnerOptions {
+            first_actions: 20,
+            ..LearnerOptions::default()
+        })
+        .unwrap();
+        assert!(
+            matches!(stiff_only.propose(&[push(0.1)]), Err(ProposeError::OutOfBox { entry: 9, .. })),
+            "a lead when none is searched"
+        );
+        assert_eq!(stiff_only.propose(&[Action::stiff(push(0.1).steps)]), Ok(1));
+        assert_eq!(L::BLANK.clone().propose(&[]), Err(ProposeError::Started), "a finished learner");
+    }
+
+    #[test]
+    fn a_checkpoint_keeps_the_proposal() {
+        let mut l = L::new(options()).unwrap();
+        l.propose(&[push(0.1), push(0.2)]).unwrap();
+        let mut buf = [0u8; L::CHECKPOINT_SIZE];
+        l.checkpoint(&mut buf).unwrap();
+        let mut restored = L::restore(&buf).unwrap();
+        assert_eq!(restored.proposed(), 2);
+        let run = |l: &mut L| {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+            l.run(&mut SyntheticBatch::<16>::new(9), &mut rng).unwrap();
+            (l.history().to_vec(), *l.last_best().unwrap())
+        };
+        assert_eq!(run(&mut restored), run(&mut l));
+    }
+}
