@@ -33,6 +33,7 @@ for cc in "gcc -std=c11" "g++ -std=c++17 -x c++"; do
   fi
   "$out/flight_app"
 done
+"$out/flight_app" --face
 "$out/flight_app" --save "$out/x86_64.state"
 
 echo "-- misuse probes under AddressSanitizer and UBSan (C11, C++17)"

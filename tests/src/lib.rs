@@ -107,3 +107,28 @@ pub fn last_sample(config: &RunConfig, spec: &WorldSpec, env: EnvParams, action:
     }
     series.samples().last().copied().unwrap_or_default()
 }
+
+/// How far (m, along x) the shipped mass case's cube of `mass` kg moved under `action` on
+/// `bench`, and the trial's report.
+pub fn pushed(
+    bench: &causal_probe_sim::bench::SimBench,
+    mass: f64,
+    seed: u64,
+    action: &causal_probe_core::trajectory::Action<3>,
+) -> (f32, causal_probe_core::trial::TrialReport) {
+    let s = scenario(Factor::Mass);
+    let env = causal_probe_sim::bench::Environment {
+        params: EnvParams::with_factor(&s, mass),
+        class: u8::from(mass > 37.5),
+        factor: mass,
+        seed,
+        second: None,
+    };
+    let mut series = causal_probe_core::series::Series::<50>::new();
+    let report = match bench.rollout(&env, action, 1, &mut series) {
+        Ok(r) => r,
+        Err(e) => panic!("rollout: {e}"),
+    };
+    let x = |i: usize| series.samples().get(i).map_or(0.0, |p| p[0]);
+    (x(series.len().saturating_sub(1)) - x(0), report)
+}

@@ -2,30 +2,17 @@
 //! world, the push that moves a light cube and a heavy one alike with a stiff arm moves the
 //! light one and barely the heavy one with a lead of 5 mrad, its commands held back near the
 //! cube; the same push staying clear of the cube is the stiff one, bit for bit.
-use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::TrialReport;
-use causal_probe_sim::bench::{Environment, SimBench};
+use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::scenario::Factor;
-use causal_probe_sim::world::EnvParams;
 use causal_probe_tests::scenario;
 
 const PUSH: [[f32; 3]; 3] = [[0.20, 0.0, -0.175], [0.15, 0.0, 0.0], [0.0; 3]];
 
 /// How far (m, along x) a cube of `mass` kg moved under `action`, and the trial's report.
 fn pushed(bench: &SimBench, mass: f64, action: &Action<3>) -> (f32, TrialReport) {
-    let s = scenario(Factor::Mass);
-    let env = Environment {
-        params: EnvParams::with_factor(&s, mass),
-        class: u8::from(mass > 37.5),
-        factor: mass,
-        seed: 11,
-        second: None,
-    };
-    let mut series = Series::<50>::new();
-    let report = bench.rollout(&env, action, 1, &mut series).unwrap();
-    let x = |i: usize| series.samples()[i][0];
-    (x(series.len() - 1) - x(0), report)
+    causal_probe_tests::pushed(bench, mass, 11, action)
 }
 
 #[test]

@@ -215,10 +215,19 @@ static CpStatus learn(CpLearner *l, HostState *h, uint32_t reboot_at, HostState 
   return s == CP_FINISHED ? CP_OK : s;
 }
 
+/* Whether the first iteration is proposed face pushes (--face). */
+static int face_pushes_on;
+
 static CpStatus learn_from_start(uint32_t reboot_at, CpLearned *best, HostState *h, HostState *saved, uint8_t *saved_ck) {
   CpLearnerOptions o = options();
   CpStatus s = cp_learner_init(learner_mem, sizeof learner_mem, &o, 7);
   CpLearner *l = (CpLearner *)(void *)learner_mem;
+  /* With --face the first iteration starts with pushes at the face of the cube where the camera
+     sees it. This toy world moves a touched cube by its overlap, whatever the force, so pushes
+     that stop at the face reveal little here; in the simulated world they do (docs/results.md). */
+  const float effector_start[3] = {1.0f, 0.0f, 0.3f}, cube[3] = {1.4f, 0.0f, CUBE_HALF};
+  uint32_t proposed = 0;
+  if (s == CP_OK && face_pushes_on) s = cp_learner_propose_face(l, effector_start, cube, CUBE_HALF, &proposed);
   memset(h, 0, sizeof *h);
   if (s == CP_OK) s = learn(l, h, reboot_at, saved, saved_ck);
   return s == CP_OK ? cp_learner_best(l, best) : s;
@@ -353,8 +362,9 @@ int main(int argc, char **argv) {
   }
   if (argc == 3 && strcmp(argv[1], "--resume") == 0) return resume(argv[2]);
   const char *save_to = argc == 3 && strcmp(argv[1], "--save") == 0 ? argv[2] : NULL;
-  if (argc != 1 && !save_to) {
-    printf("usage: flight_app [--save FILE | --resume FILE]\n");
+  face_pushes_on = argc == 2 && strcmp(argv[1], "--face") == 0;
+  if (argc != 1 && !save_to && !face_pushes_on) {
+    printf("usage: flight_app [--save FILE | --resume FILE | --face]\n");
     return 2;
   }
   memset(thread_stack, COLOUR, sizeof thread_stack);

@@ -29,6 +29,12 @@ typedef struct CpTrial CpTrial;
 // (CP_CALIBRATION_SIZE bytes, aligned to CP_CALIBRATION_ALIGN).
 typedef struct CpCalibration CpCalibration;
 
+// Most actions one `cp_learner_propose` call takes (the first iteration's capacity).
+#define CP_MAX_PROPOSED CP_ACTIONS
+
+// Most face pushes `cp_learner_propose_face` proposes.
+#define CP_MAX_FACE_PUSHES 20
+
 // Times a trial that failed by a fault may be started again (`cp_trial_retry`), as the
 // core's executor does.
 #define CP_TRIAL_RETRIES 2
@@ -457,6 +463,32 @@ enum CpStatus cp_learner_restore(void *mem,
 // Copies the options a checkpoint was made with into `out` (required), after checking the
 // whole checkpoint at `buf` (required, `len` bytes) as `cp_learner_restore` does.
 enum CpStatus cp_checkpoint_options(const uint8_t *buf, size_t len, struct CpLearnerOptions *out);
+
+// Proposes `count` actions for the first iteration of learner `l` (required): action `i` is
+// the 9 displacements at `actions + 9 i` (m) and the contact lead `leads[i]` (rad; `INFINITY`
+// stiff). Both arrays are required unless `count` is 0 (which withdraws a proposal). They
+// are scored as the first iteration's first actions; the rest are drawn as usual.
+// `CP_OUT_OF_ORDER` once the first iteration's actions are drawn, `CP_FINISHED` after
+// learning stopped; `CP_INVALID_ARGUMENT` for more actions than the first iteration has or
+// an entry outside its box (every displacement in the action box, the lead in the lead box
+// when it is searched, stiff when not). Nothing is changed on an error.
+enum CpStatus cp_learner_propose(CpLearner *l,
+                                 const float *actions,
+                                 const float *leads,
+                                 uint32_t count);
+
+// Proposes the face pushes (`causal_probe_core::face`) of an object for the first iteration
+// of learner `l` (required): the end effector's start `start` (3 floats, m, required), the
+// object's centre `object` (3 floats, m, required), half its extent along the push
+// `half_extent` (m, finite and positive); as many as the first iteration holds, at most
+// `CP_MAX_FACE_PUSHES`. Writes how many into `proposed_out` (optional). Status as
+// `cp_learner_propose`, and `CP_INVALID_ARGUMENT` for a non-finite coordinate or extent, or
+// an object under the start. Nothing is changed on an error.
+enum CpStatus cp_learner_propose_face(CpLearner *l,
+                                      const float *start,
+                                      const float *object,
+                                      float half_extent,
+                                      uint32_t *proposed_out);
 
 // Where the reference arm puts the end-effector centre (3 floats into `out`, required, m)
 // at `angles` (3 floats, required, rad): forward kinematics, for hosts and simulations.

@@ -357,6 +357,33 @@ static void regression_series_mid_trial_or_into_a_short_buffer(void) {
   CHECK(cp_trial_series(t, &series[0][0], CP_SAMPLES, &n, &outcome, NULL) == CP_OK && n == CP_SAMPLES);
 }
 
+/* Face pushes proposed for the first iteration: the first trial requested is the first push
+   (it comes down behind the cube's near face), a late or bad proposal is refused. */
+static void face_pushes_are_requested_first_and_bad_ones_refused(void) {
+  CpLearnerOptions o = small_options();
+  o.search_lead = 1;
+  CHECK(cp_learner_init(learner_mem, CP_LEARNER_SIZE, &o, 7) == CP_OK);
+  CpLearner *l = (CpLearner *)(void *)learner_mem;
+  const float start[3] = {1.0f, 0.0f, 0.3f};
+  const float nan_object[3] = {NAN, 0.0f, 0.125f};
+  uint32_t proposed = 0;
+  CHECK(cp_learner_propose_face(l, start, nan_object, 0.125f, &proposed) == CP_INVALID_ARGUMENT && proposed == 0);
+  CHECK(cp_learner_propose_face(l, start, OBJECT, 0.125f, NULL) == CP_OK);
+  CHECK(cp_learner_propose_face(l, start, OBJECT, 0.125f, &proposed) == CP_OK);
+  uint32_t first = o.first_actions > o.actions ? o.first_actions : o.actions;
+  CHECK(proposed == (first < CP_MAX_FACE_PUSHES ? first : CP_MAX_FACE_PUSHES));
+  CpRequest q;
+  CHECK(cp_learner_next_request(l, &q) == CP_OK && q.kind == CP_REQUEST_DRAW);
+  CHECK(cp_learner_submit_draw(l, CP_OK) == CP_OK);
+  CHECK(cp_learner_next_request(l, &q) == CP_OK && q.kind == CP_REQUEST_TRIAL);
+  /* 0.06 m behind the face at x = 1.4 - 0.125, at the centre's height: (0.215, 0, -0.175). */
+  CHECK(fabsf(q.action[0] - 0.215f) < 1e-5f && q.action[1] == 0.0f && fabsf(q.action[2] + 0.175f) < 1e-5f);
+  CHECK(q.lead > o.lead_low && q.lead < o.lead_high);
+  const float lead = 0.005f;
+  CHECK(cp_learner_propose(l, ACTION, &lead, 1) == CP_OUT_OF_ORDER);
+  CHECK(learn(l, 100000) == CP_FINISHED);
+}
+
 static void status_strings_name_every_code(void) {
   for (uint32_t c = 0; c <= CP_BAD_CALIBRATION; c++) CHECK(strncmp(cp_status_str(c), "CP_", 3) == 0);
   CHECK(strcmp(cp_status_str(CP_BAD_CALIBRATION + 1), "unknown status code") == 0);
@@ -380,6 +407,7 @@ int main(int argc, char **argv) {
   run("regression_series_mid_trial_or_into_a_short_buffer", regression_series_mid_trial_or_into_a_short_buffer);
   run("status_strings_name_every_code", status_strings_name_every_code);
   run("a_learner_and_its_calibration_restore_together", a_learner_and_its_calibration_restore_together);
+  run("face_pushes_are_requested_first_and_bad_ones_refused", face_pushes_are_requested_first_and_bad_ones_refused);
   printf("probes: %d passed, %d failed\n", passed, failed);
   return failed == 0 ? 0 : 1;
 }

@@ -12,6 +12,7 @@ mod calibrated;
 mod calibration;
 mod calls;
 mod handles;
+mod propose;
 
 /// Caller memory, 16-byte aligned, as a C host declares it.
 #[repr(C, align(16))]
