@@ -349,7 +349,7 @@ def trials_figure(groups):
     cases = [c for c in CASES if trials_rows(groups, c)]
     if not cases:
         return
-    fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4.5), dpi=110, squeeze=False)
+    fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 7), dpi=110, squeeze=False)
     for ax, case in zip(axes[0], cases):
         rows = trials_rows(groups, case)
         families = {}
@@ -359,14 +359,14 @@ def trials_figure(groups):
             xs = [r[0] for r in fam]
             ms = [stats([float(x["heldout_r"]) for x in r[5]]) for r in fam]
             label = f"{envs} env. x {actions} actions, {first} first{', face pushes' if face else ''}, {'-'.join(str(r[4]) for r in fam)} it."
-            color = f"C{i}"
+            color = f"C{i % 10}"
             if len(fam) > 1:
-                ax.plot(xs, [m for m, _ in ms], color=color, marker=".", label=label)
+                ax.plot(xs, [m for m, _ in ms], color=color, marker=".", label=label, linestyle="-" if face else "--")
                 ax.fill_between(xs, [m - (c or 0) for m, c in ms], [m + (c or 0) for m, c in ms],
                                 color=color, alpha=0.12)
             else:
-                ax.errorbar(xs, [ms[0][0]], yerr=[ms[0][1] or 0], color=color, marker="o", capsize=3,
-                            linestyle="none", label=label)
+                ax.errorbar(xs, [ms[0][0]], yerr=[ms[0][1] or 0], color=color, marker="o" if face else "s",
+                            capsize=3, linestyle="none", label=label)
         ceil_r = float(ceiling_cells(case, rows[0][5])[0])
         ax.axhline(ceil_r, color="0.35", linestyle="--", linewidth=1.2, label=f"Bayes ceiling R {ceil_r:.3f}")
         ax.axhline(0.90, color="C3", linestyle=":", linewidth=1.2, label="R 0.90")
@@ -374,6 +374,7 @@ def trials_figure(groups):
         ax.set_xscale("log")
         dress(ax, "trials of one learning run (held-out trials apart)", "held-out R of the final action",
               f"{case}: mean over seeds, 95% interval", (0.75, 1.0), 7)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1, fontsize=7, frameon=False)
     save(plt, fig, "trials.png")
 
 
