@@ -146,6 +146,27 @@ impl CemOptions {
         Ok(())
     }
 
+    /// The first entry of `a` (displacements first, `3 W` the lead) that this CEM could not
+    /// draw, with its value: a displacement outside `[low, high]`, a lead outside
+    /// `[lead_low, lead_high]` when it is searched, or not stiff when it is not.
+    pub fn outside<const W: usize>(&self, a: &Action<W>) -> Option<(usize, f32)> {
+        if let Some((entry, &v)) = a
+            .steps
+            .iter()
+            .flatten()
+            .enumerate()
+            .find(|(_, v)| !(**v >= self.low && **v <= self.high))
+        {
+            return Some((entry, v));
+        }
+        let lead_ok = if self.search_lead {
+            a.lead >= self.lead_low && a.lead <= self.lead_high
+        } else {
+            a.lead == crate::trajectory::NO_LEAD
+        };
+        (!lead_ok).then_some((W.saturating_mul(3), a.lead))
+    }
+
     /// The lead's sigma floor: `sigma_floor` scaled from the displacement box to the lead's.
     fn lead_floor(&self) -> f32 {
         self.sigma_floor * (self.lead_high - self.lead_low) / (self.high - self.low)

@@ -4,8 +4,8 @@
 use crate::api::{CpLearner, action_of, aligned, optional_out, status};
 use crate::handle;
 use crate::types::*;
-use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES, face_pushes};
-use causal_probe_core::learner::ProposeError;
+use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES};
+use causal_probe_core::learner::{ProposeError, first_face_pushes};
 use causal_probe_core::trajectory::Action;
 use core::mem::size_of;
 
@@ -98,10 +98,8 @@ pub unsafe extern "C" fn cp_learner_propose_face(
         };
         handle::disjoint(proposed_out.cast(), size_of::<u32>(), l.cast_const().cast(), size_of::<CpLearner>())?;
         let l = handle::get_mut(l)?;
-        let limit = l.learner.options().actions_in(1).min(MAX_FACE_PUSHES);
         let mut pushes = [Action::<CP_WAYPOINTS>::default(); MAX_FACE_PUSHES];
-        let slots = pushes.get_mut(..limit).unwrap_or(&mut []);
-        let n = face_pushes(&geometry, &l.learner.options().cem, slots).map_err(|_| CpStatus::CpInvalidArgument)?;
+        let n = first_face_pushes(l.learner.options(), &geometry, &mut pushes).map_err(|_| CpStatus::CpInvalidArgument)?;
         propose(&mut l.learner, pushes.get(..n).unwrap_or(&[]))?;
         if let Some(o) = optional_out(proposed_out)? {
             *o = u32::try_from(n).unwrap_or(u32::MAX);

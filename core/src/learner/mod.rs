@@ -17,7 +17,7 @@ mod requests;
 
 pub use checkpoint::{CHECKPOINT_MAGIC, CHECKPOINT_VERSION, CheckpointError};
 pub use options::{LearnerOptions, MAX_CONSECUTIVE_FAILURES};
-pub use propose::ProposeError;
+pub use propose::{ProposeError, first_face_pushes};
 use requests::{Pass, Stage};
 pub use requests::{Request, Submitted, Worked};
 

@@ -3,8 +3,10 @@
 //! draws, then kept or dropped by the CEM like any other.
 
 use super::Learner;
+use super::LearnerOptions;
 use super::requests::Stage;
-use crate::trajectory::{Action, NO_LEAD};
+use crate::face::{FaceError, FaceGeometry, MAX_FACE_PUSHES, face_pushes};
+use crate::trajectory::Action;
 
 /// Why a proposal was refused (the learner is unchanged).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,6 +47,20 @@ impl core::fmt::Display for ProposeError {
 
 impl core::error::Error for ProposeError {}
 
+/// The face pushes of `geometry` that the first iteration under `options` holds (at most
+/// [`MAX_FACE_PUSHES`]), written into `out`; returns how many: what to [`Learner::propose`].
+///
+/// # Errors
+/// As [`face_pushes`].
+pub fn first_face_pushes<const W: usize>(
+    options: &LearnerOptions,
+    geometry: &FaceGeometry,
+    out: &mut [Action<W>; MAX_FACE_PUSHES],
+) -> Result<usize, FaceError> {
+    let slots = out.get_mut(..options.actions_in(1).min(MAX_FACE_PUSHES)).unwrap_or(&mut []);
+    face_pushes(geometry, &options.cem, slots)
+}
+
 impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: usize, const K: usize> Learner<W, T, N, M, I, K> {
     /// Proposes `actions` for the first iteration: they are its first actions, the rest are
     /// drawn uniformly as usual. A later call replaces the proposal; an empty one withdraws it.
@@ -64,8 +80,12 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
                 limit,
             });
         }
-        for (i, a) in actions.iter().enumerate() {
-            self.check_proposed(i, a)?;
+        let outside = |(action, a): (usize, &Action<W>)| {
+            let (entry, value) = self.options.cem.outside(a)?;
+            Some(ProposeError::OutOfBox { action, entry, value })
+        };
+        if let Some(e) = actions.iter().enumerate().find_map(outside) {
+            return Err(e);
         }
         for (slot, a) in self.actions.iter_mut().zip(actions) {
             *slot = *a;
@@ -78,34 +98,11 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
     pub fn proposed(&self) -> usize {
         self.proposed
     }
-
-    /// `a` inside the CEM's boxes: every displacement in the action box, the lead in the lead
-    /// box when it is searched, stiff when it is not.
-    fn check_proposed(&self, action: usize, a: &Action<W>) -> Result<(), ProposeError> {
-        let o = self.options.cem;
-        let outside = |entry, value| ProposeError::OutOfBox { action, entry, value };
-        for (entry, &v) in a.steps.iter().flatten().enumerate() {
-            if !(v >= o.low && v <= o.high) {
-                return Err(outside(entry, v));
-            }
-        }
-        let lead_ok = if o.search_lead {
-            a.lead >= o.lead_low && a.lead <= o.lead_high
-        } else {
-            a.lead == NO_LEAD
-        };
-        if lead_ok {
-            Ok(())
-        } else {
-            Err(outside(W.saturating_mul(3), a.lead))
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learner::LearnerOptions;
     use crate::synthetic::SyntheticBatch;
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;

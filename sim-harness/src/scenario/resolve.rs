@@ -5,10 +5,10 @@ use super::Scenario;
 use crate::SimAction;
 use causal_probe_core::arm::ArmModel;
 use causal_probe_core::cem::CemOptions;
-use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES, face_pushes};
+use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES};
 use causal_probe_core::fault::FaultPolicy;
 use causal_probe_core::kmeans::KMeansOptions;
-use causal_probe_core::learner::LearnerOptions;
+use causal_probe_core::learner::{LearnerOptions, first_face_pushes};
 use causal_probe_core::series::SensorModel;
 use causal_probe_core::trajectory::TrialPlan;
 use causal_probe_core::trial::ExecOptions;
@@ -134,13 +134,12 @@ impl Scenario {
             object: self.world.cube_start.map(|v| v as f32),
             half_extent: (self.world.cube_side / 2.0) as f32,
         };
-        let mut pushes = vec![SimAction::default(); MAX_FACE_PUSHES.min(learner.actions_in(1))];
-        let n = face_pushes(&geometry, &learner.cem, &mut pushes).map_err(|e| {
+        let mut pushes = [SimAction::default(); MAX_FACE_PUSHES];
+        let n = first_face_pushes(learner, &geometry, &mut pushes).map_err(|e| {
             let message = format!("{e} (world.cube_start, trial.start)");
             self.err("learning.face_pushes", true, super::ErrorKind::Core { message })
         })?;
-        pushes.truncate(n);
-        Ok(pushes)
+        Ok(pushes.get(..n).unwrap_or_default().to_vec())
     }
 }
 
