@@ -1,18 +1,20 @@
 //! Face pushes: structured candidates for the learner's first iteration, built from where the
 //! host sees the object before learning. Each comes down behind the object's near face, on
-//! the horizontal line from the end effector's start through the object's centre, pushes
-//! towards the object, and holds; one per approach gap, push depth and contact lead of a
-//! fixed grid. With a lead that can just move the lighter (or the more slippery) objects, the
-//! response is a step: those objects travel with the arm, the others stay (docs/results.md,
+//! the horizontal line from the end effector's start through the object's centre, then pushes
+//! towards the object in two stages: slowly over the first half of the gap, so that the arm
+//! meets the face at a low speed, then on past the face. One per approach gap, push depth and
+//! contact lead of a fixed grid. With a lead that can just move the lighter (or the more
+//! slippery) objects, the response is a step: those objects travel with the arm, the others
+//! stay, and the slow contact gives the heavier ones no impact to slide on (docs/results.md,
 //! "Face pushes").
 
 use crate::cem::CemOptions;
 use crate::trajectory::{Action, NO_LEAD};
 
 /// Gaps (m) between the object's near face and the end effector at the end of the approach.
-pub const GAPS: [f32; 2] = [0.06, 0.09];
-/// How far (m) past the approach point's gap the push's target goes: 0 ends at the face.
-pub const DEPTHS: [f32; 2] = [0.0, 0.03];
+pub const GAPS: [f32; 2] = [0.05, 0.06];
+/// How far (m) past the face the push's target goes.
+pub const DEPTHS: [f32; 2] = [0.02, 0.04];
 /// Leads per push when the lead is searched: the centres of equal bins of the lead box.
 pub const LEADS: usize = 5;
 /// Most face pushes one call writes: every gap, depth and lead.
@@ -86,7 +88,9 @@ impl FaceGeometry {
 
 /// Writes the face pushes for `geometry` into `out` (as many as fit, at most
 /// [`MAX_FACE_PUSHES`]; with the lead not searched only one lead, stiff) and returns how many.
-/// Every entry is clipped to the action box of `cem`, every lead lies in its lead box.
+/// Actions of 3 or more displacement vectors push in two stages (half the gap, then the rest
+/// and the depth) and hold; actions of 2 push in one. Every entry is clipped to the action box
+/// of `cem`, every lead lies in its lead box.
 ///
 /// # Errors
 /// [`FaceError`] for a bad geometry or actions of fewer than 2 displacement vectors.
@@ -104,15 +108,19 @@ pub fn face_pushes<const W: usize>(geometry: &FaceGeometry, cem: &CemOptions, ou
         let behind = [c[0] - u[0] * (h + gap), c[1] - u[1] * (h + gap), c[2]];
         let approach = [clip(behind[0] - s[0]), clip(behind[1] - s[1]), clip(behind[2] - s[2])];
         for depth in DEPTHS {
-            let push = [clip(u[0] * (gap + depth)), clip(u[1] * (gap + depth)), 0.0];
+            let along = |d: f32| [clip(u[0] * d), clip(u[1] * d), 0.0];
+            let mut steps = [[0.0; 3]; W];
+            match &mut steps[..] {
+                [first, second, third, ..] => {
+                    (*first, *second, *third) = (approach, along(0.5 * gap), along(0.5 * gap + depth));
+                }
+                [first, second] => (*first, *second) = (approach, along(gap + depth)),
+                _ => {}
+            }
             for k in 0..leads {
                 let Some(slot) = slots.next() else {
                     return Ok(written);
                 };
-                let mut steps = [[0.0; 3]; W];
-                if let [first, second, ..] = &mut steps[..] {
-                    (*first, *second) = (approach, push);
-                }
                 *slot = Action {
                     steps,
                     lead: lead_of(cem, k, leads),

@@ -29,7 +29,7 @@ fn face_pushes_move_a_light_cube_and_leave_a_heavy_one() {
     let pushes = c.proposals();
     assert_eq!(pushes.len(), MAX_FACE_PUSHES);
     let bench = SimBench::new(&c, 1).unwrap();
-    // Gap 0.06 m, depth 0, the lead bin at the box's centre (5.5 mrad of [3, 8]).
+    // Gap 0.05 m, depth 0.02 m, the lead bin at the box's centre (5.5 mrad of [3, 8]).
     let mid = pushes[2];
     assert!((mid.lead - 0.0055).abs() < 1e-6, "{mid:?}");
     let (light, heavy) = (moved(&bench, 15.0, &mid), moved(&bench, 65.0, &mid));

@@ -376,8 +376,8 @@ static void face_pushes_are_requested_first_and_bad_ones_refused(void) {
   CHECK(cp_learner_next_request(l, &q) == CP_OK && q.kind == CP_REQUEST_DRAW);
   CHECK(cp_learner_submit_draw(l, CP_OK) == CP_OK);
   CHECK(cp_learner_next_request(l, &q) == CP_OK && q.kind == CP_REQUEST_TRIAL);
-  /* 0.06 m behind the face at x = 1.4 - 0.125, at the centre's height: (0.215, 0, -0.175). */
-  CHECK(fabsf(q.action[0] - 0.215f) < 1e-5f && q.action[1] == 0.0f && fabsf(q.action[2] + 0.175f) < 1e-5f);
+  /* 0.05 m behind the face at x = 1.4 - 0.125, at the centre's height: (0.225, 0, -0.175). */
+  CHECK(fabsf(q.action[0] - 0.225f) < 1e-5f && q.action[1] == 0.0f && fabsf(q.action[2] + 0.175f) < 1e-5f);
   CHECK(q.lead > o.lead_low && q.lead < o.lead_high);
   const float lead = 0.005f;
   CHECK(cp_learner_propose(l, ACTION, &lead, 1) == CP_OUT_OF_ORDER);

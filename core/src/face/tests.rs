@@ -18,14 +18,21 @@ fn pushes_come_down_behind_the_near_face_and_push_along_the_line() {
     let mut out = [Action::<3>::default(); MAX_FACE_PUSHES];
     let n = face_pushes(&GEOMETRY, &searched(), &mut out).unwrap();
     assert_eq!(n, MAX_FACE_PUSHES);
-    // The first: 0.06 m behind the face (x = 1.4 - 0.125 - 0.06), at the centre's height.
+    // The first: 0.05 m behind the face (x = 1.4 - 0.125 - 0.05), at the centre's height,
+    // then half the gap, then the other half and 0.02 m past the face.
     let a = out[0];
-    assert!((a.steps[0][0] - 0.215).abs() < 1e-6 && a.steps[0][1] == 0.0, "{a:?}");
+    assert!((a.steps[0][0] - 0.225).abs() < 1e-6 && a.steps[0][1] == 0.0, "{a:?}");
     assert!((a.steps[0][2] + 0.175).abs() < 1e-6, "{a:?}");
-    assert!(
-        (a.steps[1][0] - 0.06).abs() < 1e-6 && a.steps[1][1] == 0.0 && a.steps[2] == [0.0; 3],
-        "{a:?}"
-    );
+    assert!((a.steps[1][0] - 0.025).abs() < 1e-6 && a.steps[1][1] == 0.0, "{a:?}");
+    assert!((a.steps[2][0] - 0.045).abs() < 1e-6 && a.steps[2][1] == 0.0, "{a:?}");
+    // The pushes end at the face plus each depth, whatever the gap.
+    for (g, gap) in GAPS.iter().enumerate() {
+        for (d, depth) in DEPTHS.iter().enumerate() {
+            let a = out[(g * DEPTHS.len() + d) * LEADS];
+            let end = 1.0 + a.steps.iter().map(|s| s[0]).sum::<f32>();
+            assert!((end - (1.275 + depth)).abs() < 1e-6, "gap {gap} depth {depth}: {a:?}");
+        }
+    }
     // Every lead in the box, five distinct ones per push.
     let o = searched();
     assert!(out.iter().all(|a| a.lead > o.lead_low && a.lead < o.lead_high));
@@ -103,6 +110,9 @@ fn bad_geometry_and_short_actions_are_typed_errors() {
         ..GEOMETRY
     };
     assert_eq!(face_pushes(&under, &searched(), &mut out), Err(FaceError::NoDirection));
+    let mut two = [Action::<2>::default(); 1];
+    face_pushes(&GEOMETRY, &searched(), &mut two).unwrap();
+    assert!((two[0].steps[1][0] - 0.07).abs() < 1e-6, "one stage with 2 vectors: {:?}", two[0]);
     let mut one = [Action::<1>::default(); 4];
     assert_eq!(
         face_pushes(&GEOMETRY, &searched(), &mut one),
