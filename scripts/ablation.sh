@@ -28,6 +28,7 @@ declare -A FLAGS=(
   [no-lead]="--stiff"
   [face]="${PAPER[*]} --face-pushes"
   [default-face]="--face-pushes"
+  [default-face-rescore-2]="--face-pushes --rescore 2"
 )
 ORDER=(paper keep-best hold first-40 lead rescore-2 face default no-keep-best no-hold no-first-40 no-lead default-face)
 [ $# -gt 0 ] && ORDER=("$@")

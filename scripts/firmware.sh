@@ -41,8 +41,8 @@ out=target/firmware/runs
 rm -rf "$out"
 same() { python3 scripts/same_results.py --except-kinds "$1" "$2"; }
 
-echo "-- a learning run on the board equals run, bit for bit"
-small=(--actions 4 --iterations 3 --envs 8 --first-actions 0 --rescore 0 --heldout 64)
+echo "-- a learning run on the board (its first actions the face pushes it builds itself) equals run, bit for bit"
+small=(--actions 4 --iterations 3 --envs 8 --first-actions 0 --rescore 0 --heldout 64 --face-pushes)
 "$bin" run "${small[@]}" --seeds 1 --out "$out/run" >/dev/null
 timeout 1800 "$bin" target "${small[@]}" --out "$out/target" --timeout-s 1500 2>"$out/target.log" | tail -n 4
 same "$out/run" "$out/target"

@@ -32,6 +32,7 @@ CASES = ["mass", "friction", "gravity"]
 PROFILES = {
     "default": "default profile (1 mm sensor, options beyond the paper)",
     "rescore": "default profile + `--rescore 2` (measured, not the default)",
+    "face": "default profile + face pushes (measured, not yet the default)",
     "paper": "paper-faithful profile (exact positions, the paper's method)",
 }
 VARIANTS = {
@@ -48,7 +49,10 @@ VARIANTS = {
     "no-first-40": "default - first-40",
     "no-lead": "default - lead (stiff arm)",
     "default-face": "default + face pushes (`face_pushes`: 20 of the first 40 actions)",
+    "default-face-rescore-2": "default + face pushes + the best 2 actions of each iteration scored again",
 }
+# The profiles the verdict line counts, with their names there.
+VERDICT_PROFILES = {"default": "Default profile", "face": "Default profile + face pushes"}
 # A trials-study budget: environments per action, actions in the first iteration, iterations.
 BUDGET = re.compile(r"e(\d+)f(\d+)i(\d+)(-face)?")
 # Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
@@ -235,8 +239,8 @@ def reproduction_md(groups, paper):
                     *([f3(v) for v in p] if p else ["-"] * 3),
                     f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]), f3(stats(col("final_s"))[0]),
                     f"{sum(int(r['rollouts']) for r in rs):,}", builds(rs)]) + " |")
-                if p and profile == "default":
-                    verdicts.append((case, k[3], hr, ci, stats(col("final_r"))[0], p[0]))
+                if p and profile in VERDICT_PROFILES:
+                    verdicts.append((profile, case, k[3], hr, ci, stats(col("final_r"))[0], p[0]))
             lines.append("")
             lines.append(f"![{case} {profile}: mean best reward per iteration with its 95% band, paper's R marked]"
                          f"(figures/curves-{case}-{profile}.png)\n")
@@ -249,19 +253,24 @@ def reproduction_md(groups, paper):
 
 
 def verdict_md(verdicts):
-    """Where the default profile stands against the paper, row by row, in numbers."""
-    if not verdicts:
-        return []
-    above_h = [v for v in verdicts if v[2] > v[5]]
-    above_f = [v for v in verdicts if v[4] > v[5]]
-    clear = [v for v in verdicts if v[3] is not None and v[2] - v[3] > v[5]]
-    below = [v for v in verdicts if v[2] <= v[5]]
-    out = [f"Default profile against the paper's R, {len(verdicts)} rows: held-out R above it in "
-           f"{len(above_h)} ({len(clear)} with the whole 95% interval above), final R above it in {len(above_f)}."]
-    if below:
-        out.append("Held-out R at or below the paper's: " + "; ".join(
-            f"{c} {a} actions {f3(h)} vs {f3(p)}" for c, a, h, _, _, p in below) + ".")
-    return [" ".join(out), ""]
+    """Where the default profile (and the face-push rows) stand against the paper, row by row."""
+    out = []
+    for profile, name in VERDICT_PROFILES.items():
+        vs = [v[1:] for v in verdicts if v[0] == profile]
+        if not vs:
+            continue
+        above_h = [v for v in vs if v[2] > v[5]]
+        above_f = [v for v in vs if v[4] > v[5]]
+        clear = [v for v in vs if v[3] is not None and v[2] - v[3] > v[5]]
+        not_clear = [v for v in vs if v not in clear]
+        line = [f"{name} against the paper's R, {len(vs)} rows: held-out R above it in "
+                f"{len(above_h)} ({len(clear)} with the whole 95% interval above), final R above it in {len(above_f)}."]
+        if not_clear:
+            line.append("Held-out R not above the paper's with its whole interval: " + "; ".join(
+                f"{c} {a} actions {f3(h)} ± {f3(ci) if ci is not None else '-'} vs {f3(p)}"
+                for c, a, h, ci, _, p in not_clear) + ".")
+        out += [" ".join(line), ""]
+    return out
 
 
 def ablation_md(groups):

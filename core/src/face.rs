@@ -22,6 +22,7 @@ pub const MAX_FACE_PUSHES: usize = GAPS.len() * DEPTHS.len() * LEADS;
 
 /// Where the object is, as the host sees it before learning (m, the frame of the actions).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FaceGeometry {
     /// The end effector's start (the trial plan's start).
     pub start: [f32; 3],

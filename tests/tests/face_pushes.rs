@@ -1,9 +1,10 @@
 //! C-16: face pushes (`learning.face_pushes`) are the first iteration's first actions, built
 //! from where the cube starts; in the simulated world a face push with a mid-box lead moves a
 //! light cube with the arm and leaves a heavy one nearly in place (a step-like response);
-//! a scenario whose cube sits under the end effector's start is refused, naming the field.
+//! a scenario whose cube sits under the end effector's start is refused, naming the field; a
+//! flight computer is told the geometry and builds the same pushes from it.
 use causal_probe_core::face::MAX_FACE_PUSHES;
-use causal_probe_core::learner::Learner;
+use causal_probe_core::learner::{Learner, first_face_pushes};
 use causal_probe_core::synthetic::SyntheticBatch;
 use causal_probe_sim::SimAction;
 use causal_probe_sim::bench::SimBench;
@@ -56,4 +57,17 @@ fn a_cube_under_the_start_is_refused_by_field() {
     let mut off = scenario(Factor::Mass);
     off.learning.face_pushes = false;
     assert!(config(&off).proposals().is_empty());
+}
+
+#[test]
+fn a_flight_computer_told_the_geometry_builds_the_same_pushes() {
+    let c = with_face_pushes();
+    let g = c.face().expect("a geometry with face pushes on");
+    assert_eq!((g.object[0], g.half_extent), (1.4, 0.125), "{g:?}");
+    let mut pushes = [SimAction::default(); MAX_FACE_PUSHES];
+    let n = first_face_pushes(&c.learner(), &g, &mut pushes).unwrap();
+    assert_eq!(&pushes[..n], c.proposals());
+    let mut off = scenario(Factor::Mass);
+    off.learning.face_pushes = false;
+    assert_eq!(config(&off).face(), None);
 }

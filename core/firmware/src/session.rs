@@ -10,11 +10,13 @@ use crate::uart::Uart;
 use causal_probe_core::batch::TrialStatus;
 use causal_probe_core::fault::FaultStop;
 use causal_probe_core::hal::{self, ErrorKind};
-use causal_probe_core::learner::{Evaluator, Scored};
+use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES};
+use causal_probe_core::learner::{Evaluator, Scored, first_face_pushes};
 use causal_probe_core::learner::{Learner, LearnerError, Request};
 use causal_probe_core::reference::{ACTIONS, ENVIRONMENTS, HELDOUT, ITERATIONS, SAMPLES, WAYPOINTS};
 use causal_probe_core::rng::Xoshiro;
 use causal_probe_core::series::Series;
+use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::Executor;
 use causal_probe_link::protocol::WireKind;
 use causal_probe_link::session::{Budget, MAX_RECORD, Record, Resume, SESSION_VERSION, SessionConfig};
@@ -115,6 +117,20 @@ impl Meter {
     }
 }
 
+/// Proposes the face pushes of `geometry` for the first iteration (a resumed session has
+/// them in its checkpoint).
+///
+/// # Errors
+/// A geometry the pushes cannot be built from, or a proposal the learner refuses.
+fn propose_face(learner: &mut FwLearner, geometry: &FaceGeometry) -> Result<(), Failure> {
+    let mut pushes = [Action::<WAYPOINTS>::default(); MAX_FACE_PUSHES];
+    let n = first_face_pushes(learner.options(), geometry, &mut pushes).map_err(|_| fail("face geometry", ErrorKind::InvalidConfig))?;
+    learner
+        .propose(pushes.get(..n).unwrap_or(&[]))
+        .map_err(|_| fail("face pushes", ErrorKind::InvalidConfig))?;
+    Ok(())
+}
+
 /// Runs the session `cfg` to its end, writing `report`.
 ///
 /// # Errors
@@ -155,6 +171,9 @@ pub fn run(cfg: &SessionConfig, clock: Clock, report: &mut Report) -> Result<(),
             learner
                 .reset(cfg.learner)
                 .map_err(|_| fail("learner options", ErrorKind::InvalidConfig))?;
+            if let Some(geometry) = cfg.face {
+                propose_face(learner, &geometry)?;
+            }
             batch.begin(cfg.seed).map_err(|e| fail("link", hal::Error::kind(&e)))?;
             (Xoshiro::from_u64(cfg.seed), 0)
         }

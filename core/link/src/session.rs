@@ -7,6 +7,7 @@ use crate::endpoint::LinkStats;
 use crate::protocol::{Truth, WireKind};
 use crate::rig::DRAW_RUNS;
 use causal_probe_core::arm::ArmModel;
+use causal_probe_core::face::FaceGeometry;
 use causal_probe_core::fault::FaultCounts;
 use causal_probe_core::learner::LearnerOptions;
 use causal_probe_core::score::Score;
@@ -16,7 +17,7 @@ use causal_probe_core::trial::ExecOptions;
 use serde::{Deserialize, Serialize};
 
 /// The session format's version; a firmware refuses a configuration of another.
-pub const SESSION_VERSION: u16 = 3;
+pub const SESSION_VERSION: u16 = 4;
 
 /// Largest encoded [`Record`] (a held-out trial of 50 samples takes about 640 bytes).
 pub const MAX_RECORD: usize = 2048;
@@ -38,6 +39,9 @@ pub struct SessionConfig {
     pub exec: ExecOptions,
     /// The learning loop.
     pub learner: LearnerOptions,
+    /// Where the object is before learning, when the first iteration starts with its face
+    /// pushes ([`causal_probe_core::face`]); `None`: no proposal.
+    pub face: Option<FaceGeometry>,
     /// Held-out environments to score the final action on.
     pub heldout: u16,
     /// Keep a checkpoint in non-volatile storage after every this many requests (0: never).

@@ -129,13 +129,8 @@ pub fn fits_the_board(scenario: &RunConfig) -> Result<(), BoardLimit> {
 /// The session configuration of `seed` under `scenario`.
 ///
 /// # Errors
-/// More held-out environments than the format carries, or proposed actions (face pushes).
+/// More held-out environments than the format carries.
 pub fn session_config(scenario: &RunConfig, asset: &ArmAsset, seed: u64, opts: &TargetOptions) -> Result<SessionConfig, RunError> {
-    if !scenario.proposals().is_empty() {
-        return Err(failed(
-            "learning.face_pushes: the firmware's session carries no proposed actions; run it with `run` or `flight`".into(),
-        ));
-    }
     let heldout = u16::try_from(scenario.scenario().learning.heldout_environments)
         .map_err(|_| failed("held-out environments beyond 65535".into()))?;
     Ok(SessionConfig {
@@ -146,6 +141,7 @@ pub fn session_config(scenario: &RunConfig, asset: &ArmAsset, seed: u64, opts: &
         plan: scenario.plan(),
         exec: scenario.exec(),
         learner: scenario.learner(),
+        face: scenario.face(),
         heldout,
         checkpoint_every: opts.checkpoint_every,
         reply_timeout_ms: opts.reply_timeout_ms,

@@ -100,6 +100,7 @@ pub struct RunConfig {
     plan: TrialPlan,
     exec: ExecOptions,
     learner: LearnerOptions,
+    face: Option<FaceGeometry>,
     proposals: Vec<SimAction>,
 }
 
@@ -114,28 +115,34 @@ impl Scenario {
         self.apply_profile();
         self.validate()?;
         let learner = self.learner_options();
+        let face = self.learning.face_pushes.then(|| self.face_geometry());
         Ok(RunConfig {
             plan: self.plan(),
             exec: self.exec_options(),
-            proposals: self.proposals(&learner)?,
+            proposals: self.proposals(&learner, face.as_ref())?,
+            face,
             learner,
             scenario: self,
         })
     }
 
-    /// The first iteration's proposed actions: the face pushes of the cube where it starts, as
-    /// many as the first iteration holds, when `learning.face_pushes` is on.
-    fn proposals(&self, learner: &LearnerOptions) -> Result<Vec<SimAction>, super::ScenarioError> {
-        if !self.learning.face_pushes {
-            return Ok(Vec::new());
-        }
-        let geometry = FaceGeometry {
+    /// Where the cube starts, seen from the end effector's start: what face pushes are built from.
+    fn face_geometry(&self) -> FaceGeometry {
+        FaceGeometry {
             start: self.trial.start.map(|v| v as f32),
             object: self.world.cube_start.map(|v| v as f32),
             half_extent: (self.world.cube_side / 2.0) as f32,
+        }
+    }
+
+    /// The first iteration's proposed actions: the face pushes of `face`, as many as the first
+    /// iteration holds (none without a geometry: `learning.face_pushes` off).
+    fn proposals(&self, learner: &LearnerOptions, face: Option<&FaceGeometry>) -> Result<Vec<SimAction>, super::ScenarioError> {
+        let Some(geometry) = face else {
+            return Ok(Vec::new());
         };
         let mut pushes = [SimAction::default(); MAX_FACE_PUSHES];
-        let n = first_face_pushes(learner, &geometry, &mut pushes).map_err(|e| {
+        let n = first_face_pushes(learner, geometry, &mut pushes).map_err(|e| {
             let message = format!("{e} (world.cube_start, trial.start)");
             self.err("learning.face_pushes", true, super::ErrorKind::Core { message })
         })?;
@@ -167,6 +174,12 @@ impl RunConfig {
     /// The actions proposed for the first iteration (`learning.face_pushes`; empty when off).
     pub fn proposals(&self) -> &[SimAction] {
         &self.proposals
+    }
+
+    /// The geometry the face pushes are built from (`learning.face_pushes`; `None` when off):
+    /// what a flight computer is told so that it builds the same pushes itself.
+    pub fn face(&self) -> Option<FaceGeometry> {
+        self.face
     }
 
     /// An arm model read from the URDF with the scenario's end-effector speed limit.
