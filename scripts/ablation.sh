@@ -13,24 +13,24 @@ if [ -z "${BIN:-}" ]; then
   BIN=target/release/causal-probe
 fi
 # The paper's method: every option beyond it off (the scenario file's sensor kept).
-PAPER=(--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --stiff)
+PAPER=(--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --stiff --no-face-pushes)
 declare -A FLAGS=(
   [paper]="${PAPER[*]}"
-  [keep-best]="--keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --stiff"
-  [hold]="--no-keep-best --hold-uninformative --first-actions 0 --rescore 0 --stiff"
-  [first-40]="--no-keep-best --no-hold-uninformative --first-actions 40 --rescore 0 --stiff"
-  [lead]="--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --search-lead"
-  [rescore-2]="--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 2 --stiff"
+  [keep-best]="--keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --stiff --no-face-pushes"
+  [hold]="--no-keep-best --hold-uninformative --first-actions 0 --rescore 0 --stiff --no-face-pushes"
+  [first-40]="--no-keep-best --no-hold-uninformative --first-actions 40 --rescore 0 --stiff --no-face-pushes"
+  [lead]="--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --search-lead --no-face-pushes"
+  [rescore-2]="--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 2 --stiff --no-face-pushes"
+  [face]="--no-keep-best --no-hold-uninformative --first-actions 0 --rescore 0 --stiff --face-pushes"
   [default]=""
   [no-keep-best]="--no-keep-best"
   [no-hold]="--no-hold-uninformative"
   [no-first-40]="--first-actions 0"
   [no-lead]="--stiff"
-  [face]="${PAPER[*]} --face-pushes"
-  [default-face]="--face-pushes"
-  [default-face-rescore-2]="--face-pushes --rescore 2"
+  [no-face]="--no-face-pushes"
+  [default-rescore-2]="--rescore 2"
 )
-ORDER=(paper keep-best hold first-40 lead rescore-2 face default no-keep-best no-hold no-first-40 no-lead default-face)
+ORDER=(paper keep-best hold first-40 lead rescore-2 face default no-keep-best no-hold no-first-40 no-lead no-face)
 [ $# -gt 0 ] && ORDER=("$@")
 for name in "${ORDER[@]}"; do
   [ -n "${FLAGS[$name]+x}" ] || { echo "scripts/ablation.sh: no variant '$name' (${!FLAGS[*]})" >&2; exit 2; }

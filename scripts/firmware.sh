@@ -112,6 +112,7 @@ sys.exit(0 if ok else f"a control period on the board was late or off the {perio
 PY
 
 echo "-- a learner stopped on faults (a weak arm cannot follow its commands): target reports the stop as run does"
+# Uniform actions only: the weak arm can follow the slow face pushes, not the fast random moves.
 weak="$out/weak"
 mkdir -p "$weak"
 sed 's/effort="460"/effort="40"/; s/effort="240"/effort="20"/' assets/arm.urdf >"$weak/arm.urdf"
@@ -122,8 +123,8 @@ stopped() { # the exit status of a run whose seed stopped early is 3
   "$@" >"$weak/out.txt" 2>>"$weak/log.txt" || rc=$?
   [ "$rc" -eq 3 ] || { cat "$weak/out.txt"; echo "exit status $rc, not 3 (a seed stopped on faults): $*"; exit 1; }
 }
-stopped "$bin" run --scenario "$weak/weak.toml" "${tiny[@]}" --seeds 1 --out "$weak/run"
-stopped timeout 300 "$bin" target --scenario "$weak/weak.toml" "${tiny[@]}" --out "$weak/target" --timeout-s 240
+stopped "$bin" run --scenario "$weak/weak.toml" "${tiny[@]}" --no-face-pushes --seeds 1 --out "$weak/run"
+stopped timeout 300 "$bin" target --scenario "$weak/weak.toml" "${tiny[@]}" --no-face-pushes --out "$weak/target" --timeout-s 240
 grep "stopped on faults" "$weak/out.txt"
 python3 scripts/same_results.py --except-kinds --except-failure-text "$weak/run" "$weak/target"
 

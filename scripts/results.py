@@ -30,9 +30,9 @@ OLD_HELDOUT_N = 64
 CURVE_FIELDS = ["table", "case", "profile", "actions", "seed", "iteration", "best_r"]
 CASES = ["mass", "friction", "gravity"]
 PROFILES = {
-    "default": "default profile (1 mm sensor, options beyond the paper)",
-    "rescore": "default profile + `--rescore 2` (measured, not the default)",
-    "face": "default profile + face pushes (measured, not yet the default)",
+    "default": "default profile (noisy 1 mm sensor, options beyond the paper, face pushes)",
+    "no-face": "default profile without face pushes (the default until 2026-12-24)",
+    "rescore": "default profile without face pushes + `--rescore 2` (measured, not the default)",
     "paper": "paper-faithful profile (exact positions, the paper's method)",
 }
 VARIANTS = {
@@ -43,16 +43,16 @@ VARIANTS = {
     "lead": "+ a searched contact lead (`search_lead`) alone",
     "rescore-2": "+ the best 2 actions of each iteration scored again (`rescore`) alone",
     "face": "+ face pushes proposed for the first iteration (`face_pushes`, stiff: 4 pushes) alone",
-    "default": "the default profile (keep-best + hold + first-40 + lead)",
+    "default": "the default profile (keep-best + hold + first-40 + lead + face pushes: 20 of the first 40 actions)",
     "no-keep-best": "default - keep-best",
     "no-hold": "default - hold",
-    "no-first-40": "default - first-40",
-    "no-lead": "default - lead (stiff arm)",
-    "default-face": "default + face pushes (`face_pushes`: 20 of the first 40 actions)",
-    "default-face-rescore-2": "default + face pushes + the best 2 actions of each iteration scored again",
+    "no-first-40": "default - first-40 (10 face pushes)",
+    "no-lead": "default - lead (stiff arm: 4 face pushes)",
+    "no-face": "default - face pushes",
+    "default-rescore-2": "default + the best 2 actions of each iteration scored again",
 }
 # The profiles the verdict line counts, with their names there.
-VERDICT_PROFILES = {"default": "Default profile", "face": "Default profile + face pushes"}
+VERDICT_PROFILES = {"default": "Default profile"}
 # A trials-study budget: environments per action, actions in the first iteration, iterations.
 BUDGET = re.compile(r"e(\d+)f(\d+)i(\d+)(-face)?")
 # Two-sided 97.5% quantiles of Student's t, 1..30 degrees of freedom (as sim-harness/src/runner.rs).
@@ -111,8 +111,11 @@ def folders(out):
             if table == "trials" and not BUDGET.fullmatch(parts[2]):
                 sys.exit(f"{f.parent}: a trials folder is <case>-<actions>-e<envs>f<first>i<iterations>")
             yield (table, parts[0], parts[2], int(parts[1]), f.parent)
-        else:
-            yield ("reproduction", parts[0], parts[1], int(parts[2]), f.parent)
+        else:  # <case>-<profile>-<actions>, the profile maybe with dashes (no-face)
+            profile, actions = f.parent.name.split("-", 1)[1].rsplit("-", 1)
+            if profile not in PROFILES or not actions.isdigit():
+                sys.exit(f"{f.parent}: a reproduction folder is <case>-<profile>-<actions>, profiles {', '.join(PROFILES)}")
+            yield ("reproduction", parts[0], profile, int(actions), f.parent)
 
 
 def collect(outs):
@@ -253,7 +256,7 @@ def reproduction_md(groups, paper):
 
 
 def verdict_md(verdicts):
-    """Where the default profile (and the face-push rows) stand against the paper, row by row."""
+    """Where the default profile stands against the paper, row by row."""
     out = []
     for profile, name in VERDICT_PROFILES.items():
         vs = [v[1:] for v in verdicts if v[0] == profile]

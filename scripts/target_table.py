@@ -53,7 +53,12 @@ def main():
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
     print()
     print(f"Measured by `{doc['command']}` (instructions: SysTick counts x {doc['instructions_per_count']:.0f} under "
-          f"QEMU `-icount shift={doc['icount_shift']}`, link waits excluded).")
+          f"QEMU `-icount shift={doc['icount_shift']}`, link waits excluded). The control tick and the draw "
+          "are not the same in two runs of this command (a tick's mean was 21,027 instructions in the run of "
+          "a348c93; this build's results for it equal 546cb99's bit for bit), while a scoring slice and a "
+          "checkpoint agree within 0.1%. Both include the link's framing, which decodes whatever bytes each read returns, "
+          "so how the host's bytes arrive is the likely cause; not pinned down. Budget a tick by the worst "
+          "trial of several runs.")
 
 
 if __name__ == "__main__":

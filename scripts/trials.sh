@@ -4,7 +4,8 @@
 # about 1,000 trials. Each run goes to out/trials/<case>-<actions>-e<envs>f<first>i<iterations>/,
 # which `scripts/results.py collect out/trials` reads; a folder with a results.json is skipped.
 # Usage: scripts/trials.sh [case] [seeds]   (default: mass 16)
-# FACE=1 runs every budget with --face-pushes, into <case>-<actions>-e<envs>f<first>i<iterations>-face/.
+# Every budget runs with --face-pushes, into <case>-<actions>-e<envs>f<first>i<iterations>-face/;
+# NOFACE=1 runs them with --no-face-pushes instead, into the folders without -face.
 # BIN=path uses an already built program instead of building target/release/causal-probe.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,11 +16,13 @@ if [ -z "${BIN:-}" ]; then
 fi
 # run ENVIRONMENTS ACTIONS FIRST_ACTIONS ITERATIONS
 run() {
-  local out="out/trials/$case-$2-e$1f$3i$4${FACE:+-face}"
+  local face=--face-pushes suffix=-face
+  [ -n "${NOFACE:-}" ] && face=--no-face-pushes suffix=
+  local out="out/trials/$case-$2-e$1f$3i$4$suffix"
   [ -f "$out/results.json" ] && return
   echo "== $out"
   "$BIN" run --case "$case" --seeds "$seeds" --envs "$1" --actions "$2" --first-actions "$3" \
-    --iterations "$4" ${FACE:+--face-pushes} --out "$out" | grep -E "^mean|rollouts in"
+    --iterations "$4" "$face" --out "$out" | grep -E "^mean|rollouts in"
 }
 for it in 1 2 3 5 8 12 20; do run 16 10 40 "$it"; done
 run 16 10 10 6

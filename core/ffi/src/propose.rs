@@ -5,7 +5,7 @@ use crate::api::{CpLearner, action_of, aligned, optional_out, status};
 use crate::handle;
 use crate::types::*;
 use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES};
-use causal_probe_core::learner::{ProposeError, first_face_pushes};
+use causal_probe_core::learner::ProposeError;
 use causal_probe_core::trajectory::Action;
 use core::mem::size_of;
 
@@ -13,11 +13,11 @@ use core::mem::size_of;
 pub const CP_MAX_PROPOSED: usize = CP_ACTIONS;
 
 /// The status of a refused proposal: `CP_OUT_OF_ORDER` once the first iteration's actions are
-/// drawn, `CP_INVALID_ARGUMENT` for too many or an entry outside its box.
+/// drawn, `CP_INVALID_ARGUMENT` for too many, an entry outside its box or a bad face geometry.
 fn refused(e: ProposeError) -> CpStatus {
     match e {
         ProposeError::Started => CpStatus::CpOutOfOrder,
-        ProposeError::TooMany { .. } | ProposeError::OutOfBox { .. } => CpStatus::CpInvalidArgument,
+        ProposeError::TooMany { .. } | ProposeError::OutOfBox { .. } | ProposeError::Face(_) => CpStatus::CpInvalidArgument,
     }
 }
 
@@ -56,17 +56,20 @@ pub unsafe extern "C" fn cp_learner_propose(l: *mut CpLearner, actions: *const f
             }
         }
         let l = handle::get_mut(l)?;
-        propose(&mut l.learner, proposal.get(..n).unwrap_or(&[]))
+        l.learner
+            .propose(proposal.get(..n).unwrap_or(&[]))
+            .map(drop)
+            .map_err(|e| refusal(&l.learner, e))
     })())
 }
 
-/// `proposal` proposed to `learner`: `CP_FINISHED` after learning stopped, else as
-/// [`refused`].
-fn propose(learner: &mut CoreLearner, proposal: &[Action<CP_WAYPOINTS>]) -> Result<(), CpStatus> {
-    if learner.stopped().is_some() {
-        return Err(CpStatus::CpFinished);
+/// Why `learner` refused a proposal: `CP_FINISHED` after learning stopped (unless the face
+/// geometry was bad), else as [`refused`].
+fn refusal(learner: &CoreLearner, e: ProposeError) -> CpStatus {
+    match e {
+        ProposeError::Started if learner.stopped().is_some() => CpStatus::CpFinished,
+        e => refused(e),
     }
-    learner.propose(proposal).map(drop).map_err(refused)
 }
 
 /// Proposes the face pushes (`causal_probe_core::face`) of an object for the first iteration
@@ -98,9 +101,7 @@ pub unsafe extern "C" fn cp_learner_propose_face(
         };
         handle::disjoint(proposed_out.cast(), size_of::<u32>(), l.cast_const().cast(), size_of::<CpLearner>())?;
         let l = handle::get_mut(l)?;
-        let mut pushes = [Action::<CP_WAYPOINTS>::default(); MAX_FACE_PUSHES];
-        let n = first_face_pushes(l.learner.options(), &geometry, &mut pushes).map_err(|_| CpStatus::CpInvalidArgument)?;
-        propose(&mut l.learner, pushes.get(..n).unwrap_or(&[]))?;
+        let n = l.learner.propose_face(&geometry).map_err(|e| refusal(&l.learner, e))?;
         if let Some(o) = optional_out(proposed_out)? {
             *o = u32::try_from(n).unwrap_or(u32::MAX);
         }

@@ -8,15 +8,14 @@ use crate::host::File;
 use crate::nvm::Nvm;
 use crate::uart::Uart;
 use causal_probe_core::batch::TrialStatus;
+use causal_probe_core::face::FaceGeometry;
 use causal_probe_core::fault::FaultStop;
 use causal_probe_core::hal::{self, ErrorKind};
-use causal_probe_core::face::{FaceGeometry, MAX_FACE_PUSHES};
-use causal_probe_core::learner::{Evaluator, Scored, first_face_pushes};
+use causal_probe_core::learner::{Evaluator, ProposeError, Scored};
 use causal_probe_core::learner::{Learner, LearnerError, Request};
 use causal_probe_core::reference::{ACTIONS, ENVIRONMENTS, HELDOUT, ITERATIONS, SAMPLES, WAYPOINTS};
 use causal_probe_core::rng::Xoshiro;
 use causal_probe_core::series::Series;
-use causal_probe_core::trajectory::Action;
 use causal_probe_core::trial::Executor;
 use causal_probe_link::protocol::WireKind;
 use causal_probe_link::session::{Budget, MAX_RECORD, Record, Resume, SESSION_VERSION, SessionConfig};
@@ -123,12 +122,10 @@ impl Meter {
 /// # Errors
 /// A geometry the pushes cannot be built from, or a proposal the learner refuses.
 fn propose_face(learner: &mut FwLearner, geometry: &FaceGeometry) -> Result<(), Failure> {
-    let mut pushes = [Action::<WAYPOINTS>::default(); MAX_FACE_PUSHES];
-    let n = first_face_pushes(learner.options(), geometry, &mut pushes).map_err(|_| fail("face geometry", ErrorKind::InvalidConfig))?;
-    learner
-        .propose(pushes.get(..n).unwrap_or(&[]))
-        .map_err(|_| fail("face pushes", ErrorKind::InvalidConfig))?;
-    Ok(())
+    learner.propose_face(geometry).map(drop).map_err(|e| match e {
+        ProposeError::Face(_) => fail("face geometry", ErrorKind::InvalidConfig),
+        _ => fail("face pushes", ErrorKind::InvalidConfig),
+    })
 }
 
 /// Runs the session `cfg` to its end, writing `report`.

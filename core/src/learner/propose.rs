@@ -31,6 +31,8 @@ pub enum ProposeError {
         /// Its value.
         value: f32,
     },
+    /// No face pushes could be built from the geometry ([`Learner::propose_face`]).
+    Face(FaceError),
 }
 
 impl core::fmt::Display for ProposeError {
@@ -41,11 +43,19 @@ impl core::fmt::Display for ProposeError {
             Self::OutOfBox { action, entry, value } => {
                 write!(f, "proposed action {action}: entry {entry} = {value} is outside its box")
             }
+            Self::Face(e) => write!(f, "no face pushes proposed: {e}"),
         }
     }
 }
 
-impl core::error::Error for ProposeError {}
+impl core::error::Error for ProposeError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            Self::Face(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// The face pushes of `geometry` that the first iteration under `options` holds (at most
 /// [`MAX_FACE_PUSHES`]), written into `out`; returns how many: what to [`Learner::propose`].
@@ -92,6 +102,18 @@ impl<const W: usize, const T: usize, const N: usize, const M: usize, const I: us
         }
         self.proposed = actions.len();
         Ok(self.proposed)
+    }
+
+    /// Proposes the face pushes of `geometry` ([`first_face_pushes`]) for the first iteration,
+    /// as [`Learner::propose`]; returns how many.
+    ///
+    /// # Errors
+    /// [`ProposeError::Face`] for a geometry no pushes can be built from (checked first), else
+    /// as [`Learner::propose`].
+    pub fn propose_face(&mut self, geometry: &FaceGeometry) -> Result<usize, ProposeError> {
+        let mut pushes = [Action::<W>::default(); MAX_FACE_PUSHES];
+        let n = first_face_pushes(&self.options, geometry, &mut pushes).map_err(ProposeError::Face)?;
+        self.propose(pushes.get(..n).unwrap_or(&[]))
     }
 
     /// Actions proposed for the first iteration ([`Learner::propose`]).
@@ -213,5 +235,29 @@ mod tests {
             (l.history().to_vec(), *l.last_best().unwrap())
         };
         assert_eq!(run(&mut restored), run(&mut l));
+    }
+
+    #[test]
+    fn face_pushes_are_proposed_as_built_and_a_bad_geometry_changes_nothing() {
+        let geometry = FaceGeometry {
+            start: [0.0, 0.0, 0.3],
+            object: [0.3, 0.0, 0.05],
+            half_extent: 0.05,
+        };
+        let mut built = [Action::<3>::default(); MAX_FACE_PUSHES];
+        let n = first_face_pushes(&options(), &geometry, &mut built).unwrap();
+        let mut by_hand = L::new(options()).unwrap();
+        by_hand.propose(&built[..n]).unwrap();
+        let mut l = L::new(options()).unwrap();
+        assert_eq!(l.propose_face(&geometry), Ok(n));
+        assert_eq!(l.actions, by_hand.actions);
+        let under = FaceGeometry {
+            object: [0.0, 0.0, 0.05],
+            ..geometry
+        };
+        let mut fresh = L::new(options()).unwrap();
+        assert_eq!(fresh.propose_face(&under), Err(ProposeError::Face(FaceError::NoDirection)));
+        assert_eq!(fresh.proposed(), 0);
+        assert_eq!(L::BLANK.clone().propose_face(&geometry), Err(ProposeError::Started));
     }
 }

@@ -261,5 +261,7 @@ fn the_shipped_two_factor_case_is_the_mass_case_with_the_friction_case_as_its_se
     one.case.second = None;
     one.case.name = "mass".into();
     one.source = mass.source.clone();
+    assert!(!one.learning.face_pushes, "face pushes are not measured on objects of two factors");
+    one.learning.face_pushes = mass.learning.face_pushes;
     assert_eq!(one, mass);
 }

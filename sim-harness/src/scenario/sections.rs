@@ -281,7 +281,8 @@ pub struct LearningConfig {
     #[serde(default)]
     pub search_lead: bool,
     /// Propose face pushes for the first iteration: come down behind the cube's near face, push
-    /// it, hold (`causal_probe_core::face`; not in the paper). Absent from a file, it is false.
+    /// it, hold (`causal_probe_core::face`; not in the paper). Absent from a file, it is false,
+    /// so a `results.json` written before it reads back as made.
     #[serde(default)]
     pub face_pushes: bool,
     /// Lower bound of the searched contact lead (rad).
@@ -325,7 +326,7 @@ impl Default for LearningConfig {
             hold_when_uninformative: true,
             rescore: 0,
             search_lead: true,
-            face_pushes: false,
+            face_pushes: true,
             lead_low: default_lead_low(),
             lead_high: default_lead_high(),
         }
