@@ -12,10 +12,12 @@ use core::mem::size_of;
 /// Most actions one `cp_learner_propose` call takes (the first iteration's capacity).
 pub const CP_MAX_PROPOSED: usize = CP_ACTIONS;
 
-/// The status of a refused proposal: `CP_OUT_OF_ORDER` once the first iteration's actions are
-/// drawn, `CP_INVALID_ARGUMENT` for too many, an entry outside its box or a bad face geometry.
-fn refused(e: ProposeError) -> CpStatus {
+/// The status of a proposal `learner` refused: `CP_FINISHED` after learning stopped,
+/// `CP_OUT_OF_ORDER` once the first iteration's actions are drawn, `CP_INVALID_ARGUMENT` for too
+/// many, an entry outside its box or a bad face geometry.
+fn refusal(learner: &CoreLearner, e: ProposeError) -> CpStatus {
     match e {
+        ProposeError::Started if learner.stopped().is_some() => CpStatus::CpFinished,
         ProposeError::Started => CpStatus::CpOutOfOrder,
         ProposeError::TooMany { .. } | ProposeError::OutOfBox { .. } | ProposeError::Face(_) => CpStatus::CpInvalidArgument,
     }
@@ -61,15 +63,6 @@ pub unsafe extern "C" fn cp_learner_propose(l: *mut CpLearner, actions: *const f
             .map(drop)
             .map_err(|e| refusal(&l.learner, e))
     })())
-}
-
-/// Why `learner` refused a proposal: `CP_FINISHED` after learning stopped (unless the face
-/// geometry was bad), else as [`refused`].
-fn refusal(learner: &CoreLearner, e: ProposeError) -> CpStatus {
-    match e {
-        ProposeError::Started if learner.stopped().is_some() => CpStatus::CpFinished,
-        e => refused(e),
-    }
 }
 
 /// Proposes the face pushes (`causal_probe_core::face`) of an object for the first iteration
