@@ -32,7 +32,8 @@ CASES = ["mass", "friction", "gravity"]
 PROFILES = {
     "default": "default profile (noisy 1 mm sensor, options beyond the paper, face pushes)",
     "no-face": "default profile without face pushes (the default until 2026-12-24)",
-    "rescore": "default profile without face pushes + `--rescore 2` (measured, not the default)",
+    "rescore": "default profile + `--rescore 2` (measured, not the default)",
+    "no-face-rescore": "default profile without face pushes + `--rescore 2` (measured, not the default)",
     "paper": "paper-faithful profile (exact positions, the paper's method)",
 }
 VARIANTS = {
@@ -118,12 +119,34 @@ def folders(out):
             yield ("reproduction", parts[0], profile, int(actions), f.parent)
 
 
+def settings_label(learning):
+    """The reproduction label of a run's default-profile settings (as `reproduce` names its rows:
+    sim-harness/src/study/plan.rs, profile_label); a file without `face_pushes` predates it: off."""
+    face, rescore = learning.get("face_pushes", False), learning.get("rescore", 0) > 0
+    if rescore:
+        return "rescore" if face else "no-face-rescore"
+    return "default" if face else "no-face"
+
+
+def check_label(folder, profile, d):
+    """Exit when a reproduction folder's label is not what its runs' settings say (a folder of an
+    older build whose default had other settings would otherwise land in the wrong table)."""
+    if profile == "paper":
+        return
+    want = settings_label(d["scenario"]["learning"])
+    if want != profile:
+        sys.exit(f"{folder}: labelled {profile}, but its runs' learning settings (face_pushes, rescore) "
+                 f"are those of {want}: rename the folder <case>-{want}-<actions>")
+
+
 def collect(outs):
     seeds, curves = read_csv(RESULTS / "seeds.csv", SEED_FIELDS), read_csv(RESULTS / "curves.csv", CURVE_FIELDS)
     new_seeds, new_curves, found = [], [], set()
     for out in outs:
         for table, case, profile, actions, folder in folders(out):
             d = json.load(open(folder / "results.json"))
+            if table == "reproduction":
+                check_label(folder, profile, d)
             found.add((table, case, profile, actions))
             commit = (d.get("provenance") or {}).get("commit") or ""
             for run in d["runs"]:

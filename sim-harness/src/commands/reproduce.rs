@@ -39,6 +39,10 @@ pub struct ReproduceArgs {
     /// labelled `rescore` instead of `default`; docs/results.md).
     #[arg(long)]
     pub rescore: Option<usize>,
+    /// Run the default profile without face pushes (rows and figures are then labelled
+    /// `no-face`, or `no-face-rescore` with `--rescore`; docs/results.md).
+    #[arg(long)]
+    pub no_face_pushes: bool,
     /// Run only shard I of N (I from 0 to N-1) of the (row, seed) cells, balanced by
     /// rollouts, into --out; `--merge` assembles the shard folders (docs/results-format.md).
     #[arg(long, value_name = "I/N")]
@@ -50,7 +54,17 @@ pub struct ReproduceArgs {
 }
 
 /// The flags `--merge` takes from the shards instead (giving them too is an error).
-const MERGE_CONFLICTS: [&str; 8] = ["seeds", "cases", "actions", "profiles", "iterations", "resume", "rescore", "shard"];
+const MERGE_CONFLICTS: [&str; 9] = [
+    "seeds",
+    "cases",
+    "actions",
+    "profiles",
+    "iterations",
+    "resume",
+    "rescore",
+    "no_face_pushes",
+    "shard",
+];
 
 /// The flags that decide the rows and seeds.
 fn flags(a: &ReproduceArgs) -> Flags {
@@ -61,6 +75,7 @@ fn flags(a: &ReproduceArgs) -> Flags {
         actions: a.actions.clone(),
         iterations: a.iterations,
         rescore: a.rescore,
+        no_face_pushes: a.no_face_pushes,
     }
 }
 

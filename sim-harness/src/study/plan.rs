@@ -23,6 +23,9 @@ pub struct Flags {
     pub iterations: Option<usize>,
     /// `--rescore`.
     pub rescore: Option<usize>,
+    /// `--no-face-pushes` (absent from shard files written before it: false).
+    #[serde(default)]
+    pub no_face_pushes: bool,
 }
 
 impl Flags {
@@ -35,6 +38,11 @@ impl Flags {
             ("--actions", format!("{:?}", self.actions), format!("{:?}", other.actions)),
             ("--iterations", format!("{:?}", self.iterations), format!("{:?}", other.iterations)),
             ("--rescore", format!("{:?}", self.rescore), format!("{:?}", other.rescore)),
+            (
+                "--no-face-pushes",
+                format!("{:?}", self.no_face_pushes),
+                format!("{:?}", other.no_face_pushes),
+            ),
         ];
         pairs
             .into_iter()
@@ -43,31 +51,32 @@ impl Flags {
     }
 }
 
-/// The label of a reproduction's rows and figures: `paper`, `default`, or `rescore` for the
-/// default profile with a rescore.
-pub fn profile_label(profile: Profile, rescore: Option<usize>) -> &'static str {
-    match (profile, rescore) {
-        (Profile::Paper, _) => "paper",
-        (Profile::Default, Some(k)) if k > 0 => "rescore",
-        (Profile::Default, _) => "default",
+/// The label of a reproduction's rows and figures: `paper`; for the default profile `default`,
+/// `no-face` without face pushes, `rescore` with a rescore and `no-face-rescore` with both, so
+/// that rows of different settings never share a label.
+pub fn profile_label(profile: Profile, rescore: Option<usize>, no_face_pushes: bool) -> &'static str {
+    let rescored = rescore.is_some_and(|k| k > 0);
+    match (profile, rescored, no_face_pushes) {
+        (Profile::Paper, _, _) => "paper",
+        (Profile::Default, false, false) => "default",
+        (Profile::Default, false, true) => "no-face",
+        (Profile::Default, true, false) => "rescore",
+        (Profile::Default, true, true) => "no-face-rescore",
     }
 }
 
-/// The scenario of one reproduction row: the case's shipped file with the row's settings.
+/// The scenario of one reproduction row: the case's shipped file with the row's settings (the
+/// paper-faithful profile takes neither `--rescore` nor `--no-face-pushes`: it has both off).
 ///
 /// # Errors
 /// The refused file or value (the field is named).
-pub fn row_scenario(
-    case: Factor,
-    profile: Profile,
-    actions: usize,
-    iterations: Option<usize>,
-    rescore: Option<usize>,
-) -> Result<RunConfig, OverrideError> {
+pub fn row_scenario(case: Factor, profile: Profile, actions: usize, flags: &Flags) -> Result<RunConfig, OverrideError> {
+    let default = profile == Profile::Default;
     let o = Overrides {
         actions: Some(actions),
-        iterations,
-        rescore: if profile == Profile::Paper { None } else { rescore },
+        iterations: flags.iterations,
+        rescore: flags.rescore.filter(|_| default),
+        face_pushes: (default && flags.no_face_pushes).then_some(false),
         profile,
         ..Overrides::default()
     };
@@ -124,7 +133,7 @@ pub struct Row {
     pub case: Factor,
     /// The profile.
     pub profile: Profile,
-    /// `default`, `paper` or `rescore`.
+    /// Its label ([`profile_label`]).
     pub tag: &'static str,
     /// Its scenario.
     pub scenario: RunConfig,
@@ -165,8 +174,8 @@ impl Plan {
         for &case in &flags.cases {
             for &profile in &flags.profiles {
                 for &m in &flags.actions {
-                    let scenario = row_scenario(case, profile, m, flags.iterations, flags.rescore).map_err(flag_error)?;
-                    let tag = profile_label(profile, flags.rescore);
+                    let scenario = row_scenario(case, profile, m, &flags).map_err(flag_error)?;
+                    let tag = profile_label(profile, flags.rescore, flags.no_face_pushes);
                     let (name, label) = (format!("{}-{tag}-{m}", case.name()), format!("{} {tag} {m}", case.name()));
                     rows.push(Row {
                         index: rows.len(),
@@ -292,8 +301,35 @@ mod tests {
             actions: vec![10, 20, 40, 60],
             iterations: None,
             rescore: None,
+            no_face_pushes: false,
         })
         .unwrap()
+    }
+
+    /// Regression: `--rescore` rows of the default profile with face pushes were labelled
+    /// `rescore`, as the rows without them are, so the two landed in one table. Each setting now
+    /// has its own label and folder, and `--no-face-pushes` reaches the scenario.
+    #[test]
+    fn regression_rows_with_and_without_face_pushes_never_share_a_label() {
+        let mut seen = std::collections::HashMap::new();
+        for (rescore, no_face) in [(None, false), (Some(0), false), (Some(2), false), (None, true), (Some(2), true)] {
+            let mut flags = plan(1).flags;
+            (flags.rescore, flags.no_face_pushes, flags.profiles) = (rescore, no_face, vec![Profile::Default]);
+            let p = Plan::new(flags).unwrap();
+            let row = &p.rows[0];
+            let learning = &row.scenario.scenario().learning;
+            assert_eq!(learning.face_pushes, !no_face, "{}", row.name);
+            let setting = (learning.face_pushes, learning.rescore);
+            assert_eq!(*seen.entry(row.tag).or_insert(setting), setting, "{} holds two settings", row.tag);
+        }
+        assert_eq!(seen.len(), 4, "{:?}", seen.keys());
+        // The paper-faithful profile has both off whatever the flags: one label.
+        let mut flags = plan(1).flags;
+        (flags.rescore, flags.no_face_pushes, flags.profiles) = (Some(2), true, vec![Profile::Paper]);
+        let p = Plan::new(flags).unwrap();
+        assert_eq!(p.rows[0].tag, "paper");
+        assert!(!p.rows[0].scenario.scenario().learning.face_pushes);
+        assert_eq!(p.rows[0].scenario.scenario().learning.rescore, 0);
     }
 
     /// every cell in exactly one shard, the same for the same flags, loads within one
