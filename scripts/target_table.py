@@ -53,12 +53,13 @@ def main():
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
     print()
     print(f"Measured by `{doc['command']}` (instructions: SysTick counts x {doc['instructions_per_count']:.0f} under "
-          f"QEMU `-icount shift={doc['icount_shift']}`, link waits excluded). The control tick and the draw "
-          "are not the same in two runs of this command (a tick's mean was 21,027 instructions in the run of "
-          "a348c93; this build's results for it equal 546cb99's bit for bit), while a scoring slice and a "
-          "checkpoint agree within 0.1%. Both include the link's framing, which decodes whatever bytes each read returns, "
-          "so how the host's bytes arrive is the likely cause; not pinned down. Budget a tick by the worst "
-          "trial of several runs.")
+          f"QEMU `-icount shift={doc['icount_shift']}`, link waits excluded). Two runs of this command, on 58f3598 and "
+          "on the next build, whose link searches each received byte for the frame delimiter once (2026-12-24; the same core, results equal bit for bit), gave a "
+          "control tick of 9,152 and 9,138 instructions on average, 16,520 and 13,560 for the worst trial's, and a "
+          "draw of 8,680 and 8,760; a scoring slice and a checkpoint agree within 0.1%. The tick and the draw "
+          "include the link's framing and the UART driver's handling of whatever bytes each read finds, so "
+          "the worst trial moves with how the host's bytes arrive: budget a tick by the worst trial of several "
+          "runs.")
 
 
 if __name__ == "__main__":

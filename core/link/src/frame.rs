@@ -99,11 +99,15 @@ pub fn decode<M: for<'de> Deserialize<'de>>(frame: &mut [u8]) -> Result<(u16, M)
     Ok((seq, m))
 }
 
-/// Bytes received but not yet used, and the search for the next delimiter.
+/// Bytes received but not yet used, and the search for the next delimiter. Each byte is
+/// searched once however the stream splits a frame into reads (one byte at a time from a
+/// UART costs the same as the whole frame at once).
 #[derive(Clone, Debug)]
 pub struct FrameBuffer {
     buf: [u8; 2 * MAX_FRAME],
     len: usize,
+    /// The first `scanned` bytes held hold no delimiter.
+    scanned: usize,
 }
 
 impl Default for FrameBuffer {
@@ -111,6 +115,7 @@ impl Default for FrameBuffer {
         Self {
             buf: [0; 2 * MAX_FRAME],
             len: 0,
+            scanned: 0,
         }
     }
 }
@@ -129,6 +134,7 @@ impl FrameBuffer {
     /// Drops every byte held (after a reset of the link).
     pub fn clear(&mut self) {
         self.len = 0;
+        self.scanned = 0;
     }
 
     /// Takes the next complete frame into `out` (without its delimiter) and returns its
@@ -139,11 +145,14 @@ impl FrameBuffer {
     /// with none) exceed a frame; they are dropped.
     pub fn take(&mut self, out: &mut [u8; MAX_FRAME]) -> Result<Option<usize>, FrameError> {
         let held = self.buf.get(..self.len).unwrap_or(&[]);
-        let Some(end) = held.iter().position(|b| *b == 0) else {
+        let from = self.scanned.min(self.len);
+        let found = held.get(from..).and_then(|new| new.iter().position(|b| *b == 0));
+        let Some(end) = found.map(|i| i.saturating_add(from)) else {
             if self.len >= MAX_FRAME {
-                self.len = 0;
+                self.clear();
                 return Err(FrameError::TooLong);
             }
+            self.scanned = self.len;
             return Ok(None);
         };
         let result = match (held.get(..end), out.get_mut(..end)) {
@@ -162,6 +171,7 @@ impl FrameBuffer {
             }
         }
         self.len = rest;
+        self.scanned = 0;
         result
     }
 }
@@ -282,5 +292,42 @@ mod tests {
         fb.filled(MAX_FRAME);
         assert_eq!(fb.take(&mut out), Err(FrameError::TooLong));
         assert_eq!(fb.take(&mut out), Ok(None), "the garbage is gone");
+    }
+
+    /// The frames taken do not depend on how the stream splits its bytes into reads: one at a
+    /// time, in uneven pieces, or all at once (the search resumes where it stopped).
+    #[test]
+    fn frames_are_the_same_however_the_bytes_arrive() {
+        let mut f = [0u8; MAX_FRAME];
+        let mut stream = [0u8; 3 * MAX_FRAME];
+        let mut len = 0;
+        for (seq, garbage) in [(1u16, 0usize), (2, 3), (3, 0)] {
+            stream[len..len + garbage].fill(0x55); // a torn frame before this one: dropped as corrupt
+            stream[len + garbage] = 0;
+            len += if garbage > 0 { garbage + 1 } else { 0 };
+            let n = encode(seq, &Request::Tick, &mut f).unwrap();
+            stream[len..len + n].copy_from_slice(&f[..n]);
+            len += n;
+        }
+        let frames = |piece: usize| {
+            let (mut fb, mut out, mut got) = (FrameBuffer::default(), [0u8; MAX_FRAME], [0u8; 6]);
+            let (mut at, mut k) = (0, 0);
+            while at < len {
+                let n = piece.min(len - at);
+                fb.space()[..n].copy_from_slice(&stream[at..at + n]);
+                fb.filled(n);
+                at += n;
+                while let Ok(Some(m)) = fb.take(&mut out) {
+                    got[k] = m as u8;
+                    k += 1;
+                }
+            }
+            (got, k)
+        };
+        let whole = frames(len);
+        assert_eq!(whole.1, 4, "three frames and the torn one: {whole:?}");
+        for piece in [1, 2, 3, 5, 7, 13] {
+            assert_eq!(frames(piece), whole, "{piece} bytes a read");
+        }
     }
 }

@@ -333,7 +333,7 @@ fn the_flight_side_fits_its_ram_budget() {
     assert!(own <= 448, "LinkRig holds {own} bytes besides its stream");
     assert_eq!(
         core::mem::size_of::<crate::frame::FrameBuffer>(),
-        2 * MAX_FRAME + core::mem::size_of::<usize>()
+        2 * MAX_FRAME + 2 * core::mem::size_of::<usize>()
     );
 }
 
