@@ -299,24 +299,79 @@ def verdict_md(verdicts):
     return out
 
 
+# The reproduction profile whose rows an ablation table shows for a variant it has no rows of:
+# the same program and settings (scripts/ablation.sh's `default` and `no-face` flags add nothing
+# to `reproduce`'s default and --no-face-pushes rows).
+ABLATION_FROM_REPRODUCTION = {"default": "default", "no-face": "no-face"}
+# Each option's (alone over the paper's method, its change to the default) variants, paired by seed.
+PAIRS = [("`keep_best`", "keep-best", "no-keep-best"), ("`hold_when_uninformative`", "hold", "no-hold"),
+         ("`first_actions` = 40", "first-40", "no-first-40"), ("`search_lead`", "lead", "no-lead"),
+         ("`rescore` = 2 (not in the default; added to it: last columns)", "rescore-2", "default-rescore-2"),
+         ("`face_pushes`", "face", "no-face")]
+
+
+def ablation_rows(groups, case, variant, actions):
+    """A variant's seeds' rows in the ablation table, from the reproduction rows where
+    ABLATION_FROM_REPRODUCTION names them and the ablation has none."""
+    rs = groups.get(("ablation", case, variant, actions))
+    if not rs and variant in ABLATION_FROM_REPRODUCTION:
+        rs = groups.get(("reproduction", case, ABLATION_FROM_REPRODUCTION[variant], actions))
+    return rs or []
+
+
+def paired(rows, base):
+    """'mean difference of held-out R (its standard error, seeds where `rows` is better)' of the
+    seeds two rows share, or None when they share fewer than 2."""
+    a = {int(r["seed"]): float(r["heldout_r"]) for r in rows}
+    b = {int(r["seed"]): float(r["heldout_r"]) for r in base}
+    d = [a[k] - b[k] for k in sorted(a.keys() & b.keys())]
+    if len(d) < 2:
+        return None
+    if all(x == 0 for x in d):
+        return f"0 (all {len(d)} identical)"
+    m = sum(d) / len(d)
+    se = math.sqrt(sum((x - m) ** 2 for x in d) / (len(d) - 1) / len(d))
+    return f"{m:+.3f} ({se:.3f}, {sum(x > 0 for x in d)}{'' if len(d) == 16 else f' of {len(d)}'})"
+
+
+def paired_md(groups, actions, cases):
+    """The table of each option's paired differences at `actions` per iteration."""
+    lines = [f"Paired by seed, {actions} actions per iteration (mean difference of held-out R, its standard "
+             "error, seeds better of 16):\n",
+             "| option | " + " | ".join(f"alone, over the paper's method: {c}" if i == 0 else c
+                                      for i, c in enumerate(cases)) + " | "
+             + " | ".join(f"removed from the default: {c}" if i == 0 else c for i, c in enumerate(cases)) + " |",
+             "|" + " --- |" * (1 + 2 * len(cases))]
+    for label, alone, removed in PAIRS:
+        cells = [paired(ablation_rows(groups, c, alone, actions), ablation_rows(groups, c, "paper", actions))
+                 for c in cases]
+        cells += [paired(ablation_rows(groups, c, removed, actions), ablation_rows(groups, c, "default", actions))
+                  for c in cases]
+        if any(cells):
+            lines.append(f"| {label} | " + " | ".join(c or "not run" for c in cells) + " |")
+    return lines + [""]
+
+
 def ablation_md(groups):
     lines = []
-    for (table, case, _, actions) in sorted({(k[0], k[1], None, k[3]) for k in groups if k[0] == "ablation"},
-                                            key=lambda k: (CASES.index(k[1]), k[3])):
-        keys = [k for k in groups if k[:2] == (table, case) and k[3] == actions]
-        n = sorted({len(groups[k]) for k in keys})
+    tables = sorted({(k[1], k[3]) for k in groups if k[0] == "ablation"}, key=lambda k: (k[1], CASES.index(k[0])))
+    for (case, actions) in tables:
+        present = [(v, label, ablation_rows(groups, case, v, actions)) for v, label in VARIANTS.items()]
+        present = [p for p in present if p[2]]
+        n = sorted({len(rs) for _, _, rs in present})
         lines += [f"**{case}, {actions} actions per iteration, {'/'.join(map(str, n))} seeds**\n",
                   "| variant | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | final R | final F | final S | rollouts | build |",
                   "|" + " --- |" * 12]
-        for variant, label in VARIANTS.items():
-            rs = groups.get((table, case, variant, actions))
-            if not rs:
-                continue
+        for variant, label, rs in present:
+            if not groups.get(("ablation", case, variant, actions)):
+                label += " (its reproduction row)"
             col = lambda name: [float(r[name]) for r in rs]
             lines.append("| " + " | ".join([
                 label, *heldout_cells(case, rs)[2], f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]),
                 f3(stats(col("final_s"))[0]), f"{sum(int(r['rollouts']) for r in rs):,}", builds(rs)]) + " |")
         lines.append("")
+        if (case, actions) == [t for t in tables if t[1] == actions][-1]:
+            lines += paired_md(groups, actions, [c for c, a in tables if a == actions])
     return lines
 
 
