@@ -338,9 +338,8 @@ def paired_md(groups, actions, cases):
     """The table of each option's paired differences at `actions` per iteration."""
     lines = [f"Paired by seed, {actions} actions per iteration (mean difference of held-out R, its standard "
              "error, seeds better of 16):\n",
-             "| option | " + " | ".join(f"alone, over the paper's method: {c}" if i == 0 else c
-                                      for i, c in enumerate(cases)) + " | "
-             + " | ".join(f"removed from the default: {c}" if i == 0 else c for i, c in enumerate(cases)) + " |",
+             "| option | " + " | ".join([f"alone, over the paper's method: {cases[0]}", *cases[1:],
+                                         f"removed from the default: {cases[0]}", *cases[1:]]) + " |",
              "|" + " --- |" * (1 + 2 * len(cases))]
     for label, alone, removed in PAIRS:
         cells = [paired(ablation_rows(groups, c, alone, actions), ablation_rows(groups, c, "paper", actions))
@@ -353,25 +352,25 @@ def paired_md(groups, actions, cases):
 
 
 def ablation_md(groups):
+    """The ablation's tables, a case's per actions per iteration, each actions' paired table after its cases'."""
     lines = []
-    tables = sorted({(k[1], k[3]) for k in groups if k[0] == "ablation"}, key=lambda k: (k[1], CASES.index(k[0])))
-    for (case, actions) in tables:
-        present = [(v, label, ablation_rows(groups, case, v, actions)) for v, label in VARIANTS.items()]
-        present = [p for p in present if p[2]]
-        n = sorted({len(rs) for _, _, rs in present})
-        lines += [f"**{case}, {actions} actions per iteration, {'/'.join(map(str, n))} seeds**\n",
-                  "| variant | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | final R | final F | final S | rollouts | build |",
-                  "|" + " --- |" * 12]
-        for variant, label, rs in present:
-            if not groups.get(("ablation", case, variant, actions)):
-                label += " (its reproduction row)"
-            col = lambda name: [float(r[name]) for r in rs]
-            lines.append("| " + " | ".join([
-                label, *heldout_cells(case, rs)[2], f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]),
-                f3(stats(col("final_s"))[0]), f"{sum(int(r['rollouts']) for r in rs):,}", builds(rs)]) + " |")
-        lines.append("")
-        if (case, actions) == [t for t in tables if t[1] == actions][-1]:
-            lines += paired_md(groups, actions, [c for c, a in tables if a == actions])
+    for actions in sorted({k[3] for k in groups if k[0] == "ablation"}):
+        cases = [c for c in CASES if any(k[:2] == ("ablation", c) and k[3] == actions for k in groups)]
+        for case in cases:
+            present = [(label, rs) for v, label in VARIANTS.items() if (rs := ablation_rows(groups, case, v, actions))]
+            n = sorted({len(rs) for _, rs in present})
+            lines += [f"**{case}, {actions} actions per iteration, {'/'.join(map(str, n))} seeds**\n",
+                      "| variant | held-out R | 95% CI | R ceiling | held-out F | held-out S | accuracy (Bayes) | final R | final F | final S | rollouts | build |",
+                      "|" + " --- |" * 12]
+            for label, rs in present:
+                if rs[0]["table"] == "reproduction":
+                    label += " (its reproduction row)"
+                col = lambda name: [float(r[name]) for r in rs]
+                lines.append("| " + " | ".join([
+                    label, *heldout_cells(case, rs)[2], f3(stats(col("final_r"))[0]), f3(stats(col("final_f"))[0]),
+                    f3(stats(col("final_s"))[0]), f"{sum(int(r['rollouts']) for r in rs):,}", builds(rs)]) + " |")
+            lines.append("")
+        lines += paired_md(groups, actions, cases)
     return lines
 
 
