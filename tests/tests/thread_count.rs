@@ -1,5 +1,6 @@
 //! Checks that a batch's series do not depend on the number of threads the bench runs on (the
-//! first environments run one per thread before the untouched-cube shortcut decides).
+//! first environments run one per thread before the untouched-cube shortcut or the branching at
+//! the first touch decides).
 use causal_probe_core::batch::Environments;
 use causal_probe_core::series::Series;
 use causal_probe_core::trajectory::Action;
@@ -41,7 +42,7 @@ fn series_do_not_depend_on_the_thread_count() {
             a
         })
         .collect();
-    for factor in [Factor::Mass, Factor::Gravity] {
+    for factor in [Factor::Mass, Factor::Friction, Factor::Gravity] {
         let one = batches(factor, &actions, 1);
         assert_eq!(one, batches(factor, &actions, 3), "{factor:?}: 1 vs 3 threads");
         let moved = one.iter().filter(|b| b.iter().any(|s| s.samples()[49][0] > 1.41)).count();

@@ -6,6 +6,7 @@
 //! own noise generator, seeded from the environment and the rollout count, so results do not
 //! depend on thread scheduling: the same seed gives the same bits.
 
+mod branch;
 mod kinds;
 
 pub use kinds::{SecondDraw, class_of};
@@ -98,6 +99,8 @@ pub struct SimBench {
     resting: Vec<Option<Vec<[f32; 3]>>>,
     /// Rollouts answered from `resting` instead of a full simulation.
     shared: Arc<AtomicU64>,
+    /// Rollouts branched from the first environment's at its first touch ([`branch`]).
+    branched: Arc<AtomicU64>,
     /// The latest failed trial, with its reason (for reports).
     last_failure: Option<BenchError>,
     /// Faults injected so far (the ground truth of injection; zero when it is off).
@@ -140,6 +143,7 @@ impl SimBench {
             rollouts: Arc::new(AtomicU64::new(0)),
             resting: Vec::new(),
             shared: Arc::new(AtomicU64::new(0)),
+            branched: Arc::new(AtomicU64::new(0)),
             last_failure: None,
             injected: Arc::new(Mutex::new(Injected::default())),
             labels: None,
@@ -196,6 +200,11 @@ impl SimBench {
     /// Rollouts answered by the untouched-cube shortcut so far.
     pub fn shared_counter(&self) -> Arc<AtomicU64> {
         Arc::clone(&self.shared)
+    }
+
+    /// Rollouts branched from another environment's at the arm's first touch so far.
+    pub fn branched_counter(&self) -> Arc<AtomicU64> {
+        Arc::clone(&self.branched)
     }
 
     /// True when one environment's arm motion stands for all: the environments differ only in
@@ -273,10 +282,28 @@ impl SimBench {
         run: u64,
         out: &mut Series<T>,
     ) -> Rolled {
+        self.rollout_recorded(env, action, run, out, None)
+    }
+
+    /// [`Self::rollout_tracked`], recording into `lead` what [`branch::Branch`]es replay
+    /// (without fault injection only).
+    fn rollout_recorded<const W: usize, const T: usize>(
+        &self,
+        env: &Environment,
+        action: &Action<W>,
+        run: u64,
+        out: &mut Series<T>,
+        lead: Option<&mut branch::Lead>,
+    ) -> Rolled {
         let world = World::new(self.spec.clone(), env.params);
         let noise = Self::noise(env, run);
         let mut faults = FaultCounts::ZERO;
         if !self.faults.enabled() {
+            if let Some(lead) = lead {
+                let mut rec = branch::Recorder::new(world, lead);
+                let r = self.exec.run_trial(&mut rec, action, &noise, out, &mut faults);
+                return (r, rec.world.touched, faults);
+            }
             let mut world = world;
             let r = self.exec.run_trial(&mut world, action, &noise, out, &mut faults);
             return (r, world.touched, faults);
@@ -288,6 +315,31 @@ impl SimBench {
             total.add(&rig.injected);
         }
         (r, rig.inner.touched, faults)
+    }
+
+    /// Environment `env`'s rollout branched from `lead` (the first environment's, recorded),
+    /// or run in full when its commands leave the recorded ones or its world cannot be forked.
+    fn branched<const W: usize, const T: usize>(
+        &self,
+        env: &Environment,
+        action: &Action<W>,
+        run: u64,
+        out: &mut Series<T>,
+        lead: &branch::Lead,
+    ) -> Rolled {
+        let Some(mut rig) = branch::Branch::new(lead, env.params) else {
+            return self.rollout_tracked(env, action, run, out);
+        };
+        let noise = Self::noise(env, run);
+        let mut faults = FaultCounts::ZERO;
+        let r = self.exec.run_trial(&mut rig, action, &noise, out, &mut faults);
+        match (rig.diverged, rig.world()) {
+            (false, Some(w)) => {
+                self.branched.fetch_add(1, Ordering::Relaxed);
+                (r, w.touched, faults)
+            }
+            _ => self.rollout_tracked(env, action, run, out),
+        }
     }
 
     /// True positions of an untouched cube at every sample tick, simulated without the arm.
@@ -332,35 +384,63 @@ impl hal::ErrorType for SimBench {
 }
 
 impl SimBench {
-    /// Every environment's rollout of `action`, in environment order. Shortcut: the first
-    /// environment runs in full; if its arm never touched the cube, the arm moved identically
-    /// in every environment (they differ only in the cube), so every other cube simply rests:
-    /// its series comes from a cube-only world (exact, tested). The first environments run
-    /// together, one per thread, so that no core idles while the first one decides; when the
-    /// shortcut applies, the others' full series are replaced by the shortcut's (the same
-    /// bits, tested), so the answer never depends on the number of threads.
+    /// Every environment's rollout of `action`, in environment order, with two exact shortcuts
+    /// when the environments differ only in the cube. The first environment runs in full; if
+    /// its arm never touched the cube, the arm moved identically in every environment, so every
+    /// other cube simply rests: its series comes from a cube-only world. If it did touch, every
+    /// other environment whose difference had not acted before the touch is branched from a
+    /// snapshot of the first one's world shortly before it ([`branch`]). The first environments
+    /// run together, one per thread, so that no core idles while the first one decides; when a
+    /// shortcut applies, the others' full series are replaced by the shortcut's (the same bits,
+    /// tested: `tests/tests/shortcuts_exact.rs`), so the answer never depends on the number of
+    /// threads.
     fn run_all<const W: usize, const T: usize>(&mut self, action: &Action<W>, series: &mut [Series<T>], run: u64) -> Vec<Rolled> {
-        let mut done: Vec<Rolled> = Vec::with_capacity(series.len());
-        if self.can_share() && !series.is_empty() {
-            let lead = rayon::current_num_threads().clamp(1, series.len());
-            let (first, rest) = series.split_at_mut(lead);
-            let this = &*self;
-            let led: Vec<Rolled> = first
+        let this = &*self;
+        if !self.can_share() || series.is_empty() {
+            return series
                 .par_iter_mut()
-                .zip(this.envs[..lead].par_iter())
-                .map(|(s, env)| this.rollout_tracked(env, action, run, s))
+                .zip(this.envs.par_iter())
+                .map(|(s, env)| {
+                    this.rollouts.fetch_add(1, Ordering::Relaxed);
+                    this.rollout_tracked(env, action, run, s)
+                })
                 .collect();
-            self.rollouts.fetch_add(1, Ordering::Relaxed);
-            if led[0].0.as_ref().is_ok_and(|r| this.arm_alike(action, r)) && !led[0].1 {
-                done.push(
-                    led.into_iter()
-                        .next()
-                        .unwrap_or((Ok(TrialReport::default()), false, FaultCounts::ZERO)),
-                );
-                let (_, others) = first.split_at_mut(1); // lead >= 1
-                self.shortcut(others, rest, run, &mut done);
-                return done;
-            }
+        }
+        let lead = rayon::current_num_threads().clamp(1, series.len());
+        let (first, rest) = series.split_at_mut(lead);
+        let mut recorded = branch::Lead::default();
+        let (s0, others) = first.split_at_mut(1); // lead >= 1
+        // Recorded only when some other environment could branch from it (not in the mass case).
+        let p0 = this.envs[0].params;
+        let record = this.envs[1..].iter().any(|e| p0.same_but_friction(&e.params));
+        let (head, led) = rayon::join(
+            || this.rollout_recorded(&this.envs[0], action, run, &mut s0[0], record.then_some(&mut recorded)),
+            || {
+                others
+                    .par_iter_mut()
+                    .zip(this.envs[1..lead].par_iter())
+                    .map(|(s, env)| this.rollout_tracked(env, action, run, s))
+                    .collect::<Vec<Rolled>>()
+            },
+        );
+        self.rollouts.fetch_add(1, Ordering::Relaxed);
+        let untouched = head.0.as_ref().is_ok_and(|r| self.arm_alike(action, r)) && !head.1;
+        let branches = head.0.is_ok() && head.2 == FaultCounts::ZERO && recorded.snapshot_tick().is_some();
+        let mut done: Vec<Rolled> = Vec::with_capacity(self.envs.len());
+        done.push(head);
+        if untouched {
+            self.shortcut(others, rest, run, &mut done);
+        } else if branches {
+            let this = &*self;
+            let more: Vec<Rolled> = others
+                .par_iter_mut()
+                .chain(rest.par_iter_mut())
+                .zip(this.envs[1..].par_iter())
+                .map(|(s, env)| this.branched(env, action, run, s, &recorded))
+                .collect();
+            self.rollouts.fetch_add(self.envs.len() as u64 - 1, Ordering::Relaxed);
+            done.extend(more);
+        } else {
             self.rollouts.fetch_add(lead as u64 - 1, Ordering::Relaxed);
             done.extend(led);
             let this = &*self;
@@ -373,17 +453,8 @@ impl SimBench {
                 })
                 .collect();
             done.extend(more);
-            return done;
         }
-        let this = &*self;
-        series
-            .par_iter_mut()
-            .zip(this.envs.par_iter())
-            .map(|(s, env)| {
-                this.rollouts.fetch_add(1, Ordering::Relaxed);
-                this.rollout_tracked(env, action, run, s)
-            })
-            .collect()
+        done
     }
 
     /// The shortcut's series for environments 1.. (`others` then `rest`), pushed onto `done`.

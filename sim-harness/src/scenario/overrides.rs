@@ -38,7 +38,7 @@ pub struct Overrides {
     pub rescore: Option<usize>,
     /// `learning.heldout_environments`.
     pub heldout_environments: Option<usize>,
-    /// Turn off `world.share_untouched`.
+    /// Turn off `world.share_untouched` (the exact speed shortcuts).
     pub no_shortcuts: bool,
     /// The physics settings of `[world]`.
     pub physics: Option<Physics>,

@@ -125,9 +125,11 @@ pub struct WorldConfig {
     pub sleep_angular: f64,
     /// ... for this long (s) falls asleep (rapier's sleeping; asleep, it does not move).
     pub sleep_after: f64,
-    /// In the mass and friction cases, when the first environment's arm never touches the
-    /// cube, give every other environment the series of its resting cube instead of a full
-    /// simulation (exact: the arm moves identically). `--no-shortcuts` turns it off.
+    /// The exact speed shortcuts of the mass and friction cases: when the first environment's
+    /// arm never touches the cube, every other environment gets the series of its resting cube
+    /// instead of a full simulation (the arm moves identically); in the friction case, when it
+    /// does, every other environment is branched from a snapshot of the first one's world taken
+    /// before the touch. `--no-shortcuts` turns both off.
     pub share_untouched: bool,
 }
 

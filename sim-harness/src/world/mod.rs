@@ -16,6 +16,7 @@ use rapier3d::prelude::*;
 use std::fmt;
 use std::sync::Arc;
 
+mod fork;
 mod probes;
 mod rig;
 mod scene;
@@ -126,6 +127,12 @@ impl EnvParams {
         p
     }
 
+    /// Whether `other` equals these parameters but perhaps in the friction: the one difference
+    /// that has not acted before the arm first touches the cube ([`World::fork`]).
+    pub fn same_but_friction(&self, other: &EnvParams) -> bool {
+        self.mass == other.mass && self.gravity == other.gravity
+    }
+
     /// Sets `factor` to `value`.
     pub fn set(&mut self, factor: Factor, value: f64) {
         match factor {
@@ -150,6 +157,7 @@ struct Live {
     physics: PhysicsWorld,
     cube: RigidBodyHandle,
     cube_collider: ColliderHandle,
+    ground_collider: ColliderHandle,
     has_arm: bool,
     joints: [MultibodyJointHandle; 3],
     effector: RigidBodyHandle,
@@ -173,6 +181,9 @@ pub struct World {
     /// True once any part of the arm has been in contact (or within the contact prediction
     /// distance) of the cube since the trial started.
     pub touched: bool,
+    /// True once the arm has been in contact with the ground since the trial started (the
+    /// ground's friction then acted on the arm: see [`World::fork`]).
+    arm_on_ground: bool,
     with_arm: bool,
     tick: u32,
 }
@@ -202,6 +213,7 @@ impl World {
             max_torque_ratio: 0.0,
             physics_time: std::time::Duration::ZERO,
             touched: false,
+            arm_on_ground: false,
             with_arm: true,
             tick: 0,
         }

@@ -17,6 +17,7 @@ impl TrialSetup for World {
         self.last_torque = [0.0; 3];
         self.max_torque_ratio = 0.0;
         self.touched = false;
+        self.arm_on_ground = false;
         self.tick = 0;
         Ok(())
     }
@@ -66,14 +67,14 @@ impl ControlClock for World {
                     .and_then(|c| c.parent())
                     .is_some_and(|b| b != ground && b != rover && b != cube)
             };
-            self.touched = live.physics.narrow_phase.contact_pairs_with(live.cube_collider).any(|p| {
-                let other = if p.collider1 == live.cube_collider {
-                    p.collider2
-                } else {
-                    p.collider1
-                };
-                is_arm(other) && p.manifolds().iter().any(|m| !m.points.is_empty())
-            });
+            let arm_contact = |collider: ColliderHandle| {
+                live.physics.narrow_phase.contact_pairs_with(collider).any(|p| {
+                    let other = if p.collider1 == collider { p.collider2 } else { p.collider1 };
+                    is_arm(other) && p.manifolds().iter().any(|m| !m.points.is_empty())
+                })
+            };
+            self.touched = arm_contact(live.cube_collider);
+            self.arm_on_ground |= arm_contact(live.ground_collider);
         }
         for (_, b) in live.physics.bodies.iter() {
             let p = b.translation();

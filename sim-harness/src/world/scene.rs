@@ -21,7 +21,7 @@ impl World {
         let ground = physics
             .bodies
             .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)));
-        physics.colliders.insert_with_parent(
+        let ground_collider = physics.colliders.insert_with_parent(
             ColliderBuilder::cuboid(100.0, 100.0, 0.5)
                 .friction(self.env.friction)
                 .friction_combine_rule(CoefficientCombineRule::Multiply)
@@ -81,6 +81,7 @@ impl World {
             physics,
             cube,
             cube_collider,
+            ground_collider,
             has_arm: self.with_arm,
             joints,
             effector,
