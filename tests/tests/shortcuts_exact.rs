@@ -1,6 +1,6 @@
 //! Checks that the speed shortcuts (answering the environments of an action that never touches
 //! the cube from a cube-only world; branching the environments of one that does at the first
-//! touch, friction case) give exactly the series of the full simulation, over many random
+//! touch) give exactly the series of the full simulation, over many random
 //! actions, stiff and compliant (a contact lead), with the 1 mm sensor and with exact
 //! positions, in the mass and friction cases.
 use causal_probe_core::batch::{Environments, TrialOutcome};
@@ -60,11 +60,11 @@ fn shortcuts_give_the_full_simulations_series() {
             // Both paths were exercised.
             assert!(touched > 0 && touched < 14, "{} of 14 actions touched the cube", touched);
             assert!(compliant_shared > 0, "no compliant action took the shortcut");
-            let branched = branched.load(Ordering::Relaxed);
-            match factor {
-                Factor::Friction => assert!(branched > 0, "no environment was branched"),
-                _ => assert_eq!(branched, 0, "{} environments branched", factor.name()),
-            }
+            assert!(
+                branched.load(Ordering::Relaxed) > 0,
+                "{}: no environment was branched",
+                factor.name()
+            );
         }
     }
 }

@@ -1,10 +1,11 @@
 //! Branching the environments of an action at the arm's first touch. Until the arm touches the
-//! cube, its motion is the same in every environment of the friction case (the cube rests the
-//! same way whatever its friction, and the arm does not feel it), so the first environment's
-//! rollout is recorded up to a snapshot of its world shortly before the touch, and every other
-//! environment replays the recorded ticks through its own core trial machine (its own sensor
-//! noise), checks that its commands are the recorded ones, and continues from a fork of the
-//! snapshot with its own friction.
+//! cube, its motion is the same in every environment of the mass and friction cases (the arm
+//! does not feel the cube), so the first environment's rollout is recorded up to a snapshot of
+//! its world shortly before the touch, and every other environment replays the recorded ticks
+//! through its own core trial machine (its own sensor noise, and for another mass its own
+//! resting cube's readings), checks that its commands are the recorded ones, and continues from
+//! a fork of the snapshot with its own friction and, for another mass, its own resting cube
+//! ([`World::fork`]).
 
 use crate::world::{EnvParams, SimError, World};
 use causal_probe_core::arm::JointAngles;
@@ -29,6 +30,11 @@ impl Lead {
     /// The tick of the snapshot, when there is one after the trial's start.
     pub fn snapshot_tick(&self) -> Option<u32> {
         self.snapshot.as_ref().map(|(w, _)| w.tick()).filter(|&t| t > 0)
+    }
+
+    /// Whether a branch to `env` needs `env`'s own resting cube ([`World::fork`]).
+    pub fn needs_resting(&self, env: &EnvParams) -> bool {
+        self.snapshot.as_ref().is_some_and(|(w, _)| w.needs_resting(env))
     }
 }
 
@@ -107,6 +113,8 @@ impl ObjectSensor for Recorder<'_> {
 pub struct Branch<'a> {
     lead: &'a Lead,
     env: EnvParams,
+    /// For another mass: its cube-only world at the snapshot tick and its own object readings.
+    resting: Option<(World, Vec<Sample>)>,
     world: Option<World>,
     at: [usize; 3],
     /// True once this environment's commands left the recorded ones.
@@ -114,13 +122,19 @@ pub struct Branch<'a> {
 }
 
 impl<'a> Branch<'a> {
-    /// A branch of `lead` for environment `env`; `None` when its snapshot cannot be forked to
-    /// `env` ([`World::can_fork`]).
-    pub fn new(lead: &'a Lead, env: EnvParams) -> Option<Self> {
-        let (snapshot, _) = lead.snapshot.as_ref()?;
-        snapshot.can_fork(&env).then_some(Self {
+    /// A branch of `lead` for environment `env`, with `resting` ([`Branch::resting`]) when
+    /// `env`'s mass differs; `None` when the snapshot cannot be forked to `env`
+    /// ([`World::can_fork`]) or `resting` is missing.
+    pub fn new(lead: &'a Lead, env: EnvParams, resting: Option<(World, Vec<Sample>)>) -> Option<Self> {
+        let (snapshot, counts) = lead.snapshot.as_ref()?;
+        let ok = match &resting {
+            None => !snapshot.needs_resting(&env),
+            Some((_, objects)) => objects.len() == counts[2],
+        };
+        (ok && snapshot.can_fork(&env)).then_some(Self {
             lead,
             env,
+            resting,
             world: None,
             at: [0; 3],
             diverged: false,
@@ -189,7 +203,8 @@ impl ControlClock for Branch<'_> {
             if self.at[1] != counts[1] || self.at[2] != counts[2] {
                 return Err(self.diverge("snapshot"));
             }
-            self.world = Some(snapshot.fork(self.env).ok_or_else(|| self.diverge("fork"))?);
+            let resting = self.resting.as_ref().map(|(w, _)| w);
+            self.world = Some(snapshot.fork(self.env, resting).ok_or_else(|| self.diverge("fork"))?);
         }
         Ok(())
     }
@@ -197,8 +212,15 @@ impl ControlClock for Branch<'_> {
 
 impl ObjectSensor for Branch<'_> {
     fn object_position(&mut self) -> Result<Sample, SimError> {
-        match self.world.as_mut() {
-            Some(w) => w.object_position(),
+        if let Some(w) = self.world.as_mut() {
+            return w.object_position();
+        }
+        match self.resting.take() {
+            Some((w, objects)) => {
+                let r = self.replayed(2, &objects, "object");
+                self.resting = Some((w, objects));
+                r
+            }
             None => self.replayed(2, &self.lead.objects, "object"),
         }
     }
@@ -213,13 +235,17 @@ mod tests {
     use causal_probe_core::batch::Environments;
     use causal_probe_core::trajectory::Action;
 
-    /// A friction-case bench with exact positions (no noise, no rounding), two environments.
-    fn bench() -> SimBench {
-        let mut s = Scenario::load(&case_file(Factor::Friction)).unwrap();
+    /// A bench of `factor`'s case with exact positions (no noise, no rounding), two environments.
+    fn bench_of(factor: Factor) -> SimBench {
+        let mut s = Scenario::load(&case_file(factor)).unwrap();
         (s.sensor.resolution, s.sensor.noise_sigma) = (0.0, 0.0);
         let mut b = SimBench::new(&s.resolve().unwrap(), 5).unwrap();
         b.draw(2).unwrap();
         b
+    }
+
+    fn bench() -> SimBench {
+        bench_of(Factor::Friction)
     }
 
     /// Environment 1's series, in full and branched from environment 0's recorded rollout,
@@ -235,10 +261,12 @@ mod tests {
         (full, branched, lead)
     }
 
-    #[test]
-    fn a_branch_is_the_full_rollout_of_another_friction() {
-        let b = bench();
-        assert_ne!(b.environments()[0].params.friction, b.environments()[1].params.friction);
+    /// A stiff push's rollout in environment 1 of `factor`'s case, branched from environment 0,
+    /// is its full rollout bit for bit.
+    fn branch_is_full(factor: Factor) {
+        let b = bench_of(factor);
+        let [p0, p1] = [b.environments()[0].params, b.environments()[1].params];
+        assert_ne!((p0.mass, p0.friction), (p1.mass, p1.friction));
         let stiff = Action::<3> {
             steps: [
                 [0.1, 0.0, -0.18],
@@ -251,6 +279,16 @@ mod tests {
         assert!(lead.snapshot_tick().is_some_and(|t| t > 100), "{:?}", lead.snapshot_tick());
         assert_eq!(b.branched_counter().load(std::sync::atomic::Ordering::Relaxed), 1);
         assert_eq!(full, branched);
+    }
+
+    #[test]
+    fn a_branch_is_the_full_rollout_of_another_friction() {
+        branch_is_full(Factor::Friction);
+    }
+
+    #[test]
+    fn a_branch_is_the_full_rollout_of_another_mass() {
+        branch_is_full(Factor::Mass);
     }
 
     /// Regression: a compliant action whose arm slid over the ground before it met the cube was
@@ -268,12 +306,12 @@ mod tests {
         };
         let (full, branched, lead) = both(&b, &low);
         assert_eq!(full, branched);
-        assert!(Branch::new(&lead, b.environments()[1].params).is_none());
+        assert!(Branch::new(&lead, b.environments()[1].params, None).is_none());
         assert_eq!(b.branched_counter().load(std::sync::atomic::Ordering::Relaxed), 0);
     }
 
     #[test]
-    fn only_the_friction_is_forked() {
+    fn another_mass_needs_its_resting_cube_and_another_gravity_is_not_forked() {
         let b = bench();
         let stiff = Action::<3> {
             steps: [[0.1, 0.0, -0.18], [0.2, 0.0, 0.0], [0.0, 0.0, 0.2]],
@@ -281,11 +319,12 @@ mod tests {
         };
         let (_, _, lead) = both(&b, &stiff);
         let mut other = b.environments()[0].params;
-        assert!(Branch::new(&lead, other).is_some());
+        assert!(Branch::new(&lead, other, None).is_some());
         other.mass += 1.0;
-        assert!(Branch::new(&lead, other).is_none());
+        assert!(lead.needs_resting(&other));
+        assert!(Branch::new(&lead, other, None).is_none());
         other = b.environments()[0].params;
         other.gravity += 0.1;
-        assert!(Branch::new(&lead, other).is_none());
+        assert!(Branch::new(&lead, other, None).is_none());
     }
 }

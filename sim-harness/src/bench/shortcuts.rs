@@ -44,7 +44,8 @@ impl SimBench {
         out: &mut Series<T>,
         lead: &branch::Lead,
     ) -> Rolled {
-        let Some(mut rig) = branch::Branch::new(lead, env.params) else {
+        let resting = lead.needs_resting(&env.params).then(|| self.resting_until(env, lead)).flatten();
+        let Some(mut rig) = branch::Branch::new(lead, env.params, resting) else {
             return self.rollout_tracked(env, action, run, out);
         };
         let noise = Self::noise(env, run);
@@ -57,6 +58,23 @@ impl SimBench {
             }
             _ => self.rollout_tracked(env, action, run, out),
         }
+    }
+
+    /// `env`'s cube-only world at `lead`'s snapshot tick, with the object readings the replay
+    /// makes up to it (the start and every sample tick before it); `None` if it fails.
+    fn resting_until(&self, env: &Environment, lead: &branch::Lead) -> Option<(World, Vec<[f32; 3]>)> {
+        let until = lead.snapshot_tick()?;
+        let mut world = World::without_arm(self.spec.clone(), env.params);
+        world.start_trial(&[0.0; 3]).ok()?;
+        let every = self.plan().sample_every;
+        let mut objects = vec![world.object_position().ok()?];
+        for tick in 1..=until {
+            world.wait_tick().ok()?;
+            if tick < until && tick % every == 0 {
+                objects.push(world.object_position().ok()?);
+            }
+        }
+        Some((world, objects))
     }
 
     /// True positions of an untouched cube at every sample tick, simulated without the arm.
@@ -126,9 +144,9 @@ impl SimBench {
         let (first, rest) = series.split_at_mut(lead);
         let mut recorded = branch::Lead::default();
         let (s0, others) = first.split_at_mut(1); // lead >= 1
-        // Recorded only when some other environment could branch from it (not in the mass case).
-        let p0 = this.envs[0].params;
-        let record = this.envs[1..].iter().any(|e| p0.same_but_friction(&e.params));
+        // Recorded only when some other environment could branch from it (the same gravity).
+        let g0 = this.envs[0].params.gravity;
+        let record = this.envs[1..].iter().any(|e| e.params.gravity == g0);
         let (head, led) = rayon::join(
             || this.rollout_recorded(&this.envs[0], action, run, &mut s0[0], record.then_some(&mut recorded)),
             || {

@@ -127,9 +127,9 @@ pub struct WorldConfig {
     pub sleep_after: f64,
     /// The exact speed shortcuts of the mass and friction cases: when the first environment's
     /// arm never touches the cube, every other environment gets the series of its resting cube
-    /// instead of a full simulation (the arm moves identically); in the friction case, when it
-    /// does, every other environment is branched from a snapshot of the first one's world taken
-    /// before the touch. `--no-shortcuts` turns both off.
+    /// instead of a full simulation (the arm moves identically); when it does, every other
+    /// environment is branched from a snapshot of the first one's world taken before the
+    /// touch. `--no-shortcuts` turns both off.
     pub share_untouched: bool,
 }
 

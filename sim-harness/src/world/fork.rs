@@ -1,9 +1,11 @@
-//! Forking a world mid-trial: a copy of its whole physics state, for another environment whose
-//! difference has not acted yet. The environments of the friction case differ only in the
-//! ground's friction, and until the arm first touches the cube it rests the same way whatever
-//! the friction (nothing pushes it sideways), so a copy of one environment's world taken before
-//! the touch is another environment's world at that tick once its own friction is set. A mass
-//! acts at once (the resting contact's impulses scale with it), so masses are not forked.
+//! Forking a world mid-trial: a copy of its whole physics state, for another environment of the
+//! mass or friction case before the arm first touches the cube. Until then the arm moves the
+//! same way in every environment. The resting cube moves the same bits whatever its friction
+//! (nothing pushes it sideways), so for another friction the copy needs only that friction. A
+//! mass acts at once (the resting contact's impulses scale with it, and the cube's positions
+//! differ in their last bits unless the masses are a power of two apart), so for another mass
+//! the cube's state and its ground contact come from a cube-only world of that mass at the same
+//! tick.
 
 use super::{Live, World};
 use rapier3d::prelude::*;
@@ -54,17 +56,33 @@ impl World {
         })
     }
 
-    /// Whether [`World::fork`] can make this snapshot `env`'s world: `env` differs from this
-    /// world's environment in the friction alone (the mass and the gravity act before any touch:
-    /// the cube's resting contact and the arm), and the ground's friction has not acted on the
-    /// arm (it never touched the ground).
+    /// Whether [`World::fork`] can make this snapshot `env`'s world: `env` has this world's
+    /// gravity (it acts on the arm from the start), and the ground's friction has not acted on
+    /// the arm (it never touched the ground).
     pub fn can_fork(&self, env: &super::EnvParams) -> bool {
-        self.env.same_but_friction(env) && !self.arm_on_ground && self.live.is_some()
+        env.gravity == self.env.gravity && !self.arm_on_ground && self.live.is_some()
     }
 
-    /// This snapshot as environment `env`'s world: the ground's friction set to its own. `None`
-    /// when it [cannot be forked](World::can_fork).
-    pub fn fork(&self, env: super::EnvParams) -> Option<World> {
+    /// Whether a fork to `env` needs `env`'s own resting cube ([`World::fork`]): its mass differs.
+    pub fn needs_resting(&self, env: &super::EnvParams) -> bool {
+        env.mass != self.env.mass
+    }
+
+    /// Whether the cube sleeps.
+    fn cube_sleeps(&self) -> bool {
+        self.live
+            .as_ref()
+            .and_then(|l| l.physics.bodies.get(l.cube))
+            .is_some_and(|b| b.is_sleeping())
+    }
+
+    /// This snapshot as environment `env`'s world: the ground's friction set to its own and, for
+    /// another mass, the cube's resting state and ground contact taken from `resting`, `env`'s
+    /// cube-only world at the same tick (a mass acts from the start: the resting contact's
+    /// impulses scale with it). `None` when it [cannot be forked](World::can_fork), or for
+    /// another mass without such a `resting` world or unless both cubes sleep (an awake cube's
+    /// island would carry this world's sleep timers).
+    pub fn fork(&self, env: super::EnvParams, resting: Option<&World>) -> Option<World> {
         if !self.can_fork(&env) {
             return None;
         }
@@ -73,6 +91,16 @@ impl World {
         let live = w.live.as_mut()?;
         let ground = live.ground_collider;
         let physics = &mut live.physics;
+        if self.needs_resting(&env) {
+            let r = resting.filter(|r| r.tick == self.tick && r.cube_sleeps() && self.cube_sleeps())?;
+            let rl = r.live.as_ref()?;
+            if (rl.cube, rl.cube_collider, rl.ground_collider) != (live.cube, live.cube_collider, ground) {
+                return None;
+            }
+            if !physics.transplant_resting_state(&rl.physics, live.cube, live.cube_collider, ground) {
+                return None;
+            }
+        }
         physics.colliders.get_mut(ground)?.set_friction(env.friction);
         physics.narrow_phase.refresh_contact_friction(&physics.colliders, ground);
         Some(w)

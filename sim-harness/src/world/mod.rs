@@ -127,12 +127,6 @@ impl EnvParams {
         p
     }
 
-    /// Whether `other` equals these parameters but perhaps in the friction: the one difference
-    /// that has not acted before the arm first touches the cube ([`World::fork`]).
-    pub fn same_but_friction(&self, other: &EnvParams) -> bool {
-        self.mass == other.mass && self.gravity == other.gravity
-    }
-
     /// Sets `factor` to `value`.
     pub fn set(&mut self, factor: Factor, value: f64) {
         match factor {
