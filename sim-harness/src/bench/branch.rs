@@ -152,11 +152,15 @@ impl<'a> Branch<'a> {
     }
 
     fn replayed<T: Copy>(&mut self, slot: usize, recorded: &[T], what: &str) -> Result<T, SimError> {
-        let i = self.at[slot];
-        let v = recorded.get(i).copied().ok_or_else(|| self.diverge(what))?;
-        self.at[slot] = i + 1;
-        Ok(v)
+        next(&mut self.at[slot], recorded).ok_or_else(|| self.diverge(what))
     }
+}
+
+/// The value at `*at` in `recorded`, advancing `at`; `None` past the end.
+fn next<T: Copy>(at: &mut usize, recorded: &[T]) -> Option<T> {
+    let v = recorded.get(*at).copied()?;
+    *at += 1;
+    Some(v)
 }
 
 impl ErrorType for Branch<'_> {
@@ -215,14 +219,8 @@ impl ObjectSensor for Branch<'_> {
         if let Some(w) = self.world.as_mut() {
             return w.object_position();
         }
-        match self.resting.take() {
-            Some((w, objects)) => {
-                let r = self.replayed(2, &objects, "object");
-                self.resting = Some((w, objects));
-                r
-            }
-            None => self.replayed(2, &self.lead.objects, "object"),
-        }
+        let objects = self.resting.as_ref().map_or(&self.lead.objects[..], |(_, o)| &o[..]);
+        next(&mut self.at[2], objects).ok_or_else(|| self.diverge("object"))
     }
 }
 

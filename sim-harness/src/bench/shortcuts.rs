@@ -60,36 +60,39 @@ impl SimBench {
         }
     }
 
+    /// `env`'s cube-only world stepped to tick `until`, with the cube's true position at the
+    /// start and at every sample tick up to `until` (at most the plan's samples).
+    fn cube_only(&self, env: &Environment, until: u32) -> Result<(World, Vec<[f32; 3]>), SimError> {
+        let mut world = World::without_arm(self.spec.clone(), env.params);
+        world.start_trial(&[0.0; 3])?;
+        let plan = self.plan();
+        let mut out = Vec::with_capacity(plan.samples + 1);
+        out.push(world.object_position()?);
+        for tick in 1..=until {
+            world.wait_tick()?;
+            if tick % plan.sample_every == 0 && out.len() <= plan.samples {
+                out.push(world.object_position()?);
+            }
+        }
+        Ok((world, out))
+    }
+
     /// `env`'s cube-only world at `lead`'s snapshot tick, with the object readings the replay
     /// makes up to it (the start and every sample tick before it); `None` if it fails.
     fn resting_until(&self, env: &Environment, lead: &branch::Lead) -> Option<(World, Vec<[f32; 3]>)> {
         let until = lead.snapshot_tick()?;
-        let mut world = World::without_arm(self.spec.clone(), env.params);
-        world.start_trial(&[0.0; 3]).ok()?;
-        let every = self.plan().sample_every;
-        let mut objects = vec![world.object_position().ok()?];
-        for tick in 1..=until {
-            world.wait_tick().ok()?;
-            if tick < until && tick % every == 0 {
-                objects.push(world.object_position().ok()?);
-            }
+        let (world, mut objects) = self.cube_only(env, until).ok()?;
+        if until % self.plan().sample_every == 0 {
+            objects.pop(); // the snapshot tick's own reading comes from the fork
         }
         Some((world, objects))
     }
 
     /// True positions of an untouched cube at every sample tick, simulated without the arm.
     fn resting_positions(&self, env: &Environment) -> Result<Vec<[f32; 3]>, TrialError<SimError>> {
-        let mut world = World::without_arm(self.spec.clone(), env.params);
-        world.start_trial(&[0.0; 3]).map_err(TrialError::Hal)?;
-        let plan = self.plan();
-        let ticks = plan.total_ticks(crate::WAYPOINTS) as u32;
-        let mut out = Vec::with_capacity(plan.samples);
-        for tick in 1..=ticks {
-            world.wait_tick().map_err(TrialError::Hal)?;
-            if tick % plan.sample_every == 0 && out.len() < plan.samples {
-                out.push(world.object_position().map_err(TrialError::Hal)?);
-            }
-        }
+        let ticks = self.plan().total_ticks(crate::WAYPOINTS) as u32;
+        let (_, mut out) = self.cube_only(env, ticks).map_err(TrialError::Hal)?;
+        out.remove(0); // the start is not a sample
         Ok(out)
     }
 
@@ -144,11 +147,8 @@ impl SimBench {
         let (first, rest) = series.split_at_mut(lead);
         let mut recorded = branch::Lead::default();
         let (s0, others) = first.split_at_mut(1); // lead >= 1
-        // Recorded only when some other environment could branch from it (the same gravity).
-        let g0 = this.envs[0].params.gravity;
-        let record = this.envs[1..].iter().any(|e| e.params.gravity == g0);
         let (head, led) = rayon::join(
-            || this.rollout_recorded(&this.envs[0], action, run, &mut s0[0], record.then_some(&mut recorded)),
+            || this.rollout_recorded(&this.envs[0], action, run, &mut s0[0], Some(&mut recorded)),
             || {
                 others
                     .par_iter_mut()
