@@ -3,8 +3,10 @@
 # rapier bench and MuJoCo's C-level rollouts of the same scene, alternating, each pinned to
 # the same core, ROUNDS times; ratios within a round (the machine is shared and noisy).
 #   causal-probe: `bench --rollouts 64`, with `--physics accurate` (rapier's 4 solver iterations) and `--physics fast` (the default) (random actions, about 25% touch the cube) and the
-#   same bench's `--learned` figure: full rollouts of learned actions (they touch the cube), in
-#   16 environments each, one thread. Give MuJoCo's version beside every ratio (4.1 runs this
+#   same bench's `--learned` figures: full rollouts of learned actions (they touch the cube), in
+#   16 environments each, one thread, one by one on the mass case; and the same actions run as
+#   the learner runs them, in batches of 16 on their own case with the exact shortcuts
+#   (untouched rollouts, branching at the first touch), one thread. Give MuJoCo's version beside every ratio (4.1 runs this
 #   scene x1.22 faster than 4.0, 4.2 x1.35-1.42: docs/performance.md).
 #   MuJoCo: the yardstick's `bench.py bench --xml scene_pairs.xml` (Newton, elliptic cones,
 #   1/240 s, closed-form IK, controls precomputed, `mujoco.rollout`, one thread).
@@ -32,20 +34,21 @@ for c in mass friction; do
 done
 rate() { sed -E 's/.*, ([0-9.]+) rollouts\/s.*/\1/'; }
 ratio() { python3 -c "print(f'x{$1 / $2:.2f}')"; }
-declare -A random_rate learned_rate
+declare -A random_rate learned_rate batched_rate
 for r in $(seq "$rounds"); do
   line="round $r:"
   for physics in accurate fast; do
-    ours=$(taskset -c "$cpu" "$bin" bench --physics "$physics" --rollouts 64 --learned "$tmp/learned/mass/results.json" "$tmp/learned/friction/results.json")
+    ours=$(RAYON_NUM_THREADS=1 taskset -c "$cpu" "$bin" bench --physics "$physics" --rollouts 64 --learned "$tmp/learned/mass/results.json" "$tmp/learned/friction/results.json")
     random=$(grep 'single thread' <<<"$ours" | awk '{print $3}')
     learned=$(grep 'learned actions' <<<"$ours" | rate)
-    random_rate[$physics]=$random; learned_rate[$physics]=$learned
-    line="$line causal-probe --physics $physics $random rollouts/s per core (random actions), $learned (learned actions, touching);"
+    batched=$(grep 'learned, batched' <<<"$ours" | sed -E 's/.*batched: +([0-9.]+) rollouts\/s.*/\1/')
+    random_rate[$physics]=$random; learned_rate[$physics]=$learned; batched_rate[$physics]=$batched
+    line="$line causal-probe --physics $physics $random rollouts/s per core (random actions), $learned (learned actions, touching), $batched (learned, batched with the shortcuts);"
   done
   if [ -n "$mj" ]; then
     theirs=$(cd "$mj" && taskset -c "$cpu" .venv/bin/python bench.py bench --xml scene_pairs.xml --loop-rollouts 0 --threads 1 --repeat 1 2>&1 | grep 'mujoco.rollout, nthread=1')
     mjrate=$(sed -E 's/.*-> ([0-9.]+) rollouts\/s.*/\1/' <<<"$theirs")
-    line="$line MuJoCo $mjrate. MuJoCo / causal-probe, learned: $(ratio "$mjrate" "${learned_rate[accurate]}") accurate, $(ratio "$mjrate" "${learned_rate[fast]}") fast; random: $(ratio "$mjrate" "${random_rate[accurate]}"), $(ratio "$mjrate" "${random_rate[fast]}")"
+    line="$line MuJoCo $mjrate. MuJoCo / causal-probe, learned: $(ratio "$mjrate" "${learned_rate[accurate]}") accurate, $(ratio "$mjrate" "${learned_rate[fast]}") fast; learned, batched: $(ratio "$mjrate" "${batched_rate[accurate]}"), $(ratio "$mjrate" "${batched_rate[fast]}"); random: $(ratio "$mjrate" "${random_rate[accurate]}"), $(ratio "$mjrate" "${random_rate[fast]}")"
   fi
   echo "$line"
 done

@@ -53,13 +53,14 @@ def main():
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
     print()
     print(f"Measured by `{doc['command']}` (instructions: SysTick counts x {doc['instructions_per_count']:.0f} under "
-          f"QEMU `-icount shift={doc['icount_shift']}`, link waits excluded). Two runs of this command, on 58f3598 and "
-          "on the next build, whose link searches each received byte for the frame delimiter once (2026-12-24; the same core, results equal bit for bit), gave a "
-          "control tick of 9,152 and 9,138 instructions on average, 16,520 and 13,560 for the worst trial's, and a "
-          "draw of 8,680 and 8,760; a scoring slice and a checkpoint agree within 0.1%. The tick and the draw "
-          "include the link's framing and the UART driver's handling of whatever bytes each read finds, so "
-          "the worst trial moves with how the host's bytes arrive: budget a tick by the worst trial of several "
-          "runs.")
+          f"QEMU `-icount shift={doc['icount_shift']}`, link waits excluded). Runs of this command on builds whose "
+          "core tick is the same code, the learned results equal bit for bit, gave a control tick of 9,152 and "
+          "9,138 instructions on average (58f3598 and b4c1c7c, 2026-12-24, a quiet machine), 12,302 (721c8d0, while "
+          "tests shared the machine) and 14,332 (the build after it, alone; both 2026-12-25), and 16,520, "
+          "13,560, 18,160 and 18,200 for the worst trial's; a draw of 8,680 to 9,760; a scoring slice and a "
+          "checkpoint agree within 0.1%. The tick and the draw include the link's framing and the UART "
+          "driver's handling of whatever bytes each read finds, so they move with how the host's bytes "
+          "arrive: budget a tick by the worst trial of several runs.")
 
 
 if __name__ == "__main__":

@@ -150,6 +150,36 @@ pub fn balance_of(labels: &[u8], clusters: usize) -> f32 {
     (h / libm::log2f(crate::num::count_f32(clusters))).min(1.0)
 }
 
+/// The balance of a clustering within groups of its series: the conditional entropy of the
+/// clusters given the group, `H(B | G)` over `log2 k`, the groups weighted by their sizes. 1 for
+/// clusters split evenly within every group, 0 for clusters that repeat the groups. Without
+/// labels, a second action learned with an earlier action's clusters as the groups is rewarded
+/// for a split that says something the earlier one does not (docs/scenario.md, "Two factors at
+/// once"). Groups at or past [`MAX_SCORED_CLUSTERS`], and unknown ones, count as one group.
+pub fn balance_within(labels: &[u8], groups: &[Option<u8>], clusters: usize) -> f32 {
+    let mut counts = [[0usize; MAX_SCORED_CLUSTERS]; MAX_SCORED_CLUSTERS];
+    for (&l, g) in labels.iter().zip(groups) {
+        let g = g.map_or(OTHER_GROUP, |g| usize::from(g).min(OTHER_GROUP));
+        if let Some(c) = counts.get_mut(g).and_then(|row| row.get_mut(usize::from(l))) {
+            *c = c.saturating_add(1);
+        }
+    }
+    let n: usize = counts.iter().flatten().sum();
+    let scale = libm::log2f(crate::num::count_f32(clusters.max(2)));
+    let mut h = 0.0f32;
+    for row in &counts {
+        let size: usize = row.iter().sum();
+        for &c in row.iter().filter(|&&c| c > 0) {
+            let p = crate::num::count_f32(c) / crate::num::count_f32(size);
+            h -= crate::num::count_f32(size) / crate::num::count_f32(n.max(1)) * p * libm::log2f(p);
+        }
+    }
+    (h / scale).min(1.0)
+}
+
+/// The group [`balance_within`] counts unknown groups and those past its capacity in.
+const OTHER_GROUP: usize = MAX_SCORED_CLUSTERS - 1;
+
 /// Most clusters [`score_k`] maps to classes (all `k!` mappings are tried: 720 at most).
 pub const MAX_SCORED_CLUSTERS: usize = 6;
 
@@ -291,6 +321,24 @@ pub fn score_k<const N: usize, const K: usize, const T: usize>(
     }
 }
 
+/// Scores a clustering of at most `N` series into `k` of at most `K` clusters without labels,
+/// `groups` holding each series' group under an earlier action: the reward is the silhouette
+/// weighted by [`balance_within`], and no F1 (groups are not classes).
+pub fn score_within<const N: usize, const K: usize, const T: usize>(
+    series: &[Series<T>],
+    labels: &[u8],
+    k: usize,
+    groups: &[Option<u8>],
+) -> Score {
+    let s = silhouette::<N, K, T>(series, labels);
+    Score {
+        reward: s * balance_within(labels, groups, k),
+        f1: None,
+        silhouette: s,
+        swapped: false,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -389,6 +437,25 @@ mod tests {
         assert_eq!(balance_of(&[0, 1, 2, 0, 1, 2], 3), 1.0);
         assert_eq!(balance_of(&[1; 6], 3), 0.0);
         assert_eq!(balance_of(&LABELS, 2), balance(&LABELS));
+    }
+
+    #[test]
+    fn balance_within_groups_is_the_conditional_entropy() {
+        let g = |v: &[u8; 4]| v.map(Some);
+        // Clusters that repeat the groups say nothing new.
+        assert_eq!(balance_within(&[0, 0, 1, 1], &g(&[0, 0, 1, 1]), 2), 0.0);
+        assert_eq!(balance_within(&[1, 1, 0, 0], &g(&[0, 0, 1, 1]), 2), 0.0);
+        // An even split within every group is the most.
+        assert_eq!(balance_within(&[0, 1, 0, 1], &g(&[0, 0, 1, 1]), 2), 1.0);
+        // One group: the plain balance.
+        assert!((balance_within(&[0, 0, 0, 1], &[None; 4], 2) - balance(&[0, 0, 0, 1])).abs() < 1e-6);
+        // Half the series in a pure group, half split evenly: 0.5.
+        assert!((balance_within(&[0, 0, 0, 1], &g(&[0, 0, 1, 1]), 2) - 0.5).abs() < 1e-6);
+        assert_eq!(balance_within(&[], &[], 2), 0.0);
+        let groups = CLASSES.map(Some);
+        let within = score_within::<8, 2, 2>(&data(), &LABELS, 2, &groups);
+        let expected = silhouette::<8, 2, 2>(&data(), &LABELS) * balance_within(&LABELS, &groups, 2);
+        assert_eq!((within.f1, within.reward), (None, expected));
     }
 
     #[test]

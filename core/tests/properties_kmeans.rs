@@ -133,3 +133,25 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    /// B-6: the balance within groups is a conditional entropy over `log2 k`, in [0, 1], at most
+    /// the clusters' own balance, 0 for clusters that repeat the groups, the own balance for one
+    /// group.
+    #[test]
+    fn balance_within_groups_is_a_conditional_entropy(
+        raw in prop::collection::vec(0u8..4, 0..=16),
+        groups in prop::collection::vec(prop::option::of(0u8..8), 16),
+        k in 2usize..=4,
+    ) {
+        let labels: Vec<u8> = raw.iter().map(|&l| l % k as u8).collect();
+        let groups = &groups[..labels.len()];
+        let h = score::balance_within(&labels, groups, k);
+        prop_assert!((0.0..=1.0).contains(&h), "{h}");
+        prop_assert!(h <= score::balance_of(&labels, k) + 1e-5, "{h} above {}", score::balance_of(&labels, k));
+        let same: Vec<Option<u8>> = labels.iter().map(|&l| Some(l)).collect();
+        prop_assert_eq!(score::balance_within(&labels, &same, k), 0.0);
+        let one = vec![Some(0u8); labels.len()];
+        prop_assert!((score::balance_within(&labels, &one, k) - score::balance_of(&labels, k)).abs() < 1e-5);
+    }
+}

@@ -128,6 +128,10 @@ fn core_defaults() -> Vec<(&'static str, Value)> {
             i(l.max_consecutive_failures as usize),
         ),
         ("LearnerOptions::default().draw_retries", i(l.draw_retries as usize)),
+        (
+            "LearnerOptions::default().reward_within_groups",
+            Value::Boolean(l.reward_within_groups),
+        ),
         ("KMeansOptions::default().restarts", i(k.restarts as usize)),
         ("KMeansOptions::default().max_iterations", i(k.max_iterations as usize)),
         ("KMeansOptions::default().tolerance", f(k.tolerance)),

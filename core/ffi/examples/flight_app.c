@@ -38,7 +38,7 @@
 ALIGNED(CP_LEARNER_ALIGN) static unsigned char learner_mem[CP_LEARNER_SIZE];
 ALIGNED(CP_TRIAL_ALIGN) static unsigned char trial_mem[CP_TRIAL_SIZE];
 static uint8_t checkpoint[CP_CHECKPOINT_SIZE];
-STATIC_ASSERT(CP_VERSION_MAJOR == 3, "written against version 3 of the C API");
+STATIC_ASSERT(CP_VERSION_MAJOR == 4, "written against version 4 of the C API");
 
 #define ENVIRONMENTS 8
 #define STACK (512 * 1024)

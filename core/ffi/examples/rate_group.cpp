@@ -316,7 +316,7 @@ bool same(const CpLearned &a, const CpLearned &b) {
 }  // namespace
 
 int main() {
-  static_assert(CP_VERSION_MAJOR == 3, "written against version 3 of the C API");
+  static_assert(CP_VERSION_MAJOR == 4, "written against version 4 of the C API");
   if (cp_learner_size() > CP_LEARNER_SIZE || cp_trial_size() > CP_TRIAL_SIZE || cp_version() >> 16 != CP_VERSION_MAJOR) {
     std::printf("this library does not match the header\n");
     return 1;

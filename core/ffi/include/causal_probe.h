@@ -40,16 +40,16 @@ typedef struct CpCalibration CpCalibration;
 #define CP_TRIAL_RETRIES 2
 
 // Major version of the C API: a change that breaks source or binary compatibility.
-#define CP_VERSION_MAJOR 3
+#define CP_VERSION_MAJOR 4
 
 // Minor version: additions that keep compatibility.
-#define CP_VERSION_MINOR 1
+#define CP_VERSION_MINOR 0
 
 // Patch version: fixes only.
 #define CP_VERSION_PATCH 0
 
 // `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-#define CP_VERSION 196864
+#define CP_VERSION 262144
 
 // Displacement vectors per action (W).
 #define CP_WAYPOINTS 3
@@ -91,11 +91,11 @@ typedef struct CpCalibration CpCalibration;
 #define CP_CALIBRATION_STORED_SIZE 9816
 
 // Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-#define CP_CHECKPOINT_SIZE 22333
+#define CP_CHECKPOINT_SIZE 22334
 
 // Bytes of a calibrated checkpoint (a learner with its calibration), the same on every target
 // (`cp_calibrated_checkpoint_size()`).
-#define CP_CALIBRATED_CHECKPOINT_SIZE 32161
+#define CP_CALIBRATED_CHECKPOINT_SIZE 32162
 
 // What a call did. Codes 1-6 are the fault kinds of the hardware; they are also what a host
 // passes in to say why a reading, a draw or a trial failed.
@@ -182,6 +182,9 @@ typedef struct CpLearnerOptions {
   float lead_low;
   // Upper bound of the searched contact lead, rad, in (`lead_low`, 1].
   float lead_high;
+  // 1: the classes the host reports are groups (each object's cluster under an earlier
+  // learned action), and the reward is label-free within them; 0: classes are labels.
+  uint8_t reward_within_groups;
 } CpLearnerOptions;
 
 // What the learner needs next.

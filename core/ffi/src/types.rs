@@ -8,13 +8,13 @@ use causal_probe_core::hal::ErrorKind;
 use causal_probe_core::learner::{Learner, LearnerError, LearnerOptions};
 
 /// Major version of the C API: a change that breaks source or binary compatibility.
-pub const CP_VERSION_MAJOR: u32 = 3;
+pub const CP_VERSION_MAJOR: u32 = 4;
 /// Minor version: additions that keep compatibility.
-pub const CP_VERSION_MINOR: u32 = 1;
+pub const CP_VERSION_MINOR: u32 = 0;
 /// Patch version: fixes only.
 pub const CP_VERSION_PATCH: u32 = 0;
 /// `(major << 16) | (minor << 8) | patch`, what `cp_version()` returns for this header.
-pub const CP_VERSION: u32 = 0x0003_0100;
+pub const CP_VERSION: u32 = 0x0004_0000;
 const _: () = assert!(CP_VERSION == (CP_VERSION_MAJOR << 16) | (CP_VERSION_MINOR << 8) | CP_VERSION_PATCH);
 
 /// Displacement vectors per action (W).
@@ -46,10 +46,10 @@ pub const CP_CALIBRATION_ALIGN: usize = 8;
 /// Bytes of a stored calibration, the same on every target (what `cp_calibration_load` reads).
 pub const CP_CALIBRATION_STORED_SIZE: usize = 9816;
 /// Bytes of a learner checkpoint, the same on every target (`cp_checkpoint_size()`).
-pub const CP_CHECKPOINT_SIZE: usize = 22333;
+pub const CP_CHECKPOINT_SIZE: usize = 22334;
 /// Bytes of a calibrated checkpoint (a learner with its calibration), the same on every target
 /// (`cp_calibrated_checkpoint_size()`).
-pub const CP_CALIBRATED_CHECKPOINT_SIZE: usize = 32161;
+pub const CP_CALIBRATED_CHECKPOINT_SIZE: usize = 32162;
 
 pub(crate) type CoreLearner = Learner<CP_WAYPOINTS, CP_SAMPLES, CP_ENVIRONMENTS, CP_ACTIONS, CP_ITERATIONS>;
 
@@ -220,6 +220,9 @@ pub struct CpLearnerOptions {
     pub lead_low: f32,
     /// Upper bound of the searched contact lead, rad, in (`lead_low`, 1].
     pub lead_high: f32,
+    /// 1: the classes the host reports are groups (each object's cluster under an earlier
+    /// learned action), and the reward is label-free within them; 0: classes are labels.
+    pub reward_within_groups: u8,
 }
 
 impl CpLearnerOptions {
@@ -236,6 +239,7 @@ impl CpLearnerOptions {
             rescore: n(self.rescore),
             alpha: self.alpha,
             keep_best: flag(self.keep_best).map_err(bad)?,
+            reward_within_groups: flag(self.reward_within_groups).map_err(bad)?,
             ..LearnerOptions::default()
         };
         o.cem.hold_when_uninformative = flag(self.hold_when_uninformative).map_err(bad)?;
@@ -260,6 +264,7 @@ impl CpLearnerOptions {
             search_lead: u8::from(o.cem.search_lead),
             lead_low: o.cem.lead_low,
             lead_high: o.cem.lead_high,
+            reward_within_groups: u8::from(o.reward_within_groups),
         }
     }
 }

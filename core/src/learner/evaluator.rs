@@ -228,13 +228,14 @@ impl<const T: usize, const N: usize, const K: usize> Evaluator<T, N, K> {
                 self.slicing.stage = if done { Slice::Score } else { Slice::Cluster };
                 Ok(None)
             }
-            Slice::Score => Ok(Some(Scored::Ok(score::score_k::<N, K, T>(
-                series,
-                self.clustering.labels(),
-                self.clustering.clusters,
-                classes,
-                options.alpha,
-            )))),
+            Slice::Score => {
+                let (labels, k) = (self.clustering.labels(), self.clustering.clusters);
+                Ok(Some(Scored::Ok(if options.reward_within_groups {
+                    score::score_within::<N, K, T>(series, labels, k, classes)
+                } else {
+                    score::score_k::<N, K, T>(series, labels, k, classes, options.alpha)
+                })))
+            }
         }
     }
 

@@ -42,6 +42,11 @@ pub struct LearnerOptions {
     /// Times a failed [`crate::batch::Environments::draw`] is tried again before the learner stops with
     /// [`super::LearnerError::Faults`]. At most [`crate::fault::MAX_RETRIES`].
     pub draw_retries: u8,
+    /// Read the classes a batch reports as groups, not labels: each object's cluster under an
+    /// earlier learned action. The reward is then the silhouette weighted by the balance of the
+    /// clusters within each group ([`crate::score::balance_within`]), label-free, for learning a
+    /// second factor apart from the first. Off in the paper's method.
+    pub reward_within_groups: bool,
 }
 
 /// Cap on [`LearnerOptions::max_consecutive_failures`].
@@ -63,6 +68,7 @@ impl LearnerOptions {
         rescore: 0,
         max_consecutive_failures: 8,
         draw_retries: 2,
+        reward_within_groups: false,
     };
 }
 

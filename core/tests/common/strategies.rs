@@ -345,12 +345,13 @@ pub fn learner_options() -> impl Strategy<Value = LearnerOptions> {
         any::<bool>(),
         prop_oneof![12 => 1u32..=16, 1 => any::<u32>()],
         prop_oneof![12 => 0u8..=8, 1 => any::<u8>()],
+        any::<bool>(),
     );
     (counts, reals, rest).prop_map(
         |(
             (iterations, actions, environments, first_actions, rescore),
             (alpha, target_reward),
-            (kmeans, cem, keep_best, max_consecutive_failures, draw_retries),
+            (kmeans, cem, keep_best, max_consecutive_failures, draw_retries, reward_within_groups),
         )| LearnerOptions {
             iterations,
             actions,
@@ -364,7 +365,7 @@ pub fn learner_options() -> impl Strategy<Value = LearnerOptions> {
             rescore,
             max_consecutive_failures,
             draw_retries,
-            ..LearnerOptions::default()
+            reward_within_groups,
         },
     )
 }

@@ -10,6 +10,7 @@ use causal_probe_core::score;
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::phases::{PHASES, PhaseTimer, PhaseTimes};
 use causal_probe_sim::report;
+use causal_probe_sim::scenario::{Physics, RunConfig, Scenario};
 use causal_probe_sim::world::World;
 use causal_probe_sim::{ENVIRONMENTS, SAMPLES, SimAction, SimSeries, WAYPOINTS};
 use rand_core::SeedableRng;
@@ -41,6 +42,7 @@ pub fn execute(args: &BenchArgs) -> Result<(), Failure> {
     let (a, rollouts, learned) = (&args.scenario, args.rollouts, &args.learned[..]);
     let s = load_scenario(a, &LearningArgs::default(), &args.faults)?;
     let learned = learned_actions(learned)?;
+    let actions_of_files: Vec<SimAction> = learned.iter().flat_map(|(_, a)| a.iter().copied()).collect();
     let mut bench = SimBench::new(&s, 7).map_err(|e| e.to_string())?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     let actions: Vec<SimAction> = (0..rollouts).map(|_| SimAction::uniform(&mut rng, -0.5, 0.5)).collect();
@@ -117,27 +119,74 @@ pub fn execute(args: &BenchArgs) -> Result<(), Failure> {
         scoring * 1e6
     );
     if !learned.is_empty() {
-        bench_phases(&bench, &learned)?;
+        bench_phases(&bench, &actions_of_files)?;
+        bench_batched(&learned, a.physics)?;
     }
     Ok(())
 }
 
-/// The final learned actions stored in `files` (results.json), for `bench --learned`.
-pub fn learned_actions(files: &[PathBuf]) -> Result<Vec<SimAction>, Failure> {
-    let mut actions = Vec::new();
+/// The final learned actions stored in `files` (results.json), each file's with the scenario
+/// it was learned on, for `bench --learned`.
+pub fn learned_actions(files: &[PathBuf]) -> Result<Vec<(RunConfig, Vec<SimAction>)>, Failure> {
+    let mut out = Vec::new();
     for path in files {
         let results = report::read_results(path)?;
+        let mut actions = Vec::new();
         for run in &results.runs {
             if let Some(l) = &run.final_best {
                 let l = report::learned_from_json(l).map_err(|e| format!("{}: seed {}: {e}", path.display(), run.seed))?;
                 actions.push(l.action);
             }
         }
+        out.push((report::scenario_of(&results, path)?, actions));
     }
-    if actions.is_empty() && !files.is_empty() {
+    if out.iter().all(|(_, a)| a.is_empty()) && !files.is_empty() {
         return Err("--learned: the files hold no learned action".into());
     }
-    Ok(actions)
+    Ok(out)
+}
+
+/// `bench --learned`: each file's learned actions run as the learner runs them, one batch of
+/// 16 environments of their own case each, with the exact shortcuts (untouched rollouts,
+/// branching at the first touch) and without, interleaved action by action.
+/// `--physics`, when given, replaces the files' own.
+fn bench_batched(learned: &[(RunConfig, Vec<SimAction>)], physics: Option<Physics>) -> Result<(), Failure> {
+    let mut seconds = [0.0f64; 2];
+    let (mut rollouts, mut mismatches) = (0usize, 0usize);
+    for (config, actions) in learned {
+        let set_physics = |p: &mut Scenario| match physics {
+            Some(Physics::Fast) => p.world.fast_physics(),
+            Some(Physics::Accurate) => p.world.accurate_physics(),
+            None => {}
+        };
+        let config = config.with(set_physics).map_err(|e| e.to_string())?;
+        let plain = config.with(|p| p.world.share_untouched = false).map_err(|e| e.to_string())?;
+        let mut fast = SimBench::new(&config, 7).map_err(|e| e.to_string())?;
+        let mut full = SimBench::new(&plain, 7).map_err(|e| e.to_string())?;
+        let mut series = [vec![SimSeries::new(); ENVIRONMENTS], vec![SimSeries::new(); ENVIRONMENTS]];
+        let mut classes = vec![None; ENVIRONMENTS];
+        let mut outcomes = vec![TrialOutcome::default(); ENVIRONMENTS];
+        for b in [&mut fast, &mut full] {
+            b.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
+        }
+        for act in actions {
+            for (k, b) in [&mut fast, &mut full].into_iter().enumerate() {
+                let started = Instant::now();
+                b.run(act, &mut series[k], &mut classes, &mut outcomes).map_err(|e| e.to_string())?;
+                seconds[k] += started.elapsed().as_secs_f64();
+            }
+            mismatches += usize::from(series[0] != series[1]);
+            rollouts += ENVIRONMENTS;
+        }
+    }
+    println!(
+        "  learned, batched:  {:.1} rollouts/s with the exact shortcuts, {:.1} without: x{:.2} ({rollouts} rollouts in batches of {ENVIRONMENTS} on their own cases, {} threads; {mismatches} batches differ)",
+        rollouts as f64 / seconds[0],
+        rollouts as f64 / seconds[1],
+        seconds[1] / seconds[0],
+        rayon::current_num_threads()
+    );
+    Ok(())
 }
 
 /// `bench --learned`: full rollouts of stored learned actions, their time by trial phase.

@@ -1,10 +1,11 @@
-//! `causal-probe factors`: a two-factor case learned without labels, hierarchically (action A on
-//! every kind of object, action B on the objects A sorts into one cluster), each action scored
-//! on held-out objects against both factors' true classes.
+//! `causal-probe factors`: a two-factor case learned without labels (action A on every kind of
+//! object, action B on every kind rewarded for splitting within A's clusters, or with
+//! `--hierarchy` on the objects A sorts into one cluster), each action scored on held-out
+//! objects against both factors' true classes.
 
 use super::Failure;
 use super::args::{FaultArgs, LearningArgs, ScenarioArgs, load_scenario, plural};
-use causal_probe_sim::hierarchy::{FactorsJson, MeanCi, Method, learn_labelled, learn_two_factors};
+use causal_probe_sim::hierarchy::{FactorsJson, MeanCi, Method, learn_labelled, learn_two_factors, learn_within};
 use causal_probe_sim::output;
 use causal_probe_sim::runner::load_asset;
 use std::path::PathBuf;
@@ -24,8 +25,12 @@ pub struct FactorsArgs {
     pub seeds: u64,
     /// The labelled oracle instead: A learned with the first factor's labels, B with the
     /// second's, both on every kind (what the actions reach when labels are given).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "hierarchy")]
     pub labelled: bool,
+    /// Without labels, B on the objects A sorts into one of its clusters only, instead of B on
+    /// every kind rewarded for splitting within A's clusters (the default).
+    #[arg(long)]
+    pub hierarchy: bool,
     /// Output folder (factors.json).
     #[arg(long, default_value = "out/factors")]
     pub out: PathBuf,
@@ -53,10 +58,10 @@ pub fn execute(args: &FactorsArgs) -> Result<(), Failure> {
     };
     output::prepare_dir(&args.out)?;
     let asset = load_asset(s.scenario()).map_err(|e| e.to_string())?;
-    let (method, how, learn): (_, _, fn(_, _, _) -> _) = if args.labelled {
-        (Method::Labelled, "the labelled oracle", learn_labelled)
-    } else {
-        (Method::Hierarchy, "no labels", learn_two_factors)
+    let (method, how, learn): (_, _, fn(_, _, _) -> _) = match (args.labelled, args.hierarchy) {
+        (true, _) => (Method::Labelled, "the labelled oracle", learn_labelled),
+        (false, true) => (Method::Hierarchy, "no labels, B on one of A's clusters", learn_two_factors),
+        (false, false) => (Method::Within, "no labels, B within A's clusters", learn_within),
     };
     println!(
         "causal-probe factors: case {} ({} and {}, four kinds, {how}), {} actions x {} iterations x {} environments, {}",

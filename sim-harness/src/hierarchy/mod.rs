@@ -4,7 +4,8 @@
 //! B is learned, the same way, on the objects of one of A's clusters only. Within that cluster
 //! A's factor hardly varies, so B's clusters follow the other one. Both actions are then scored
 //! on fresh held-out objects of all four kinds against each factor's true classes, which no
-//! learning step sees ([`metrics`]).
+//! learning step sees ([`metrics`]). [`Method::Within`] learns B on every kind instead,
+//! rewarded for splitting within A's clusters.
 
 pub mod metrics;
 pub mod sorted;
@@ -37,6 +38,11 @@ pub enum Method {
     /// Without labels, hierarchically: A on every kind, B on the objects A sorts into one
     /// cluster; A's factor is the one its clusters carry more information about.
     Hierarchy,
+    /// Without labels, conditionally: A as in [`Method::Hierarchy`]; B on objects of every kind,
+    /// each reported with its cluster under A as its group, its reward the silhouette weighted
+    /// by the balance of B's clusters within A's (`score::balance_within`): a B that repeats A
+    /// scores 0.
+    Within,
     /// The labelled oracle: A learned with the first factor's classes as its reward's labels,
     /// B with the second's, both on objects of every kind (the other factor varying as a
     /// nuisance). What the actions can reach when labels are given; not label-free.
@@ -86,12 +92,26 @@ fn finished(run: &SeedResult) -> Option<SimLearned> {
 /// [`RunError`] for a case without a second factor, or when a learner cannot run or a bench
 /// fails fatally.
 pub fn learn_two_factors(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64) -> Result<TwoFactorSeed, RunError> {
+    learn_without_labels(scenario, asset, seed, Method::Hierarchy)
+}
+
+/// Learns and scores one seed of a two-factor case without labels, B within A's clusters
+/// ([`Method::Within`]).
+///
+/// # Errors
+/// As [`learn_two_factors`].
+pub fn learn_within(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64) -> Result<TwoFactorSeed, RunError> {
+    learn_without_labels(scenario, asset, seed, Method::Within)
+}
+
+/// [`learn_two_factors`] or [`learn_within`]: A on every kind, then B on objects sorted by A.
+fn learn_without_labels(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64, method: Method) -> Result<TwoFactorSeed, RunError> {
     check_two_factors(scenario)?;
     let started = Instant::now();
     let first = run_seed(scenario, asset, seed, |_| {})?;
     let mut out = TwoFactorSeed {
         seed,
-        method: Method::Hierarchy,
+        method,
         rollouts: first.rollouts,
         first,
         second: None,
@@ -100,16 +120,31 @@ pub fn learn_two_factors(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64)
         seconds: 0.0,
     };
     if let Some(a) = finished(&out.first) {
-        let inner = SimBench::with_asset(scenario, Arc::clone(asset), seed ^ SECOND_SALT).map_err(RunError::Sim)?;
-        let mut sorted = Sorted::new(inner, a);
-        let second = learn_seed(&mut sorted, scenario, seed ^ SECOND_SALT, |_| {}, Instant::now())?;
-        out.cluster = sorted.cluster();
+        let second = if method == Method::Within {
+            learn_within_groups(scenario, asset, seed ^ SECOND_SALT, a)?
+        } else {
+            let inner = SimBench::with_asset(scenario, Arc::clone(asset), seed ^ SECOND_SALT).map_err(RunError::Sim)?;
+            let mut sorted = Sorted::new(inner, a);
+            let second = learn_seed(&mut sorted, scenario, seed ^ SECOND_SALT, |_| {}, Instant::now())?;
+            out.cluster = sorted.cluster();
+            second
+        };
         out.rollouts += second.rollouts;
         out.second = Some(second);
         score(&mut out, scenario, asset)?;
     }
     out.seconds = started.elapsed().as_secs_f64();
     Ok(out)
+}
+
+/// Learns an action on objects of every kind, each reported with its cluster under `by` as its
+/// group, rewarded for splitting within those groups (`learning.reward_within_groups`).
+fn learn_within_groups(scenario: &RunConfig, asset: &Arc<ArmAsset>, seed: u64, by: SimLearned) -> Result<SeedResult, RunError> {
+    let within = scenario
+        .with(|p| p.learning.reward_within_groups = true)
+        .map_err(|e| RunError::Sim(SimError::Request(e.to_string())))?;
+    let inner = SimBench::with_asset(scenario, Arc::clone(asset), seed).map_err(RunError::Sim)?;
+    learn_seed(&mut Sorted::grouped(inner, by), &within, seed, |_| {}, Instant::now())
 }
 
 /// Learns and scores one seed of a two-factor case with labels: the oracle of [`Method::Labelled`].
@@ -183,7 +218,7 @@ impl TwoFactorSeed {
         let [Some(a), Some(b)] = self.on_factors else { return None };
         let fa = match self.method {
             Method::Labelled => 0,
-            Method::Hierarchy => usize::from(a.mutual_information[1] > a.mutual_information[0]),
+            Method::Hierarchy | Method::Within => usize::from(a.mutual_information[1] > a.mutual_information[0]),
         };
         let by = |f: usize| if f == fa { (a, b) } else { (b, a) };
         let pick = |get: &dyn Fn(&OnFactors, usize) -> f64, own: bool| {
@@ -269,7 +304,8 @@ pub struct FactorsJson {
     pub provenance: Provenance,
     /// The case's name.
     pub case: String,
-    /// How the actions were learned: `hierarchy` (without labels) or `labelled` (the oracle).
+    /// How the actions were learned: `hierarchy` or `within` (without labels), or `labelled`
+    /// (the oracle).
     pub method: Method,
     /// Per factor: the Bayes accuracy and F1 ceiling on a held-out batch.
     pub ceilings: Vec<CeilingJson>,

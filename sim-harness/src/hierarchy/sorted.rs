@@ -1,6 +1,7 @@
-//! A bench that offers the learner only the objects one learned action puts in one of its
-//! clusters: each candidate object gets one trial of that action and is kept when its series is
-//! nearer that cluster's centroid (the rover's own sorting, no labels).
+//! A bench that sorts its objects by one learned action: each candidate object gets one trial
+//! of that action and goes to the cluster whose centroid its series is nearer (the rover's own
+//! sorting, no labels). It offers the learner either only the objects of one cluster, or every
+//! object with its cluster reported as its group (the learner's `reward_within_groups`).
 
 use crate::bench::{BenchError, Environment, SimBench, request};
 use crate::inject::Injected;
@@ -15,18 +16,36 @@ use causal_probe_core::trajectory::Action;
 /// Most rounds of candidates one draw sorts before it gives up.
 pub const MAX_SORT_ROUNDS: usize = 16;
 
-/// [`SimBench`] restricted to the objects `by` sorts into one cluster.
+/// [`SimBench`] restricted to the objects `by` sorts into one cluster, or reporting each
+/// object's cluster under `by` as its group.
 pub struct Sorted {
     inner: SimBench,
     by: SimLearned,
     cluster: Option<usize>,
+    /// Every object kept, its cluster under `by` reported in place of its class; the groups of
+    /// the current draw (`None`: its sorting trial failed).
+    groups: Option<Vec<Option<u8>>>,
 }
 
 impl Sorted {
     /// Objects of `inner` sorted by `by`. The cluster kept is the one that takes more of the
     /// first draw's candidates (the first cluster on a tie).
     pub fn new(inner: SimBench, by: SimLearned) -> Self {
-        Self { inner, by, cluster: None }
+        Self {
+            inner,
+            by,
+            cluster: None,
+            groups: None,
+        }
+    }
+
+    /// Every object of `inner`, each reported with its cluster under `by` as its class: the
+    /// groups of a learner whose reward is within them.
+    pub fn grouped(inner: SimBench, by: SimLearned) -> Self {
+        Self {
+            groups: Some(Vec::new()),
+            ..Self::new(inner, by)
+        }
     }
 
     /// The cluster kept, once the first draw has chosen it.
@@ -62,12 +81,19 @@ impl ErrorType for Sorted {
 }
 
 impl Environments for Sorted {
-    /// Draws candidates in rounds of `count` until `count` of them fall in the kept cluster.
+    /// Draws candidates in rounds of `count` until `count` of them fall in the kept cluster;
+    /// grouped, one round, every candidate kept.
     ///
     /// # Errors
     /// The inner bench's errors; a request error when [`MAX_SORT_ROUNDS`] rounds keep fewer
     /// than `count`.
     fn draw(&mut self, count: usize) -> Result<(), BenchError> {
+        if self.groups.is_some() {
+            let round = self.round(count)?;
+            self.groups = Some(round.iter().map(|(_, c)| c.and_then(|c| u8::try_from(c).ok())).collect());
+            self.inner.set_environments(round.into_iter().map(|(e, _)| e).collect());
+            return Ok(());
+        }
         let mut kept = Vec::with_capacity(count);
         for _ in 0..MAX_SORT_ROUNDS {
             let round = self.round(count)?;
@@ -96,7 +122,13 @@ impl Environments for Sorted {
         classes: &mut [Option<u8>],
         outcomes: &mut [TrialOutcome],
     ) -> Result<(), BenchError> {
-        self.inner.run(action, series, classes, outcomes)
+        self.inner.run(action, series, classes, outcomes)?;
+        if let Some(groups) = &self.groups {
+            for (c, g) in classes.iter_mut().zip(groups) {
+                *c = *g;
+            }
+        }
+        Ok(())
     }
 }
 

@@ -288,6 +288,7 @@ impl Scenario {
                 self.learning.rescore = 0;
                 self.learning.search_lead = false;
                 self.learning.face_pushes = false;
+                self.learning.reward_within_groups = false;
             }
         }
     }

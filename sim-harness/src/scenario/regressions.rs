@@ -262,6 +262,8 @@ fn the_shipped_two_factor_case_is_the_mass_case_with_the_friction_case_as_its_se
     one.case.name = "mass".into();
     one.source = mass.source.clone();
     assert!(!one.learning.face_pushes, "face pushes are not measured on objects of two factors");
+    assert!(!one.learning.search_lead, "a stiff push reads friction apart from mass");
     one.learning.face_pushes = mass.learning.face_pushes;
+    one.learning.search_lead = mass.learning.search_lead;
     assert_eq!(one, mass);
 }

@@ -79,6 +79,7 @@ impl Scenario {
             rescore: l.rescore,
             max_consecutive_failures: self.response.max_consecutive_failures,
             draw_retries: self.response.draw_retries,
+            reward_within_groups: l.reward_within_groups,
         }
     }
 

@@ -293,6 +293,11 @@ pub struct LearningConfig {
     /// Upper bound of the searched contact lead (rad).
     #[serde(default = "default_lead_high")]
     pub lead_high: f64,
+    /// Read the classes a batch reports as groups (each object's cluster under an earlier
+    /// learned action) and reward the split within them, label-free (not in the paper; the
+    /// two-factor hierarchy's `within` method sets it for action B). Absent from a file, false.
+    #[serde(default)]
+    pub reward_within_groups: bool,
 }
 
 /// The default lower bound of the contact lead (rad; the core's, docs/scenario.md).
@@ -331,6 +336,7 @@ impl Default for LearningConfig {
             face_pushes: true,
             lead_low: default_lead_low(),
             lead_high: default_lead_high(),
+            reward_within_groups: false,
         }
     }
 }

@@ -38,6 +38,7 @@ fn small_options() -> CpLearnerOptions {
         search_lead: 0,
         lead_low: 0.0,
         lead_high: 0.0,
+        reward_within_groups: 0,
     };
     // SAFETY: `o` is writable.
     assert_eq!(unsafe { cp_learner_options_default(&mut o) }, CpStatus::CpOk);

@@ -17,7 +17,7 @@ mod wire_impls;
 /// First bytes of every checkpoint.
 pub const CHECKPOINT_MAGIC: [u8; 4] = *b"CPLN";
 /// Version of the checkpoint layout; a checkpoint of another version is refused.
-pub const CHECKPOINT_VERSION: u32 = 4;
+pub const CHECKPOINT_VERSION: u32 = 5;
 /// Magic, version, capacities W, T, N, M, I, payload length.
 const HEADER: usize = 4 + 4 + 5 * 4 + 4;
 

@@ -20,7 +20,8 @@ wire_struct!(LearnerOptions {
     keep_best,
     rescore,
     max_consecutive_failures,
-    draw_retries
+    draw_retries,
+    reward_within_groups
 });
 wire_struct!(IterationRecord {
     iteration,
