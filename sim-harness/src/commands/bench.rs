@@ -16,6 +16,7 @@ use causal_probe_sim::{ENVIRONMENTS, SAMPLES, SimAction, SimSeries, WAYPOINTS};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// Flags of `bench`.
@@ -152,7 +153,7 @@ pub fn learned_actions(files: &[PathBuf]) -> Result<Vec<(RunConfig, Vec<SimActio
 /// `--physics`, when given, replaces the files' own.
 fn bench_batched(learned: &[(RunConfig, Vec<SimAction>)], physics: Option<Physics>) -> Result<(), Failure> {
     let mut seconds = [0.0f64; 2];
-    let (mut rollouts, mut mismatches) = (0usize, 0usize);
+    let (mut rollouts, mut mismatches, mut shared, mut branched) = (0usize, 0usize, 0u64, 0u64);
     for (config, actions) in learned {
         let set_physics = |p: &mut Scenario| match physics {
             Some(Physics::Fast) => p.world.fast_physics(),
@@ -178,6 +179,8 @@ fn bench_batched(learned: &[(RunConfig, Vec<SimAction>)], physics: Option<Physic
             mismatches += usize::from(series[0] != series[1]);
             rollouts += ENVIRONMENTS;
         }
+        shared += fast.shared_counter().load(Ordering::Relaxed);
+        branched += fast.branched_counter().load(Ordering::Relaxed);
     }
     println!(
         "  learned, batched:  {:.1} rollouts/s with the exact shortcuts, {:.1} without: x{:.2} ({rollouts} rollouts in batches of {ENVIRONMENTS} on their own cases, {} threads; {mismatches} batches differ)",
@@ -185,6 +188,10 @@ fn bench_batched(learned: &[(RunConfig, Vec<SimAction>)], physics: Option<Physic
         rollouts as f64 / seconds[1],
         seconds[1] / seconds[0],
         rayon::current_num_threads()
+    );
+    println!(
+        "  of those:          {shared} answered from cube-only worlds (untouched), {branched} branched at the first touch, {} in full (the first of each batch, and branches refused)",
+        rollouts as u64 - shared - branched
     );
     Ok(())
 }
