@@ -10,7 +10,7 @@ use causal_probe_core::score;
 use causal_probe_sim::bench::SimBench;
 use causal_probe_sim::phases::{PHASES, PhaseTimer, PhaseTimes};
 use causal_probe_sim::report;
-use causal_probe_sim::scenario::{Physics, RunConfig, Scenario};
+use causal_probe_sim::scenario::{Physics, RunConfig};
 use causal_probe_sim::world::World;
 use causal_probe_sim::{ENVIRONMENTS, SAMPLES, SimAction, SimSeries, WAYPOINTS};
 use rand_core::SeedableRng;
@@ -66,26 +66,11 @@ pub fn execute(args: &BenchArgs) -> Result<(), Failure> {
         ticks += u64::from(world.tick());
     }
     let single = started.elapsed().as_secs_f64();
-    // All threads: the bench's parallel batches, shortcut on (k = 0) and off (k = 1)
-    // interleaved batch by batch so both see the same machine load.
-    let plain = s.with(|p| p.world.share_untouched = false).map_err(|e| e.to_string())?;
-    let mut plain_bench = SimBench::new(&plain, 7).map_err(|e| e.to_string())?;
-    plain_bench.draw(ENVIRONMENTS).map_err(|e| e.to_string())?;
+    // All threads: the bench's parallel batches, with the shortcuts and without.
     let batches = rollouts.div_ceil(ENVIRONMENTS).max(1);
-    let mut series = [vec![SimSeries::new(); ENVIRONMENTS], vec![SimSeries::new(); ENVIRONMENTS]];
-    let mut classes = vec![None; ENVIRONMENTS];
-    let mut outcomes = vec![TrialOutcome::default(); ENVIRONMENTS];
-    let mut parallel = [0.0f64; 2];
-    let mut mismatches = 0;
-    for act in actions.iter().take(batches) {
-        for (k, b) in [&mut bench, &mut plain_bench].into_iter().enumerate() {
-            let started = Instant::now();
-            b.run(act, &mut series[k], &mut classes, &mut outcomes).map_err(|e| e.to_string())?;
-            parallel[k] += started.elapsed().as_secs_f64();
-        }
-        mismatches += usize::from(series[0] != series[1]);
-    }
-    let series = &series[0];
+    let mut parallel = Interleaved::default();
+    let (series, classes) = parallel.add(&s, &actions[..batches.min(actions.len())])?;
+    let series = &series[..];
     // Scoring one action: k-means (4 restarts) + F1 + silhouette on 16 series.
     let opts = KMeansOptions::default();
     let mut cl = Clustering::<ENVIRONMENTS, 2, SAMPLES>::default();
@@ -109,11 +94,12 @@ pub fn execute(args: &BenchArgs) -> Result<(), Failure> {
         100.0 * physics.as_secs_f64() / single
     );
     println!(
-        "  {} threads:         {:.1} rollouts/s with the untouched shortcut, {:.1} without: x{:.2} ({batches} batches of {ENVIRONMENTS}; {mismatches} batches differ)",
+        "  {} threads:         {:.1} rollouts/s with the untouched shortcut, {:.1} without: x{:.2} ({batches} batches of {ENVIRONMENTS}; {} batches differ)",
         rayon::current_num_threads(),
-        n / parallel[0],
-        n / parallel[1],
-        parallel[1] / parallel[0]
+        n / parallel.seconds[0],
+        n / parallel.seconds[1],
+        parallel.seconds[1] / parallel.seconds[0],
+        parallel.mismatches
     );
     println!(
         "  score an action:   {:.1} us (k-means x4 restarts + F1 + silhouette, 16 x 50 x 3)",
@@ -147,22 +133,23 @@ pub fn learned_actions(files: &[PathBuf]) -> Result<Vec<(RunConfig, Vec<SimActio
     Ok(out)
 }
 
-/// `bench --learned`: each file's learned actions run as the learner runs them, one batch of
-/// 16 environments of their own case each, with the exact shortcuts (untouched rollouts,
-/// branching at the first touch) and without, interleaved action by action.
-/// `--physics`, when given, replaces the files' own.
-fn bench_batched(learned: &[(RunConfig, Vec<SimAction>)], physics: Option<Physics>) -> Result<(), Failure> {
-    let mut seconds = [0.0f64; 2];
-    let (mut rollouts, mut mismatches, mut shared, mut branched) = (0usize, 0usize, 0u64, 0u64);
-    for (config, actions) in learned {
-        let set_physics = |p: &mut Scenario| match physics {
-            Some(Physics::Fast) => p.world.fast_physics(),
-            Some(Physics::Accurate) => p.world.accurate_physics(),
-            None => {}
-        };
-        let config = config.with(set_physics).map_err(|e| e.to_string())?;
+/// Batches timed side by side, with the exact shortcuts (0) and without (1), interleaved batch by
+/// batch so both see the same machine load.
+#[derive(Default)]
+struct Interleaved {
+    seconds: [f64; 2],
+    rollouts: usize,
+    mismatches: usize,
+    shared: u64,
+    branched: u64,
+}
+
+impl Interleaved {
+    /// Runs each of `actions` as one batch of 16 environments of `config` (one draw, seed 7),
+    /// with the shortcuts and without; returns the last batch's series and classes.
+    fn add(&mut self, config: &RunConfig, actions: &[SimAction]) -> Result<(Vec<SimSeries>, Vec<Option<u8>>), Failure> {
         let plain = config.with(|p| p.world.share_untouched = false).map_err(|e| e.to_string())?;
-        let mut fast = SimBench::new(&config, 7).map_err(|e| e.to_string())?;
+        let mut fast = SimBench::new(config, 7).map_err(|e| e.to_string())?;
         let mut full = SimBench::new(&plain, 7).map_err(|e| e.to_string())?;
         let mut series = [vec![SimSeries::new(); ENVIRONMENTS], vec![SimSeries::new(); ENVIRONMENTS]];
         let mut classes = vec![None; ENVIRONMENTS];
@@ -174,20 +161,37 @@ fn bench_batched(learned: &[(RunConfig, Vec<SimAction>)], physics: Option<Physic
             for (k, b) in [&mut fast, &mut full].into_iter().enumerate() {
                 let started = Instant::now();
                 b.run(act, &mut series[k], &mut classes, &mut outcomes).map_err(|e| e.to_string())?;
-                seconds[k] += started.elapsed().as_secs_f64();
+                self.seconds[k] += started.elapsed().as_secs_f64();
             }
-            mismatches += usize::from(series[0] != series[1]);
-            rollouts += ENVIRONMENTS;
+            self.mismatches += usize::from(series[0] != series[1]);
+            self.rollouts += ENVIRONMENTS;
         }
-        shared += fast.shared_counter().load(Ordering::Relaxed);
-        branched += fast.branched_counter().load(Ordering::Relaxed);
+        self.shared += fast.shared_counter().load(Ordering::Relaxed);
+        self.branched += fast.branched_counter().load(Ordering::Relaxed);
+        let [first, _] = series;
+        Ok((first, classes))
     }
+}
+
+/// `bench --learned`: each file's learned actions run as the learner runs them, one batch of
+/// 16 environments of their own case each, with the exact shortcuts (untouched rollouts,
+/// branching at the first touch) and without. `--physics`, when given, replaces the files' own.
+fn bench_batched(learned: &[(RunConfig, Vec<SimAction>)], physics: Option<Physics>) -> Result<(), Failure> {
+    let mut t = Interleaved::default();
+    for (config, actions) in learned {
+        let config = config
+            .with(|p| physics.into_iter().for_each(|ph| ph.apply(&mut p.world)))
+            .map_err(|e| e.to_string())?;
+        t.add(&config, actions)?;
+    }
+    let (rollouts, shared, branched) = (t.rollouts, t.shared, t.branched);
     println!(
-        "  learned, batched:  {:.1} rollouts/s with the exact shortcuts, {:.1} without: x{:.2} ({rollouts} rollouts in batches of {ENVIRONMENTS} on their own cases, {} threads; {mismatches} batches differ)",
-        rollouts as f64 / seconds[0],
-        rollouts as f64 / seconds[1],
-        seconds[1] / seconds[0],
-        rayon::current_num_threads()
+        "  learned, batched:  {:.1} rollouts/s with the exact shortcuts, {:.1} without: x{:.2} ({rollouts} rollouts in batches of {ENVIRONMENTS} on their own cases, {} threads; {} batches differ)",
+        rollouts as f64 / t.seconds[0],
+        rollouts as f64 / t.seconds[1],
+        t.seconds[1] / t.seconds[0],
+        rayon::current_num_threads(),
+        t.mismatches
     );
     println!(
         "  of those:          {shared} answered from cube-only worlds (untouched), {branched} branched at the first touch, {} in full (the first of each batch, and branches refused)",

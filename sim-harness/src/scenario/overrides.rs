@@ -2,7 +2,7 @@
 //! profile, the physics, learning numbers and injected faults, applied in one fixed order and
 //! then validated again.
 
-use super::{FaultFlagError, FaultsConfig, Profile, RunConfig, Scenario, ScenarioError};
+use super::{FaultFlagError, FaultsConfig, Profile, RunConfig, Scenario, ScenarioError, WorldConfig};
 use std::fmt;
 use std::path::Path;
 
@@ -13,6 +13,16 @@ pub enum Physics {
     Fast,
     /// Rapier's 4 solver iterations per tick and its released joint limits (about x2 slower).
     Accurate,
+}
+
+impl Physics {
+    /// Sets `world`'s physics to this one.
+    pub fn apply(self, world: &mut WorldConfig) {
+        match self {
+            Self::Fast => world.fast_physics(),
+            Self::Accurate => world.accurate_physics(),
+        }
+    }
 }
 
 /// What is set over the file; `None` keeps the file's value.
@@ -112,10 +122,8 @@ impl Overrides {
         if self.no_shortcuts {
             s.world.share_untouched = false;
         }
-        match self.physics {
-            Some(Physics::Fast) => s.world.fast_physics(),
-            Some(Physics::Accurate) => s.world.accurate_physics(),
-            None => {}
+        if let Some(physics) = self.physics {
+            physics.apply(&mut s.world);
         }
         if self.profile == Profile::Paper {
             s.paper_faithful();
